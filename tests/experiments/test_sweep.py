@@ -148,3 +148,30 @@ def test_fig4_examples(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> No
     assert (out / f"fig4_{ctrl}_r20000.png").stat().st_size > 0
     assert len(list(out.glob("fig4_*.npz"))) == 2
     assert len(stored_rows(out / "results.sqlite")) == 2
+
+
+def test_study_grid_and_paired_report(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """The decentralized-MPC study: the issue's 3 teams x 3 radii, and a report that pairs
+    every controller with A-CMOMMT on shared seeds."""
+    pytest.importorskip("cmommt.controllers.acmommt")
+    out = tmp_path / "st"
+    code, err = cli(capsys, "experiment", "study", "--controllers", "random,acmommt",
+                    "--runs", "2", "--steps", "15", "--out", str(out), "--workers", "1",
+                    "--no-progress")
+    assert code == 0, err
+    rows = stored_rows(out / "results.sqlite")
+    assert {(r["n_robots"], r["n_targets"]) for r in rows} == {(2, 8), (3, 3), (5, 20)}
+    assert {r["work_radius"] for r in rows} == {5000.0, 20000.0, 50000.0}
+    assert len(rows) == 2 * 9 * 2
+    report = (out / "report.md").read_text()
+    assert "## Paired against acmommt" in report
+    by = {(r["controller"], r["n_robots"], r["work_radius"], r["run_index"]): r["a_metric"]
+          for r in rows}
+    # The paired difference printed for random at 3/3, R 5000 is the mean of per-seed ones.
+    diff = np.mean([by[("random", 3, 5000.0, i)] - by[("acmommt", 3, 5000.0, i)]
+                    for i in range(2)])
+    line = next(ln for ln in report.splitlines()
+                if ln.startswith("| random | acmommt | 3 | 3 | 5000 |"))
+    assert f"{diff:+.4f}" in line
+    # Fixed teams: --robots is refused with exit status 2.
+    assert cli(capsys, "experiment", "study", "--robots", "2", "--out", str(out))[0] == 2

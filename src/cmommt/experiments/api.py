@@ -173,7 +173,7 @@ def run_experiment(req: ExperimentRequest) -> ExperimentOutcome:
                 r["experiment"], r["controller"], r["n_robots"], r["n_targets"],
                 r["work_radius"], r["steps"], r["run_index"]) in wanted]
     stats = report.point_stats(rows)
-    files = _sweep_outputs(req, info, stats, specs)
+    files = _sweep_outputs(req, info, stats, specs, rows)
     return ExperimentOutcome(progress, stats, files)
 
 
@@ -204,14 +204,26 @@ def _header(req: ExperimentRequest, info: ExperimentInfo) -> list[str]:
     return lines + [""]
 
 
+#: Baseline of the paired section of sweep reports (the seed's comparison, section 4.2).
+PAIRED_BASELINE = "acmommt"
+
+
 def _sweep_outputs(req: ExperimentRequest, info: ExperimentInfo,
-                   stats: list[dict[str, Any]], specs: list[RunSpec]) -> list[Path]:
+                   stats: list[dict[str, Any]], specs: list[RunSpec],
+                   rows: list[dict[str, Any]]) -> list[Path]:
     files: list[Path] = []
     head, body = report.point_table_rows(stats)
     report.print_table(f"{info.name}: mean A-metric ± standard error per point", head, body)
     files.append(report.write_csv(req.out / f"{info.name}_points.csv", stats))
     md = _header(req, info)
     md += ["## Mean A-metric per point", "", report.markdown_table(head, body), ""]
+    paired = report.paired_stats(rows, PAIRED_BASELINE)
+    if paired:
+        md += [f"## Paired against {PAIRED_BASELINE}", "",
+               "Differences of per-seed A-metrics on the runs both controllers have (run i "
+               "of every controller uses the same seed); the standard error is that of the "
+               "paired sample.", "",
+               report.markdown_table(*report.paired_table_rows(paired)), ""]
     if stats and info.name != "fig4":
         files += report.plot_sweep(stats, req.out, info.name)
         md += ["## Plots", ""] + [f"![{p.stem}]({p.name})" for p in files[1:]] + [""]

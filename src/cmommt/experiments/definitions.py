@@ -70,6 +70,13 @@ EXPERIMENTS: dict[str, ExperimentInfo] = {
         ExperimentInfo("fig4", "sweep", "example runs 4 robots/16 targets and 5/5 "
                        "(seed Fig. 4)", controllers=("mpc-seed", "mpc", "acmommt"),
                        teams=((4, 16), (5, 5)), radii=(20000.0,), runs=1),
+        # The paired study that the decentralized-MPC acceptance asks for (docs/mpc.md):
+        # 1/4 at two team sizes and 1:1, small to large areas, 32 shared seeds.
+        ExperimentInfo("study", "sweep", "paired study of the decentralized MPC: 2/8, "
+                       "3/3, 5/20 at R_work 5000/20000/50000",
+                       controllers=("mpc-seed", "mpc", "acmommt", "mpc-central"),
+                       teams=((2, 8), (3, 3), (5, 20)), radii=(5000.0, 20000.0, 50000.0),
+                       runs=32),
     )
 }
 
