@@ -173,5 +173,12 @@ def test_study_grid_and_paired_report(tmp_path: Path, capsys: pytest.CaptureFixt
     line = next(ln for ln in report.splitlines()
                 if ln.startswith("| random | acmommt | 3 | 3 | 5000 |"))
     assert f"{diff:+.4f}" in line
-    # Fixed teams: --robots is refused with exit status 2.
-    assert cli(capsys, "experiment", "study", "--robots", "2", "--out", str(out))[0] == 2
+    # Fixed teams: --robots picks among them; any other team size is a usage error.
+    code, err = cli(capsys, "experiment", "study", "--robots", "4", "--out", str(out))
+    assert code == 2 and "robots:" in err and "n_R = 2, 3, 5" in err
+    code, err = cli(capsys, "experiment", "study", "--controllers", "random", "--robots", "3",
+                    "--runs", "3", "--steps", "15", "--out", str(out), "--workers", "1",
+                    "--no-progress")
+    assert code == 0, err
+    new = [r for r in stored_rows(out / "results.sqlite") if r["run_index"] == 2]
+    assert {(r["controller"], r["n_robots"]) for r in new} == {("random", 3)}

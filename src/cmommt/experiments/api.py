@@ -59,10 +59,16 @@ def resolve_controllers(info: ExperimentInfo, requested: tuple[str, ...] | None
 def teams_for(info: ExperimentInfo, robots: tuple[int, ...] | None) -> tuple[tuple[int, int], ...]:
     """(n_R, n_T) pairs from ``--robots`` and the experiment's target ratio."""
     if info.teams:
-        if robots is not None:
-            raise UsageError(f"robots: {info.name} uses the seed's fixed teams "
-                             + ", ".join(f"{r}/{t}" for r, t in info.teams))
-        return info.teams
+        if robots is None:
+            return info.teams
+        # --robots picks a subset of the fixed teams (e.g. a costly controller at one team).
+        fixed = ", ".join(f"{r}/{t}" for r, t in info.teams)
+        unknown = [r for r in robots if r not in {t[0] for t in info.teams}]
+        if unknown or not robots:
+            raise UsageError(f"robots: {info.name} uses the fixed teams {fixed}; "
+                             f"--robots may only pick among n_R = "
+                             + ", ".join(str(t[0]) for t in info.teams))
+        return tuple(t for t in info.teams if t[0] in robots)
     robots = info.robots if robots is None else robots
     if not robots:
         raise UsageError("robots: empty list")
