@@ -79,12 +79,14 @@ def register_combos() -> None:
     VARIANTS["mpc-now"] = ("mpc", {})
     # centring cost of the model (q_center, docs/mpc.md "Centring cost"), on top of mpc
     for q in ("1e-5", "1e-4", "3e-4", "1e-3"):
-        VARIANTS[f"mpc+qc{q}"] = ("mpc", {"q_center": float(q)})
+        # pinned to "uniform", the default when these rows were run (now "terminal")
+        VARIANTS[f"mpc+qc{q}"] = ("mpc", {"q_center": float(q), "center_weighting": "uniform"})
         VARIANTS[f"mpc+qc{q}+term"] = ("mpc", {"q_center": float(q),
                                                "center_weighting": "terminal"})
         VARIANTS[f"mpc+qc{q}+lin"] = ("mpc", {"q_center": float(q),
                                               "center_weighting": "linear"})
-        VARIANTS[f"mpc+qc{q}+rho1"] = ("mpc", {"q_center": float(q), "rho": 1.0})
+        VARIANTS[f"mpc+qc{q}+rho1"] = ("mpc", {"q_center": float(q), "rho": 1.0,
+                                               "center_weighting": "uniform"})
 
 
 register_combos()

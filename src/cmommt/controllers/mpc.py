@@ -170,6 +170,9 @@ class ImprovedMPCParams(MPCParams):
     memory_steps: int = 20
     exact_speedups: bool = True
     q_center: float = 1e-4
+    # Terminal-only centring: level with "uniform" on 8 paired seeds at four points and
+    # 3-8x cheaper per run, with almost no time-limit hits (docs/mpc.md, "Centring cost").
+    center_weighting: str = "terminal"
 
 
 #: Fields of :class:`ImprovedMPCParams` whose defaults differ from the seed's letter.
