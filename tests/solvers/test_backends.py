@@ -350,6 +350,49 @@ def test_mip_start_is_accepted(name: str) -> None:
     assert second.has_solution and second.objective <= first.objective + 1e-6
 
 
+# A CMOMMT state (3 robots, 3 targets, N = 5, exact speed-ups) whose shifted previous plan, as
+# a MIP start, made HiGHS 1.16 report OPTIMAL and return the start unchanged (objective 4.053
+# instead of 1.834), and the same wrong answer on the next start-free solve of the session
+# (docs/results/bench_solve.md; state 35 of benchmarks/bench_solve.py's seed-0 states).
+_START_ROBOTS = [[188.01651407104714, 1817.7323376637817, 131.60538044777294, -153.89849036746827],
+                 [-2481.7493401385773, 2430.1211293772276, 73.91991816468628, 200.00424316863246],
+                 [1966.5291658049287, 4060.22731445232, -43.00851132864194, -188.59303055162817]]
+_START_TARGETS = [[281.10876491319266, 5573.222569550747, 33.53210012847953, -119.73043229252808],
+                  [1428.927364675779, -618.3120739015344, -107.99510705251804, -24.106472700955667],
+                  [-872.8318160400707, 4624.564367364294, 74.10057699645571, -107.64699336953828]]
+_START_PREV = [[[100.0, 37.201731325932485]] + [[0.0, 0.0]] * 4,
+               [[100.0, 9.076589870035605], [0.0, -0.004243168632153053]] + [[0.0, 0.0]] * 3,
+               [[-100.0, 0.0]] + [[0.0, 0.0]] * 4]
+
+
+@pytest.mark.parametrize("name", BACKENDS)
+def test_mip_start_never_ends_a_search_at_a_worse_point(name: str) -> None:
+    import dataclasses
+
+    from cmommt.mld.cmommt_model import CmommtMILPModel, CmommtModelParams
+
+    params = dataclasses.replace(CmommtModelParams(), fixed_targets=True, reach_bounds=True,
+                                 continuous_s=True, drop_nonbinding_rows=True)
+    model = CmommtMILPModel(3, 3, 5, params)
+    robots, targets = np.array(_START_ROBOTS), np.array(_START_TARGETS)
+    start = model.shifted_start(robots, targets, np.array(_START_PREV))
+    opts = SolverOptions(mip_rel_gap=1e-6, threads=1)
+    cls = get_backend(name)
+    fresh = cls(model.milp, opts)
+    model.write_state(fresh, robots, targets)
+    ref = fresh.solve()
+    assert ref.status is Status.OPTIMAL
+    session = cls(model.milp, opts)
+    model.write_state(session, robots, targets)
+    with_start = session.solve(mip_start=start)
+    assert float(model.milp.c @ start + model.milp.offset) > ref.objective + 1.0  # a poor start
+    again = session.solve()
+    for res in (with_start, again):
+        assert res.status is Status.OPTIMAL
+        assert _close(res.objective, ref.objective, 1e-4)
+        assert _close(res.objective, float(model.milp.c @ res.x + model.milp.offset), 1e-6)
+
+
 # ----------------------------------------------------------------------------- options
 
 @pytest.mark.parametrize("kwargs, field", [

@@ -2,17 +2,18 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+import os
+import sys
+import time
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
+from dataclasses import replace
 from typing import Any, ClassVar
 
 import numpy as np
 
-import os
-import sys
-from collections.abc import Iterator
-from contextlib import contextmanager
-
-from cmommt.solvers.base import Backend, NativeOutcome, SolverOptions, Status, register_backend, _flush_c_stdio
+from cmommt.solvers.base import (Backend, NativeOutcome, SolverOptions, Status, _flush_c_stdio,
+                                 register_backend)
 
 _banner_guarded = False
 _scheduler_threads: int | None = None  # thread count HiGHS's process-wide scheduler was started with
@@ -122,6 +123,35 @@ class HighsBackend(Backend):
         self._check(self._h.setOptionValue(key, value), f"setOptionValue({key!r})")
 
     def _native_solve(self, mip_start: np.ndarray | None, opts: SolverOptions) -> NativeOutcome:
+        if mip_start is None:
+            return self._solve_once(None)
+        t0 = time.perf_counter()
+        out = self._solve_once(mip_start)
+        # HiGHS 1.16 can accept a start, find the optimum in the presolved space, report its
+        # objective, and yet hand back the start's original-space values unchanged (see
+        # docs/results/bench_solve.md, "MIP starts with HiGHS").  The stored start would also
+        # be used again by later calls of this session.  So: drop it from the session, and
+        # if the returned point does not have the reported objective, solve again without.
+        reported = float(self._h.getInfo().objective_function_value)
+        self._h.clearSolver()
+        if out.x is None or abs(float(self._c @ out.x) - reported) <= 1e-6 * max(1.0, abs(reported)):
+            return out
+        if opts.time_limit is not None:
+            left = opts.time_limit - (time.perf_counter() - t0)
+            if left <= 0:
+                return NativeOutcome(Status.TIME_LIMIT, out.x, None, out.node_count,
+                                     message="MIP start returned unimproved; no time left")
+            self._native_set_param("time_limit", float(left))
+        try:
+            again = self._solve_once(None)
+        finally:
+            if opts.time_limit is not None:
+                self._native_set_param("time_limit", float(opts.time_limit))
+        if again.x is None and again.status is Status.TIME_LIMIT:
+            return replace(again, x=out.x)  # the start is feasible: the best plan known
+        return again
+
+    def _solve_once(self, mip_start: np.ndarray | None) -> NativeOutcome:
         h, hs = self._h, self._hs
         if mip_start is not None:
             sol = hs.HighsSolution()
