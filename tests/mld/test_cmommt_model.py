@@ -40,6 +40,7 @@ def highs_session(milp, gap=1e-9):
 @pytest.mark.parametrize("field, value", [
     ("dt", 0.0), ("dt", -1.0), ("dt", math.inf), ("rho", 0.0), ("rho", 1.5),
     ("observation_range", 0.0), ("work_radius", -5.0), ("n_s", 2), ("n_d", 2.5), ("n_v", True),
+    ("n_s", 1025), ("n_v", 10**9),
     ("u_max", float("nan")), ("v_max", "fast"), ("velocity_constraint", "disk"),
     ("q_delta", -1.0), ("q_z", math.inf), ("epsilon", 0.0), ("epsilon", 2.0),
     ("observation_range_model", 0.0), ("target_speed_bound", -1.0),
@@ -55,6 +56,8 @@ def test_model_size_validation():
         CmommtMILPModel(0, 1, 2)
     with pytest.raises(ConfigError, match="horizon"):
         CmommtMILPModel(1, 1, 0)
+    with pytest.raises(ConfigError, match=r"n_targets: must be an integer in \[1, 1000\]"):
+        CmommtMILPModel(1, 10**6, 2)
     m = CmommtMILPModel(1, 1, 1, SMALL)
     with pytest.raises(ValueError, match=r"targets has shape \(2, 4\), expected \(1, 4\)"):
         m.state_bounds(np.zeros((1, 4)), np.zeros((2, 4)))

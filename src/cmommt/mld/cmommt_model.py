@@ -86,10 +86,16 @@ def _real(name: str, value: Any, lo: float, hi: float = math.inf, *, lo_open: bo
     return v
 
 
-def _int(name: str, value: Any, lo: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < lo:
-        raise ConfigError(name, f"must be an integer >= {lo}, got {value!r}")
+def _int(name: str, value: Any, lo: int, hi: int) -> int:
+    if (isinstance(value, bool) or not isinstance(value, (int, np.integer))
+            or not lo <= value <= hi):
+        raise ConfigError(name, f"must be an integer in [{lo}, {hi}], got {value!r}")
     return int(value)
+
+
+#: Largest polygon order of n_s, n_d, n_v: each adds rows per pair and stage, and 1024
+#: already approximates a circle to 5e-6 (the controllers use the same cap).
+MAX_POLYGON_SIDES = 1024
 
 
 @dataclass(frozen=True)
@@ -184,9 +190,9 @@ class CmommtModelParams:
         set_(self, "rho", _real("rho", self.rho, 0.0, 1.0, allowed="in (0, 1]"))
         for name in ("observation_range", "work_radius", "u_max", "v_max"):
             set_(self, name, _real(name, getattr(self, name), 0.0, allowed="> 0"))
-        set_(self, "n_s", _int("n_s", self.n_s, 3))
-        set_(self, "n_d", _int("n_d", self.n_d, 3))
-        set_(self, "n_v", _int("n_v", self.n_v, 3))
+        set_(self, "n_s", _int("n_s", self.n_s, 3, MAX_POLYGON_SIDES))
+        set_(self, "n_d", _int("n_d", self.n_d, 3, MAX_POLYGON_SIDES))
+        set_(self, "n_v", _int("n_v", self.n_v, 3, MAX_POLYGON_SIDES))
         if self.velocity_constraint not in ("box", "polygon"):
             raise ConfigError("velocity_constraint",
                               f"must be 'box' or 'polygon', got {self.velocity_constraint!r}")
@@ -472,8 +478,13 @@ class FeasibilityReport:
 
 
 # --------------------------------------------------------------------------- model
+#: Largest n_R, n_T and N of one model (far above what solves in a control period; the cap
+#: turns an absurd size into a one-line error instead of a memory blow-up).
+MAX_MODEL_COUNT = 1000
+
+
 def _check_count(name: str, value: Any) -> int:
-    return _int(name, value, 1)
+    return _int(name, value, 1, MAX_MODEL_COUNT)
 
 
 class CmommtMILPModel:
