@@ -5,7 +5,6 @@ from __future__ import annotations
 import csv
 import os
 import signal
-import sqlite3
 import subprocess
 import sys
 import time
@@ -16,6 +15,7 @@ import pytest
 
 from cmommt.experiments.definitions import Definition, Grid, plan_runs
 from cmommt.experiments.seeding import run_seed
+from cmommt.experiments.store import stored_count
 
 from .conftest import CONTROLLERS, cli, n_tiny, stable, stored_rows, tiny_args
 
@@ -37,7 +37,10 @@ def test_rows_resume_and_extend(tmp_path: Path, capsys: pytest.CaptureFixture[st
     code, _ = cli(capsys, *tiny_args(out, "--workers", "2"))
     assert code == 0
     rows = stored_rows(out / "results.sqlite")
-    assert len(rows) == n_tiny()
+    assert len(rows) == n_tiny() == stored_count(out / "results.sqlite")
+    assert stored_count(out / "absent.sqlite") == 0 and stored_count(out / "report.md") == 0
+    with pytest.raises(ValueError, match="table"):
+        stored_count(out / "results.sqlite", "nope")
     first = rows[0]
     assert first["package_version"] and len(first["definition_hash"]) == 16
     assert 0.0 <= first["a_metric"] <= 1.0 and first["steps"] == 20
@@ -76,17 +79,6 @@ def test_ray_engine_matches_local(tmp_path: Path, capsys: pytest.CaptureFixture[
     assert stable(stored_rows(a / "results.sqlite")) == stable(stored_rows(b / "results.sqlite"))
 
 
-def _count(db: Path) -> int:
-    try:
-        conn = sqlite3.connect(f"{db.resolve().as_uri()}?mode=ro", uri=True, timeout=1)
-        try:
-            return int(conn.execute("SELECT COUNT(*) FROM runs").fetchone()[0])
-        finally:
-            conn.close()
-    except sqlite3.Error:
-        return 0
-
-
 def test_sigkill_mid_sweep_then_resume(tmp_path: Path) -> None:
     out, runs = tmp_path / "k", 20
     db = out / "results.sqlite"
@@ -97,7 +89,7 @@ def test_sigkill_mid_sweep_then_resume(tmp_path: Path) -> None:
                             start_new_session=True)
     try:
         deadline = time.monotonic() + 60
-        while _count(db) < 3 and proc.poll() is None and time.monotonic() < deadline:
+        while stored_count(db) < 3 and proc.poll() is None and time.monotonic() < deadline:
             time.sleep(0.05)
         assert proc.poll() is None, "sweep finished before it could be killed"
         proc.send_signal(signal.SIGKILL)  # the parent only, as a crash would
@@ -107,7 +99,7 @@ def test_sigkill_mid_sweep_then_resume(tmp_path: Path) -> None:
             os.killpg(proc.pid, signal.SIGKILL)
         except ProcessLookupError:
             pass
-    partial = _count(db)
+    partial = stored_count(db)
     assert 0 < partial < n_tiny(runs)
     done = subprocess.run(args, capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr

@@ -22,6 +22,7 @@ from pathlib import Path
 import pytest
 
 from cmommt.cli.main import main
+from cmommt.experiments.store import stored_count
 
 from .conftest import tried
 
@@ -50,19 +51,6 @@ def stored_rows(db: Path) -> list[tuple]:
 
 def _listing(folder: Path) -> list[str]:
     return sorted(p.name for p in folder.iterdir())
-
-
-def _count(db: Path) -> int:
-    if not db.exists():
-        return 0
-    try:
-        conn = sqlite3.connect(f"{db.resolve().as_uri()}?mode=ro", uri=True, timeout=1)
-        try:
-            return int(conn.execute("SELECT COUNT(*) FROM runs").fetchone()[0])
-        finally:
-            conn.close()
-    except sqlite3.Error:
-        return 0
 
 
 def _wait_for(pred, timeout: float, proc: subprocess.Popen) -> None:
@@ -121,7 +109,7 @@ def test_signal_during_experiment_then_rerun_completes(tmp_path: Path, sig: int)
     proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)
     try:
-        _wait_for(lambda: _count(db) >= 3, 60, proc)
+        _wait_for(lambda: stored_count(db) >= 3, 60, proc)
         assert proc.poll() is None, "sweep finished before it could be interrupted"
         os.killpg(proc.pid, sig)  # the whole group, as Ctrl-C (or a machine crash) would
         _, stderr = proc.communicate(timeout=30)
@@ -135,7 +123,7 @@ def test_signal_during_experiment_then_rerun_completes(tmp_path: Path, sig: int)
         assert "Traceback" not in stderr, stderr
     else:
         assert proc.returncode == -signal.SIGKILL
-    partial = _count(db)
+    partial = stored_count(db)
     assert 0 < partial < n_tiny(runs)
     conn = sqlite3.connect(db)
     try:

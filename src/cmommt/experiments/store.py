@@ -124,6 +124,27 @@ def check_store(path: str | Path, definition_json: str, definition_hash: str) ->
     return True
 
 
+def stored_count(path: str | Path, table: str = "runs") -> int:
+    """Rows committed to ``table`` of the store at ``path``, read-only, from any process.
+
+    For watching a sweep that another process is writing: 0 while the store does not exist
+    yet or cannot be read (being created, locked past a 1 s wait), never an exception.
+    """
+    if table not in TABLES:
+        raise ValueError(f"table must be one of {', '.join(TABLES)}, got {table!r}")
+    path = Path(path)
+    if not path.is_file():
+        return 0
+    try:
+        conn = sqlite3.connect(f"{path.resolve().as_uri()}?mode=ro", uri=True, timeout=1)
+        try:
+            return int(conn.execute(f"SELECT COUNT(*) FROM {table}").fetchone()[0])
+        finally:
+            conn.close()
+    except sqlite3.Error:
+        return 0
+
+
 class ResultStore:
     """An open results store; see the module docstring.
 
