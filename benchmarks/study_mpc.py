@@ -181,39 +181,65 @@ def table(out: Path, ref: str, steps: int) -> str:
 
 
 def store_table(dbs: list[Path]) -> str:
-    """Mean A ± s.e. per point and controller from ``cmommt experiment`` stores, with the
-    paired difference of ``mpc`` to ``acmommt`` on the seeds both have."""
-    import sqlite3
+    """The study tables of ``cmommt experiment`` stores (docs/mpc.md, "The study").
 
+    1. mean A ± s.e. (runs) per point and controller; 2. paired differences on shared seeds
+    (each MPC controller − ``acmommt``, and ``mpc`` − ``mpc-seed``) with the relative gain;
+    3. cost: median wall time per run and time-limit hits per solver call.
+    """
+    import sqlite3
+    import statistics
+
+    ctrls = ("mpc", "mpc-seed", "mpc-central", "acmommt")
     data: dict[tuple[int, int, float], dict[str, dict[int, float]]] = defaultdict(
         lambda: defaultdict(dict))
+    cost: dict[tuple[int, int, float, str], list[tuple[float, int, int]]] = defaultdict(list)
     for db in dbs:
         with sqlite3.connect(db) as con:
-            for ctrl, nr, nt, rw, idx, a in con.execute(
-                    "select controller, n_robots, n_targets, work_radius, run_index, a_metric "
-                    "from runs where steps = 200"):
+            for ctrl, nr, nt, rw, idx, a, wall, calls, hits in con.execute(
+                    "select controller, n_robots, n_targets, work_radius, run_index, a_metric, "
+                    "wall_time, solver_calls, time_limit_hits from runs where steps = 200"):
                 data[(nr, nt, rw)][ctrl][idx] = a
-    ctrls = ("mpc", "mpc-seed", "mpc-central", "acmommt")
-    lines = ["| n_R/n_T | R_work | " + " | ".join(f"{c} (runs)" for c in ctrls)
-             + " | mpc − acmommt, paired |", "|---|---|" + "---|" * (len(ctrls) + 1)]
-    for (nr, nt, rw) in sorted(data):
-        cells = []
-        for c in ctrls:
-            v = list(data[(nr, nt, rw)].get(c, {}).values())
-            if v:
-                m, se = _mean_se(v)
-                cells.append(f"{m:.3f} ± {se:.3f} ({len(v)})")
-            else:
-                cells.append("not run")
-        a, b = data[(nr, nt, rw)].get("mpc", {}), data[(nr, nt, rw)].get("acmommt", {})
+                cost[(nr, nt, rw, ctrl)].append((wall or 0.0, calls or 0, hits or 0))
+
+    def cell(vals: list[float]) -> str:
+        m, se = _mean_se(vals)
+        return f"{m:.3f} ± {se:.3f} ({len(vals)})"
+
+    def paired(a: dict[int, float], b: dict[int, float]) -> str:
         common = sorted(set(a) & set(b))
-        if len(common) >= 2:
-            dm, dse = _mean_se([a[i] - b[i] for i in common])
-            cells.append(f"{dm:+.3f} ± {dse:.3f} (n={len(common)})")
-        else:
-            cells.append("–")
-        lines.append(f"| {nr}/{nt} | {rw:g} | " + " | ".join(cells) + " |")
-    return "\n".join(lines)
+        if len(common) < 2:
+            return "–"
+        dm, dse = _mean_se([a[i] - b[i] for i in common])
+        mb = sum(b[i] for i in common) / len(common)
+        gain = f", {100 * dm / mb:+.1f} %" if mb > 0 else ""
+        return f"{dm:+.3f} ± {dse:.3f} (n={len(common)}{gain})"
+
+    out = ["| n_R/n_T | R_work | " + " | ".join(f"{c} (runs)" for c in ctrls) + " |",
+           "|---|---|" + "---|" * len(ctrls)]
+    for (nr, nt, rw) in sorted(data):
+        d = data[(nr, nt, rw)]
+        out.append(f"| {nr}/{nt} | {rw:g} | " + " | ".join(
+            cell(list(d[c].values())) if d.get(c) else "not run" for c in ctrls) + " |")
+    pairs = (("mpc", "acmommt"), ("mpc-seed", "acmommt"), ("mpc-central", "acmommt"),
+             ("mpc", "mpc-seed"))
+    out += ["", "| n_R/n_T | R_work | " + " | ".join(f"{a} − {b}" for a, b in pairs) + " |",
+            "|---|---|" + "---|" * len(pairs)]
+    for (nr, nt, rw) in sorted(data):
+        d = data[(nr, nt, rw)]
+        out.append(f"| {nr}/{nt} | {rw:g} | " + " | ".join(
+            paired(d.get(a, {}), d.get(b, {})) for a, b in pairs) + " |")
+    out += ["", "| n_R/n_T | R_work | controller | median s/run | solver calls/run | "
+            "time-limit hits / calls |", "|---|---|---|---|---|---|"]
+    for (nr, nt, rw, c) in sorted(cost, key=lambda k: (k[0], k[1], k[2], ctrls.index(k[3])
+                                                        if k[3] in ctrls else 99)):
+        if c == "acmommt":
+            continue
+        rows = cost[(nr, nt, rw, c)]
+        calls, hits = sum(r[1] for r in rows), sum(r[2] for r in rows)
+        out.append(f"| {nr}/{nt} | {rw:g} | {c} | {statistics.median(r[0] for r in rows):.1f} | "
+                   f"{calls / len(rows):.0f} | {hits} / {calls} |")
+    return "\n".join(out)
 
 
 def _mean_se(vals: list[float]) -> tuple[float, float]:
