@@ -77,6 +77,9 @@ def register_combos() -> None:
     # registered controller with its current defaults.
     VARIANTS["mpc"] = ("mpc", {"q_center": 0.0})
     VARIANTS["mpc-now"] = ("mpc", {})
+    # larger local models on top of the current mpc (terminal centring makes calls cheap)
+    for n in (4, 5):
+        VARIANTS[f"mpc-now+nT{n}"] = ("mpc", {"n_targets_max": n})
     # centring cost of the model (q_center, docs/mpc.md "Centring cost"), on top of mpc
     for q in ("1e-5", "1e-4", "3e-4", "1e-3"):
         # pinned to "uniform", the default when these rows were run (now "terminal")
