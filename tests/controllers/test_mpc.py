@@ -201,7 +201,7 @@ def test_seed_letter_has_no_memory_and_no_slack():
     from cmommt.controllers.mpc import MPC_DEFAULTS
     assert MPC_DEFAULTS == {"velocity_constraint": "polygon", "observation_margin": True,
                             "memory_steps": 20, "exact_speedups": True, "q_center": 1e-4,
-                            "center_weighting": "terminal"}
+                            "center_weighting": "terminal", "n_targets_max": 5}
     me = [[0.0, 0.0, 0.0, 0.0]]
     s1 = Scenario(n_robots=1, n_targets=1)
     c1, _ = _controller(scenario=s1)

@@ -173,6 +173,9 @@ class ImprovedMPCParams(MPCParams):
     # Terminal-only centring: level with "uniform" on 8 paired seeds at four points and
     # 3-8x cheaper per run, with almost no time-limit hits (docs/mpc.md, "Centring cost").
     center_weighting: str = "terminal"
+    # 5 closest targets per local model instead of 3: ahead of 3 at every 1/4 point of the
+    # study (+0.03 to +0.06 on paired seeds), no time-limit hits (docs/mpc.md, "The study").
+    n_targets_max: int = 5
 
 
 #: Fields of :class:`ImprovedMPCParams` whose defaults differ from the seed's letter.
@@ -452,7 +455,8 @@ class SeedMPC(DecentralizedMPC):
 class ImprovedMPC(DecentralizedMPC):
     name = "mpc"
     description = ("decentralized MPC with measured improvements (speed polygon, observation "
-                   "margin, 20-step memory of lost targets)")
+                   "margin, 20-step memory of lost targets, terminal centring cost, "
+                   "5 targets per local model)")
     Params = ImprovedMPCParams
 
 
