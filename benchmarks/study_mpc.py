@@ -183,27 +183,46 @@ def table(out: Path, ref: str, steps: int) -> str:
     return "\n".join(lines)
 
 
+def _store_labels(con: Any) -> dict[str, str]:
+    """Controller -> column label for one store: the name, plus the parameters the store's
+    definition gives it (e.g. ``mpc[n_targets_max=5]``), so variants get their own column."""
+    row = con.execute("select value from meta where key = 'definition'").fetchone()
+    params = json.loads(row[0]).get("controller_params", {}) if row else {}
+    return {c: c + "[" + ",".join(f"{k}={v}" for k, v in sorted(p.items())) + "]"
+            for c, p in params.items() if p}
+
+
 def store_table(dbs: list[Path]) -> str:
     """The study tables of ``cmommt experiment`` stores (docs/mpc.md, "The study").
 
     1. mean A ± s.e. (runs) per point and controller; 2. paired differences on shared seeds
-    (each MPC controller − ``acmommt``, and ``mpc`` − ``mpc-seed``) with the relative gain;
-    3. cost: median wall time per run and time-limit hits per solver call.
+    (every controller − ``acmommt``, every variant ``X[...]`` − ``X``, ``mpc`` − ``mpc-seed``)
+    with the relative gain; 3. cost: median wall time per run and time-limit hits per call.
+    A controller run with parameters (``--param``) is its own column, ``name[k=v]``.
     """
     import sqlite3
     import statistics
 
-    ctrls = ("mpc", "mpc-seed", "mpc-central", "acmommt")
     data: dict[tuple[int, int, float], dict[str, dict[int, float]]] = defaultdict(
         lambda: defaultdict(dict))
     cost: dict[tuple[int, int, float, str], list[tuple[float, int, int]]] = defaultdict(list)
     for db in dbs:
-        with sqlite3.connect(db) as con:
+        with sqlite3.connect(f"{db.resolve().as_uri()}?mode=ro", uri=True) as con:
+            labels = _store_labels(con)
             for ctrl, nr, nt, rw, idx, a, wall, calls, hits in con.execute(
                     "select controller, n_robots, n_targets, work_radius, run_index, a_metric, "
                     "wall_time, solver_calls, time_limit_hits from runs where steps = 200"):
-                data[(nr, nt, rw)][ctrl][idx] = a
-                cost[(nr, nt, rw, ctrl)].append((wall or 0.0, calls or 0, hits or 0))
+                label = labels.get(ctrl, ctrl)
+                data[(nr, nt, rw)][label][idx] = a
+                cost[(nr, nt, rw, label)].append((wall or 0.0, calls or 0, hits or 0))
+    base_order = ("mpc", "mpc-seed", "mpc-central", "acmommt")
+    found = {c for d in data.values() for c in d}
+
+    def order(label: str) -> tuple[int, str]:
+        base = label.split("[")[0]
+        return (base_order.index(base) if base in base_order else len(base_order), label)
+
+    ctrls = sorted(found, key=order)
 
     def cell(vals: list[float]) -> str:
         m, se = _mean_se(vals)
@@ -224,8 +243,10 @@ def store_table(dbs: list[Path]) -> str:
         d = data[(nr, nt, rw)]
         out.append(f"| {nr}/{nt} | {rw:g} | " + " | ".join(
             cell(list(d[c].values())) if d.get(c) else "not run" for c in ctrls) + " |")
-    pairs = (("mpc", "acmommt"), ("mpc-seed", "acmommt"), ("mpc-central", "acmommt"),
-             ("mpc", "mpc-seed"))
+    pairs = [(c, "acmommt") for c in ctrls if c != "acmommt" and "acmommt" in found]
+    pairs += [(c, c.split("[")[0]) for c in ctrls if "[" in c and c.split("[")[0] in found]
+    if {"mpc", "mpc-seed"} <= found:
+        pairs.append(("mpc", "mpc-seed"))
     out += ["", "| n_R/n_T | R_work | " + " | ".join(f"{a} − {b}" for a, b in pairs) + " |",
             "|---|---|" + "---|" * len(pairs)]
     for (nr, nt, rw) in sorted(data):
@@ -234,8 +255,7 @@ def store_table(dbs: list[Path]) -> str:
             paired(d.get(a, {}), d.get(b, {})) for a, b in pairs) + " |")
     out += ["", "| n_R/n_T | R_work | controller | median s/run | solver calls/run | "
             "time-limit hits / calls |", "|---|---|---|---|---|---|"]
-    for (nr, nt, rw, c) in sorted(cost, key=lambda k: (k[0], k[1], k[2], ctrls.index(k[3])
-                                                        if k[3] in ctrls else 99)):
+    for (nr, nt, rw, c) in sorted(cost, key=lambda k: (k[0], k[1], k[2], order(k[3]))):
         if c == "acmommt":
             continue
         rows = cost[(nr, nt, rw, c)]
