@@ -186,10 +186,20 @@ def table(out: Path, ref: str, steps: int) -> str:
 def _store_labels(con: Any) -> dict[str, str]:
     """Controller -> column label for one store: the name, plus the parameters the store's
     definition gives it (e.g. ``mpc[n_targets_max=5]``), so variants get their own column."""
+    from cmommt.controllers.mpc import MPC_DEFAULTS
+
     row = con.execute("select value from meta where key = 'definition'").fetchone()
     params = json.loads(row[0]).get("controller_params", {}) if row else {}
-    return {c: c + "[" + ",".join(f"{k}={v}" for k, v in sorted(p.items())) + "]"
-            for c, p in params.items() if p}
+    # The options of mpc that apply to a centralized MILP (memory and local-model size do not).
+    model_options = {k: v for k, v in MPC_DEFAULTS.items()
+                     if k not in ("memory_steps", "n_targets_max")}
+    out = {}
+    for c, p in params.items():
+        if p == model_options:
+            out[c] = c + "[mpc model options]"
+        elif p:
+            out[c] = c + "[" + ",".join(f"{k}={v}" for k, v in sorted(p.items())) + "]"
+    return out
 
 
 def store_table(dbs: list[Path]) -> str:
@@ -214,7 +224,9 @@ def store_table(dbs: list[Path]) -> str:
                     "wall_time, solver_calls, time_limit_hits from runs where steps = 200"):
                 label = labels.get(ctrl, ctrl)
                 data[(nr, nt, rw)][label][idx] = a
-                cost[(nr, nt, rw, label)].append((wall or 0.0, calls or 0, hits or 0))
+                # mpc-central stores its one status per step for every robot: count calls.
+                hits = (hits or 0) // nr if ctrl == "mpc-central" else (hits or 0)
+                cost[(nr, nt, rw, label)].append((wall or 0.0, calls or 0, hits))
     base_order = ("mpc", "mpc-seed", "mpc-central", "acmommt")
     found = {c for d in data.values() for c in d}
 
