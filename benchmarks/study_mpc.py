@@ -213,67 +213,72 @@ def store_table(dbs: list[Path]) -> str:
     import sqlite3
     import statistics
 
-    data: dict[tuple[int, int, float], dict[str, dict[int, float]]] = defaultdict(
-        lambda: defaultdict(dict))
-    cost: dict[tuple[int, int, float, str], list[tuple[float, int, int]]] = defaultdict(list)
+    from cmommt.experiments import report
+
+    rows: list[dict[str, Any]] = []
     for db in dbs:
         with sqlite3.connect(f"{db.resolve().as_uri()}?mode=ro", uri=True) as con:
             labels = _store_labels(con)
-            for ctrl, nr, nt, rw, idx, a, wall, calls, hits in con.execute(
-                    "select controller, n_robots, n_targets, work_radius, run_index, a_metric, "
-                    "wall_time, solver_calls, time_limit_hits from runs where steps = 200"):
-                label = labels.get(ctrl, ctrl)
-                data[(nr, nt, rw)][label][idx] = a
-                # mpc-central stores its one status per step for every robot: count calls.
-                hits = (hits or 0) // nr if ctrl == "mpc-central" else (hits or 0)
-                cost[(nr, nt, rw, label)].append((wall or 0.0, calls or 0, hits))
+            cur = con.execute("select * from runs where steps = 200")
+            names = [d[0] for d in cur.description]
+            for values in cur:
+                r = dict(zip(names, values))
+                r["base"] = r["controller"]
+                r["controller"] = labels.get(r["controller"], r["controller"])
+                rows.append(r)
     base_order = ("mpc", "mpc-seed", "mpc-central", "acmommt")
-    found = {c for d in data.values() for c in d}
+    found = {r["controller"] for r in rows}
 
     def order(label: str) -> tuple[int, str]:
         base = label.split("[")[0]
         return (base_order.index(base) if base in base_order else len(base_order), label)
 
     ctrls = sorted(found, key=order)
-
-    def cell(vals: list[float]) -> str:
-        m, se = _mean_se(vals)
-        return f"{m:.3f} ± {se:.3f} ({len(vals)})"
-
-    def paired(a: dict[int, float], b: dict[int, float]) -> str:
-        common = sorted(set(a) & set(b))
-        if len(common) < 2:
-            return "–"
-        dm, dse = _mean_se([a[i] - b[i] for i in common])
-        mb = sum(b[i] for i in common) / len(common)
-        gain = f", {100 * dm / mb:+.1f} %" if mb > 0 else ""
-        return f"{dm:+.3f} ± {dse:.3f} (n={len(common)}{gain})"
-
+    points = sorted({(r["n_robots"], r["n_targets"], r["work_radius"]) for r in rows})
+    means = {(s["n_robots"], s["n_targets"], s["work_radius"], s["controller"]): s
+             for s in report.point_stats(rows)}
     out = ["| n_R/n_T | R_work | " + " | ".join(f"{c} (runs)" for c in ctrls) + " |",
            "|---|---|" + "---|" * len(ctrls)]
-    for (nr, nt, rw) in sorted(data):
-        d = data[(nr, nt, rw)]
-        out.append(f"| {nr}/{nt} | {rw:g} | " + " | ".join(
-            cell(list(d[c].values())) if d.get(c) else "not run" for c in ctrls) + " |")
+    for (nr, nt, rw) in points:
+        cells = [f"{m['a_mean']:.3f} ± {m['a_se']:.3f} ({m['n']})"
+                 if (m := means.get((nr, nt, rw, c))) else "not run" for c in ctrls]
+        out.append(f"| {nr}/{nt} | {rw:g} | " + " | ".join(cells) + " |")
+
     pairs = [(c, "acmommt") for c in ctrls if c != "acmommt" and "acmommt" in found]
     pairs += [(c, c.split("[")[0]) for c in ctrls if "[" in c and c.split("[")[0] in found]
     if {"mpc", "mpc-seed"} <= found:
         pairs.append(("mpc", "mpc-seed"))
+    diffs = {(s["n_robots"], s["n_targets"], s["work_radius"], s["controller"], b): s
+             for b in {b for _, b in pairs} for s in report.paired_stats(rows, b)}
+
+    def paired(key: tuple[Any, ...]) -> str:
+        d = diffs.get(key)
+        if d is None or d["n"] < 2:
+            return "–"
+        gain = f", {100 * d['gain']:+.1f} %" if d["baseline_mean"] > 0 else ""
+        return f"{d['diff_mean']:+.3f} ± {d['diff_se']:.3f} (n={d['n']}{gain})"
+
     out += ["", "| n_R/n_T | R_work | " + " | ".join(f"{a} − {b}" for a, b in pairs) + " |",
             "|---|---|" + "---|" * len(pairs)]
-    for (nr, nt, rw) in sorted(data):
-        d = data[(nr, nt, rw)]
+    for (nr, nt, rw) in points:
         out.append(f"| {nr}/{nt} | {rw:g} | " + " | ".join(
-            paired(d.get(a, {}), d.get(b, {})) for a, b in pairs) + " |")
+            paired((nr, nt, rw, a, b)) for a, b in pairs) + " |")
+
+    cost: dict[tuple[Any, ...], list[dict[str, Any]]] = defaultdict(list)
+    for r in rows:
+        if r["controller"] != "acmommt":
+            cost[(r["n_robots"], r["n_targets"], r["work_radius"], r["controller"])].append(r)
     out += ["", "| n_R/n_T | R_work | controller | median s/run | solver calls/run | "
             "time-limit hits / calls |", "|---|---|---|---|---|---|"]
     for (nr, nt, rw, c) in sorted(cost, key=lambda k: (k[0], k[1], k[2], order(k[3]))):
-        if c == "acmommt":
-            continue
-        rows = cost[(nr, nt, rw, c)]
-        calls, hits = sum(r[1] for r in rows), sum(r[2] for r in rows)
-        out.append(f"| {nr}/{nt} | {rw:g} | {c} | {statistics.median(r[0] for r in rows):.1f} | "
-                   f"{calls / len(rows):.0f} | {hits} / {calls} |")
+        g = cost[(nr, nt, rw, c)]
+        calls = sum(r["solver_calls"] or 0 for r in g)
+        # mpc-central stores its one status per step for every robot: count calls.
+        hits = sum((r["time_limit_hits"] or 0) // (nr if r["base"] == "mpc-central" else 1)
+                   for r in g)
+        out.append(f"| {nr}/{nt} | {rw:g} | {c} | "
+                   f"{statistics.median(r['wall_time'] or 0.0 for r in g):.1f} | "
+                   f"{calls / len(g):.0f} | {hits} / {calls} |")
     return "\n".join(out)
 
 
