@@ -6,7 +6,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.optimize import Bounds, LinearConstraint, linprog, milp
 
-from cmommt.mld.milp import MILP
+from cmommt.solvers.milp import MILP
 
 
 def solve_scipy_milp(problem: MILP, time_limit: float = 60.0) -> tuple[float, np.ndarray | None]:

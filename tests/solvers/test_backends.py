@@ -23,7 +23,7 @@ from hypothesis import strategies as st
 from scipy.optimize import Bounds, LinearConstraint, milp as scipy_milp
 
 from cmommt.errors import ConfigError, UsageError
-from cmommt.mld.milp import MILP
+from cmommt.solvers.milp import MILP
 from cmommt.solvers import (
     DEFAULT_BACKEND,
     Backend,
@@ -496,7 +496,7 @@ def _run_fresh_python(code: str) -> subprocess.CompletedProcess:
 def test_highs_banner_never_on_stdout() -> None:
     proc = _run_fresh_python("""
         import numpy as np, scipy.sparse as sp
-        from cmommt.mld.milp import MILP
+        from cmommt.solvers.milp import MILP
         from cmommt.solvers import get_backend
         p = MILP(c=[-1.0], A=sp.csr_matrix((0, 1)), row_lower=[], row_upper=[], col_lower=[0], col_upper=[3],
                  integrality=[1])
@@ -510,7 +510,7 @@ def test_highs_banner_never_on_stdout() -> None:
 def test_no_backend_writes_to_stdout_in_fresh_process() -> None:
     proc = _run_fresh_python("""
         import numpy as np, scipy.sparse as sp
-        from cmommt.mld.milp import MILP
+        from cmommt.solvers.milp import MILP
         from cmommt.solvers import SolverOptions, get_backend, installed_backends
         p = MILP(c=[-1.0, -1.0], A=sp.csr_matrix([[1.0, 2.0]]), row_lower=[-np.inf], row_upper=[4.0],
                  col_lower=[0, 0], col_upper=[3, 3], integrality=[1, 0])

@@ -1,6 +1,8 @@
 """Mixed logical dynamical (MLD) systems and their MILP transcriptions.
 
-* :mod:`cmommt.mld.milp` -- the solver-independent :class:`MILP` data class;
+The MILP data class itself (:class:`cmommt.solvers.milp.MILP`) belongs to the solver layer
+below this one.
+
 * :mod:`cmommt.mld.system` -- :class:`MLDSystem`, eqs. (1a)-(1c) of the seed paper;
 * :mod:`cmommt.mld.cftoc` -- the CFTOC problem (19) of an MLD system as one sparse MILP;
 * :mod:`cmommt.mld.cmommt_model` -- the CMOMMT MLD model, eqs. (2)-(18), built once and
@@ -18,11 +20,9 @@ from cmommt.mld.cmommt_model import (
     cmommt_mld_system,
     polygon_directions,
 )
-from cmommt.mld.milp import MILP
 from cmommt.mld.system import MLDSystem
 
 __all__ = [
-    "MILP",
     "BigM",
     "CFTOCProblem",
     "CFTOCSolution",

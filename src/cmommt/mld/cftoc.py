@@ -39,7 +39,7 @@ from typing import Any, Protocol
 import numpy as np
 import scipy.sparse as sp
 
-from cmommt.mld.milp import MILP
+from cmommt.solvers.milp import MILP
 from cmommt.mld.system import MLDSystem
 
 __all__ = ["CFTOCProblem", "CFTOCSolution", "ColBoundSession", "build_cftoc"]

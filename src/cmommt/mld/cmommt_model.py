@@ -42,7 +42,7 @@ import scipy.sparse as sp
 
 from cmommt.errors import ConfigError
 from cmommt.mld.cftoc import CFTOCProblem, ColBoundSession, build_cftoc
-from cmommt.mld.milp import MILP
+from cmommt.solvers.milp import MILP
 from cmommt.mld.system import MLDSystem
 from cmommt.sim.dynamics import double_integrator, target_prediction
 

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from cmommt.mld.milp import MILP
+from cmommt.solvers.milp import MILP
 from cmommt.solvers.base import (
     Backend,
     SolveResult,

@@ -1,7 +1,7 @@
 """The MILP backend interface, its option and result types, and the backend registry.
 
 A :class:`Backend` wraps one native solver model that is built once from a
-:class:`~cmommt.mld.milp.MILP` and then updated in place (bounds, objective) between
+:class:`~cmommt.solvers.milp.MILP` and then updated in place (bounds, objective) between
 solves, which is what receding-horizon control needs: the same MILP structure is solved
 every sample with new right-hand sides.
 
@@ -30,7 +30,7 @@ from typing import Any, ClassVar, TypeVar
 import numpy as np
 
 from cmommt.errors import ConfigError, UsageError
-from cmommt.mld.milp import MILP
+from cmommt.solvers.milp import MILP
 
 __all__ = [
     "Backend",
@@ -283,7 +283,7 @@ class Backend(ABC):
 
     def __init__(self, milp: MILP, options: SolverOptions = SolverOptions()) -> None:
         if not isinstance(milp, MILP):
-            raise TypeError(f"milp must be a cmommt.mld.milp.MILP, got {type(milp).__name__}")
+            raise TypeError(f"milp must be a cmommt.solvers.milp.MILP, got {type(milp).__name__}")
         if not isinstance(options, SolverOptions):
             raise TypeError(f"options must be SolverOptions, got {type(options).__name__}")
         if not type(self).is_installed():
