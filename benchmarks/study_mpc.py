@@ -186,6 +186,7 @@ def table(out: Path, ref: str, steps: int) -> str:
 def _store_labels(con: Any) -> dict[str, str]:
     """Controller -> column label for one store: the name, plus the parameters the store's
     definition gives it (e.g. ``mpc[n_targets_max=5]``), so variants get their own column."""
+    from cmommt.controllers.base import get_controller, normalize_params
     from cmommt.controllers.mpc import MPC_DEFAULTS
 
     row = con.execute("select value from meta where key = 'definition'").fetchone()
@@ -194,7 +195,9 @@ def _store_labels(con: Any) -> dict[str, str]:
     model_options = {k: v for k, v in MPC_DEFAULTS.items()
                      if k not in ("memory_steps", "n_targets_max")}
     out = {}
-    for c, p in params.items():
+    for c, given in params.items():
+        # Stores written before the MPC's model options were nested use their flat names.
+        p = normalize_params(get_controller(c), given)
         if p == model_options:
             out[c] = c + "[mpc model options]"
         elif p:

@@ -27,44 +27,18 @@ from pathlib import Path
 from typing import Any
 
 from cmommt.errors import ConfigError
+from cmommt.validation import check_int, check_real, key_text, unknown_key_message
 
 #: Knowledge rules: what a robot knows about targets (see :mod:`cmommt.sim.views`).
 KNOWLEDGE_RULES = ("seed-4.2", "sensing")
 
 
-def _check_int(name: str, value: Any, lo: int, hi: int | None = None) -> None:
-    if isinstance(value, bool) or not isinstance(value, int):
-        raise ConfigError(name, f"must be an integer, got {value!r}")
-    if value < lo or (hi is not None and value > hi):
-        allowed = f">= {lo}" if hi is None else f"in [{lo}, {hi}]"
-        raise ConfigError(name, f"must be an integer {allowed}, got {_short(value)}")
 
 
-def _short(value: Any) -> str:
-    text = repr(value)
-    return text if len(text) <= 40 else f"{text[:20]}...{text[-10:]}"
 
 
-def _key_text(key: Any) -> str:
-    """A key as it may appear in a one-line message (quoted if it is not a plain name)."""
-    return key if isinstance(key, str) and key.isidentifier() else repr(key)
 
 
-def _check_float(name: str, value: Any, lo: float, hi: float | None = None, *,
-                 lo_open: bool = True) -> None:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ConfigError(name, f"must be a number, got {value!r}")
-    try:
-        finite = math.isfinite(value)
-    except OverflowError:  # an integer too large for a float
-        finite = False
-    if not finite:
-        raise ConfigError(name, f"must be a finite number, got {_short(value)}")
-    bad_lo = value <= lo if lo_open else value < lo
-    if bad_lo or (hi is not None and value > hi):
-        op = ">" if lo_open else ">="
-        allowed = f"{op} {lo:g}" if hi is None else f"{op} {lo:g} and <= {hi:g}"
-        raise ConfigError(name, f"must be {allowed}, got {value:g}")
 
 
 @dataclass(frozen=True)
@@ -109,36 +83,36 @@ class Scenario:
     """Root seed of the run's random number generator tree (>= 0)."""
 
     def __post_init__(self) -> None:
-        _check_int("n_robots", self.n_robots, 1, 10_000)
-        _check_int("n_targets", self.n_targets, 1, 100_000)
-        _check_float("observation_range", self.observation_range, 0.0)
-        _check_float("sensing_range", self.sensing_range, 0.0)
-        _check_float("communication_range", self.communication_range, 0.0)
+        check_int("n_robots", self.n_robots, 1, 10_000)
+        check_int("n_targets", self.n_targets, 1, 100_000)
+        check_real("observation_range", self.observation_range, 0.0)
+        check_real("sensing_range", self.sensing_range, 0.0)
+        check_real("communication_range", self.communication_range, 0.0)
         if self.observation_range > self.sensing_range:
             raise ConfigError("observation_range", f"must be <= sensing_range "
                               f"({self.sensing_range:g}), got {self.observation_range:g}")
         if self.sensing_range >= self.communication_range:
             raise ConfigError("sensing_range", f"must be < communication_range "
                               f"({self.communication_range:g}), got {self.sensing_range:g}")
-        _check_float("start_square", self.start_square, 0.0)
-        _check_float("work_radius", self.work_radius, 0.0, 1e9)
+        check_real("start_square", self.start_square, 0.0)
+        check_real("work_radius", self.work_radius, 0.0, 1e9)
         # The start square's corners must lie strictly inside the work area.
         min_radius = self.start_square / math.sqrt(2.0)
         if self.work_radius <= min_radius:
             raise ConfigError("work_radius", f"must be > {min_radius:g} so that the "
                               f"{self.start_square:g} x {self.start_square:g} start square "
                               f"fits inside, got {self.work_radius:g}")
-        _check_float("dt", self.dt, 0.0, 3600.0)
-        _check_int("steps", self.steps, 1, 10_000_000)
-        _check_float("robot_max_speed", self.robot_max_speed, 0.0)
-        _check_float("robot_max_accel", self.robot_max_accel, 0.0)
-        _check_float("target_max_speed", self.target_max_speed, 0.0, lo_open=False)
-        _check_float("turn_probability", self.turn_probability, 0.0, 1.0, lo_open=False)
-        _check_float("max_turn_angle_deg", self.max_turn_angle_deg, 0.0, 180.0, lo_open=False)
+        check_real("dt", self.dt, 0.0, 3600.0)
+        check_int("steps", self.steps, 1, 10_000_000)
+        check_real("robot_max_speed", self.robot_max_speed, 0.0)
+        check_real("robot_max_accel", self.robot_max_accel, 0.0)
+        check_real("target_max_speed", self.target_max_speed, 0.0, lo_open=False)
+        check_real("turn_probability", self.turn_probability, 0.0, 1.0, lo_open=False)
+        check_real("max_turn_angle_deg", self.max_turn_angle_deg, 0.0, 180.0, lo_open=False)
         if self.knowledge not in KNOWLEDGE_RULES:
             raise ConfigError("knowledge", f"must be one of {', '.join(KNOWLEDGE_RULES)}, "
                               f"got {self.knowledge!r}")
-        _check_int("seed", self.seed, 0, 2**63 - 1)
+        check_int("seed", self.seed, 0, 2**63 - 1)
 
     def replace(self, **changes: Any) -> Scenario:
         """A copy with some fields changed (validated again)."""
@@ -157,19 +131,13 @@ class Scenario:
         known = set(cls.field_names())
         for key in data:
             if key not in known:
-                raise ConfigError(f"{prefix}.{_key_text(key)}", _unknown_key_message(key, known))
+                raise ConfigError(f"{prefix}.{key_text(key)}", unknown_key_message(key, known))
         try:
             return cls(**dict(data))
         except ConfigError as exc:
             raise ConfigError(f"{prefix}.{exc.field}", exc.message) from None
 
 
-def _unknown_key_message(key: str, known: set[str]) -> str:
-    import difflib
-
-    close = difflib.get_close_matches(key, sorted(known), n=1) if isinstance(key, str) else []
-    hint = f" (did you mean {close[0]!r}?)" if close else ""
-    return f"unknown key{hint}; allowed keys: {', '.join(sorted(known))}"
 
 
 @dataclass(frozen=True)
@@ -205,7 +173,7 @@ def run_config_from_dict(data: Mapping[str, Any]) -> RunConfig:
     allowed = {"scenario", "controller"}
     for key in data:
         if key not in allowed:
-            raise ConfigError(_key_text(key), _unknown_key_message(key, allowed))
+            raise ConfigError(key_text(key), unknown_key_message(key, allowed))
     scen = data.get("scenario", {})
     if not isinstance(scen, Mapping):
         raise ConfigError("scenario", "must be a table")

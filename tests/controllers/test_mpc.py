@@ -68,8 +68,8 @@ def test_model_bank_builds_once_per_size():
     res = simulate(Scenario(n_robots=2, n_targets=4, steps=15, seed=3), ctrl)
     calls = int(np.isfinite(res.solve_times).sum())
     assert calls >= 15
-    assert ctrl.planner.build_count <= 2 * 4   # at most one model per (n_R, n_T)
-    assert ctrl.planner.build_count < calls    # reused, not rebuilt per call
+    assert ctrl.planner.bank.build_count <= 2 * 4   # at most one model per (n_R, n_T)
+    assert ctrl.planner.bank.build_count < calls    # reused, not rebuilt per call
 
 
 def test_first_input_drives_robot_towards_unobserved_target():
@@ -122,7 +122,7 @@ def test_central_mpc_runs_with_global_state():
 
 @pytest.mark.parametrize("field, value", [("n_robots_max", 0), ("n_targets_max", 0), ("horizon", 0),
                                           ("time_limit", 0.0), ("time_limit", -1.0),
-                                          ("velocity_constraint", "disc")])
+                                          ("model.velocity_constraint", "disc")])
 def test_bad_parameters(field, value):
     with pytest.raises(ConfigError) as err:
         make_controller("mpc", {field: value})
@@ -199,9 +199,11 @@ def test_seed_letter_has_no_memory_and_no_slack():
     ctrl, sc = _controller("mpc-seed")
     assert ctrl.params.memory_steps == 0 and ctrl.params.observation_slack == 0.0
     from cmommt.controllers.mpc import MPC_DEFAULTS
-    assert MPC_DEFAULTS == {"velocity_constraint": "polygon", "observation_margin": True,
-                            "memory_steps": 20, "exact_speedups": True, "q_center": 1e-4,
-                            "center_weighting": "terminal", "n_targets_max": 5}
+    assert MPC_DEFAULTS == {"model.velocity_constraint": "polygon", "observation_margin": True,
+                            "memory_steps": 20, "model.fixed_targets": True,
+                            "model.reach_bounds": True, "model.continuous_s": True,
+                            "model.drop_nonbinding_rows": True, "model.q_center": 1e-4,
+                            "model.center_weighting": "terminal", "n_targets_max": 5}
     me = [[0.0, 0.0, 0.0, 0.0]]
     s1 = Scenario(n_robots=1, n_targets=1)
     c1, _ = _controller(scenario=s1)
@@ -229,7 +231,7 @@ def test_bad_new_parameters(field, value):
 # --------------------------------------------------------------------------- centring cost
 def test_q_center_reaches_the_model_and_is_off_in_the_seed_letter():
     ctrl, sc = _controller("mpc-seed")
-    assert ctrl.params.q_center == 0.0
+    assert ctrl.params.model.q_center == 0.0
     assert not ctrl.params.model_params(sc).centring
     ctrl, sc = _controller("mpc", q_center=1e-4, center_weighting="terminal")
     mp = ctrl.params.model_params(sc)
@@ -239,9 +241,34 @@ def test_q_center_reaches_the_model_and_is_off_in_the_seed_letter():
 @pytest.mark.parametrize("field, value", [("q_center", -1e-4), ("q_center", float("inf")),
                                           ("center_weighting", "last")])
 def test_bad_centring_parameters(field, value):
+    for given in ({field: value}, {f"model.{field}": value}, {"model": {field: value}}):
+        with pytest.raises(ConfigError) as err:
+            make_controller("mpc", given)
+        assert err.value.field == f"controller.model.{field}"
+
+
+def test_model_options_compose_and_old_flat_names_still_work():
+    nested = make_controller("mpc", {"model": {"q_center": 3e-4, "n_d": 16}}).params
+    dotted = make_controller("mpc", {"model.q_center": 3e-4, "model.n_d": 16}).params
+    flat = make_controller("mpc", {"q_center": 3e-4, "n_d": 16}).params
+    assert nested == dotted == flat and flat.model.q_center == 3e-4
+    # Options not given keep the controller's defaults (mpc's, not the seed's).
+    assert flat.model.center_weighting == "terminal" and flat.model.reach_bounds
+    off = make_controller("mpc", {"exact_speedups": False}).params.model
+    assert not (off.fixed_targets or off.reach_bounds or off.continuous_s
+                or off.drop_nonbinding_rows)
+
+
+@pytest.mark.parametrize("given, field", [({"model.dt": 2.0}, "controller.model.dt"),
+                                          ({"model.v_max": 10.0}, "controller.model.v_max"),
+                                          ({"model.observation_range_model": 2000.0},
+                                           "controller.model.observation_range_model"),
+                                          ({"model.qq": 1.0}, "controller.model.qq"),
+                                          ({"model": 3}, "controller.model")])
+def test_model_fields_the_scenario_sets_are_refused(given, field):
     with pytest.raises(ConfigError) as err:
-        make_controller("mpc", {field: value})
-    assert err.value.field == f"controller.{field}"
+        make_controller("mpc", given)
+    assert err.value.field == field
 
 
 def test_mpc_with_centring_runs():

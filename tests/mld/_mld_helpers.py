@@ -47,3 +47,14 @@ def solve_lp_with_fixed(problem: MILP, fixed: dict[int, float]) -> float:
     if res.status != 0:
         raise RuntimeError(f"linprog failed: {res.message}")
     return float(res.fun) + problem.offset
+
+
+def solve_state(model, session, robots, targets, mip_start=None):
+    """Write a measured state into ``session``, solve, decode: ``(plan or None, result)``.
+
+    The tests' own short form of :meth:`cmommt.planning.Planner.plan` for a model and a
+    session they built themselves (custom options, a fresh session per case).
+    """
+    model.write_state(session, robots, targets)
+    result = session.solve(mip_start=mip_start)
+    return (model.decode(result.x) if result.x is not None else None), result

@@ -13,9 +13,11 @@ import numpy as np
 import pytest
 
 import cmommt.mld.cmommt_model as cm
+import cmommt.mld.cmommt_model.model as cm_model
 from cmommt.errors import ConfigError
-from cmommt.mld import CmommtMILPModel, CmommtModelParams, ModelCache, polygon_directions
-from _mld_helpers import solve_lp_with_fixed, solve_scipy_milp
+from cmommt.mld import CmommtMILPModel, CmommtModelParams, polygon_directions
+from cmommt.planning import ModelBank, Planner
+from _mld_helpers import solve_lp_with_fixed, solve_scipy_milp, solve_state
 
 # A small arena so that observing or not is a real decision within one or two steps.
 SMALL = CmommtModelParams(work_radius=3000.0, observation_range=600.0, q_z=1e-3)
@@ -150,7 +152,7 @@ def test_plans_feasible_and_cost_recomputed_independently():
     session = highs_session(model.milp)
     for _ in range(5):
         robots, targets = random_state(rng, 3, 3, spread=1500.0)
-        plan, res = model.solve(session, robots, targets)
+        plan, res = solve_state(model, session, robots, targets)
         assert res.status.value == "optimal"
         rep = model.check_feasible(plan, robots=robots, targets=targets)
         assert rep.ok, rep.failed()
@@ -172,7 +174,7 @@ def test_polygon_speeds_never_exceed_vmax_but_box_may():
     for mode in ("box", "polygon"):
         p = CmommtModelParams(work_radius=3000.0, observation_range=600.0, velocity_constraint=mode)
         model = CmommtMILPModel(1, 1, 5, p)
-        plan, res = model.solve(highs_session(model.milp, 1e-6), robots, targets)
+        plan, res = solve_state(model, highs_session(model.milp, 1e-6), robots, targets)
         assert model.check_feasible(plan).ok
         speeds[mode] = np.hypot(plan.robot_states[..., 2], plan.robot_states[..., 3]).max()
     assert speeds["box"] > 1.2 * 200.0
@@ -184,7 +186,7 @@ def test_polygon_speeds_never_exceed_vmax_but_box_may():
     session = highs_session(model.milp, 1e-4)
     for _ in range(5):
         robots, targets = random_state(rng, 2, 2, spread=2000.0, vr=100.0)
-        plan, _ = model.solve(session, robots, targets)
+        plan, _ = solve_state(model, session, robots, targets)
         v = np.hypot(plan.robot_states[:, 1:, 2], plan.robot_states[:, 1:, 3])
         assert v.max() <= 200.0 * (1 + 1e-9)
 
@@ -195,9 +197,9 @@ def test_update_in_place_equals_fresh_model():
     session = highs_session(model.milp)
     for _ in range(6):
         robots, targets = random_state(rng, 2, 3, spread=1500.0)
-        _, live = model.solve(session, robots, targets)
+        _, live = solve_state(model, session, robots, targets)
         fresh_model = CmommtMILPModel(2, 3, 3, SMALL)
-        _, fresh = fresh_model.solve(highs_session(fresh_model.milp), robots, targets)
+        _, fresh = solve_state(fresh_model, highs_session(fresh_model.milp), robots, targets)
         ref, _ = solve_scipy_milp(fresh_model.milp_for_state(robots, targets))
         assert live.objective == pytest.approx(fresh.objective, rel=1e-7, abs=1e-9)
         assert live.objective == pytest.approx(ref, rel=1e-7, abs=1e-9)
@@ -223,7 +225,7 @@ def test_targets_leaving_the_area_never_make_it_infeasible():
         [0.0, -R * 0.99, 0.0, -200.0],              # as fast as a robot, heading out
         [1.2 * R, 1.2 * R, 900.0, 900.0],           # measured outside and too fast: projected
     ])
-    plan, res = model.solve(session, robots, targets)
+    plan, res = solve_state(model, session, robots, targets)
     assert res.status.value == "optimal"
     assert np.hypot(*plan.target_states[0, -1, :2]) > R   # predicted to leave, still planned
     assert model.check_feasible(plan, robots=robots, targets=targets).ok
@@ -241,27 +243,43 @@ def test_robot_outside_model_domain_is_rejected():
 
 
 # ----------------------------------------------------------------------------- cache
-def test_model_cache_builds_once(monkeypatch):
-    pytest.importorskip("cmommt.solvers")
+def test_model_bank_builds_once_and_closes_its_sessions(monkeypatch):
     builds = []
-    real = cm.build_cftoc
-    monkeypatch.setattr(cm, "build_cftoc", lambda *a, **k: builds.append(1) or real(*a, **k))
-    cache = ModelCache()
+    real = cm_model.build_cftoc
+    monkeypatch.setattr(cm_model, "build_cftoc", lambda *a, **k: builds.append(1) or real(*a, **k))
+    planner = Planner()
+    bank = planner.bank
     rng = np.random.default_rng(3)
     sessions = set()
-    for _ in range(4):
+    for i in range(4):
         robots, targets = random_state(rng, 2, 2)
-        plan, res = cache.solve(robots, targets, 3, SMALL)
-        assert plan is not None
-        sessions.add(id(cache.session(2, 2, 3, SMALL)[1]))
-    assert len(builds) == 1 and cache.build_count == 1 and cache.session_count == 1
+        out = planner.plan(robots, targets, 3, SMALL)
+        assert out.plan is not None and out.status.value == "optimal"
+        assert (out.build_time > 0) == (i == 0)
+        sessions.add(id(bank.session(2, 2, 3, SMALL)[1]))
+    assert len(builds) == 1 and bank.build_count == 1 and bank.session_count == 1
     assert len(sessions) == 1
     # An equal-valued params object hits the same entry; another size builds a new model.
-    cache.solve(*random_state(rng, 2, 2), 3, CmommtModelParams(work_radius=3000.0,
-                                                               observation_range=600.0, q_z=1e-3))
-    assert cache.build_count == 1
-    cache.solve(*random_state(rng, 1, 2), 3, SMALL)
-    assert cache.build_count == 2 and len(builds) == 2 and len(cache) == 2
+    planner.plan(*random_state(rng, 2, 2), 3, CmommtModelParams(work_radius=3000.0,
+                                                                observation_range=600.0, q_z=1e-3))
+    assert bank.build_count == 1
+    planner.plan(*random_state(rng, 1, 2), 3, SMALL)
+    assert bank.build_count == 2 and len(builds) == 2 and len(bank) == 2
+    _, session = bank.session(1, 2, 3, SMALL)
+    planner.close()
+    assert session.solve().status.value == "error"      # closed sessions no longer solve
+    out = planner.plan(*random_state(rng, 1, 2), 3, SMALL)   # a new session after close
+    assert out.status.value == "optimal" and bank.session_count == 3
+
+
+def test_planner_reports_bad_states_as_outcomes():
+    with Planner() as planner:
+        out = planner.plan(np.full((1, 4), np.nan), np.zeros((1, 4)), 3, SMALL)
+        assert out.status.value == "error" and out.plan is None
+        assert out.failed_stage.value == "state" and isinstance(out.error, ValueError)
+        out = planner.plan(np.zeros((0, 4)), np.zeros((1, 4)), 3, SMALL)
+        assert out.failed_stage.value == "build"
+    assert isinstance(ModelBank("highs"), ModelBank)
 
 
 # ----------------------------------------------------------------------------- property
@@ -284,6 +302,6 @@ def prop_model():
 def test_any_target_state_leaves_the_problem_feasible(prop_model, targets):
     model, session = prop_model
     robots = np.array([[0.0, 0.0, 0.0, 0.0]])  # a robot at rest can always stay put
-    plan, res = model.solve(session, robots, np.array(targets))
+    plan, res = solve_state(model, session, robots, np.array(targets))
     assert res.status.value == "optimal"
     assert model.check_feasible(plan).ok

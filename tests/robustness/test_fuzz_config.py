@@ -18,7 +18,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from cmommt.cli.main import main
-from cmommt.config import Scenario, _key_text, load_toml, run_config_from_dict
+from cmommt.config import Scenario, load_toml, run_config_from_dict
+from cmommt.validation import key_text
 from cmommt.errors import ConfigError
 
 from .conftest import tried
@@ -64,7 +65,7 @@ def test_scenario_from_dict_is_valid_or_names_the_field(data: dict) -> None:
     except ConfigError as exc:
         _check_config_error(exc, "scenario.")
         key = exc.field.split(".", 1)[1]
-        assert key in FIELDS or any(_key_text(k) == key for k in data), exc
+        assert key in FIELDS or any(key_text(k) == key for k in data), exc
         tried("Scenario.from_dict", "rejected")
         return
     assert sc.n_robots >= 1 and sc.n_targets >= 1

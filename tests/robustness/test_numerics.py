@@ -70,7 +70,9 @@ def _solve(model: CmommtMILPModel, backend: str, robots: np.ndarray, targets: np
     from cmommt.solvers import get_backend
 
     session = get_backend(backend)(model.milp, OPTIONS)
-    plan, result = model.solve(session, robots, targets)
+    model.write_state(session, robots, targets)
+    result = session.solve()
+    plan = model.decode(result.x)
     assert result.status.value == "optimal", (backend, result.status, result.message)
     return plan, result
 

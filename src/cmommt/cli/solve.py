@@ -28,7 +28,6 @@ import argparse
 import json
 import math
 import sys
-import time
 from collections.abc import Iterator, Mapping
 from dataclasses import fields
 from typing import Any, TextIO
@@ -36,6 +35,9 @@ from typing import Any, TextIO
 import numpy as np
 
 from cmommt.errors import ConfigError, UsageError
+from cmommt.planning import Planner, PlanStage
+from cmommt.solvers import SolverOptions, get_backend
+from cmommt.validation import is_finite_number, is_number, short
 
 MAX_HORIZON = 50
 #: Largest polygon sizes (``n_s``, ``n_d``, ``n_v``) a request may ask for, as the MPC
@@ -63,16 +65,8 @@ class RequestError(Exception):
         self.field = field
 
 
-def _is_number(v: Any) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
-def _is_finite(v: Any) -> bool:
-    """Finite as a float: JSON integers may be too large for a float at all."""
-    try:
-        return math.isfinite(v)
-    except OverflowError:
-        return False
 
 
 def _states(value: Any, field: str, allow_empty: bool) -> np.ndarray:
@@ -83,9 +77,9 @@ def _states(value: Any, field: str, allow_empty: bool) -> np.ndarray:
     rows = []
     for i, row in enumerate(value):
         if (not isinstance(row, list) or len(row) != 4
-                or not all(_is_number(v) for v in row)):
+                or not all(is_number(v) for v in row)):
             raise RequestError(f"{field}[{i}]", "must be a list of 4 numbers [x, y, vx, vy]")
-        if not all(_is_finite(v) for v in row):
+        if not all(is_finite_number(v) for v in row):
             raise RequestError(f"{field}[{i}]", "must be finite numbers")
         rows.append([float(v) for v in row])
     return np.array(rows, dtype=float).reshape(len(rows), 4)
@@ -117,10 +111,10 @@ def parse_request(obj: Any) -> tuple[np.ndarray, np.ndarray, int, Any, dict[str,
     for key, value in model.items():
         if key not in known:
             raise RequestError(f"model.{key}", f"unknown field; allowed: {', '.join(sorted(known))}")
-        if _is_number(value) and not _is_finite(value):
-            raise RequestError(f"model.{key}", f"must be a finite number, got {_short(value)}")
-        if key in ("n_s", "n_d", "n_v") and _is_number(value) and value > MAX_POLYGON:
-            raise RequestError(f"model.{key}", f"must be <= {MAX_POLYGON}, got {_short(value)}")
+        if is_number(value) and not is_finite_number(value):
+            raise RequestError(f"model.{key}", f"must be a finite number, got {short(value)}")
+        if key in ("n_s", "n_d", "n_v") and is_number(value) and value > MAX_POLYGON:
+            raise RequestError(f"model.{key}", f"must be <= {MAX_POLYGON}, got {short(value)}")
     try:
         params = CmommtModelParams(**dict(model))
     except ConfigError as exc:
@@ -137,14 +131,11 @@ def parse_request(obj: Any) -> tuple[np.ndarray, np.ndarray, int, Any, dict[str,
     for key, value in solver.items():
         if key not in _SOLVER_KEYS:
             raise RequestError(f"solver.{key}", f"unknown field; allowed: {', '.join(_SOLVER_KEYS)}")
-        if _is_number(value) and not _is_finite(value):
-            raise RequestError(f"solver.{key}", f"must be a finite number, got {_short(value)}")
+        if is_number(value) and not is_finite_number(value):
+            raise RequestError(f"solver.{key}", f"must be a finite number, got {short(value)}")
     return robots, targets, horizon, params, dict(solver)
 
 
-def _short(value: Any) -> str:
-    text = repr(value)
-    return text if len(text) <= 40 else text[:20] + "..." + text[-10:]
 
 
 def _strict_json(value: Any) -> Any:
@@ -182,14 +173,11 @@ class MPCService:
     """Answers solve requests, reusing one model and solver session per size and parameters."""
 
     def __init__(self) -> None:
-        self._caches: dict[tuple[str, int], Any] = {}
+        self._planners: dict[tuple[str, int], Planner] = {}
 
     def solve(self, robots: np.ndarray, targets: np.ndarray, horizon: int, params: Any,
               backend: str = "highs", time_limit: float | None = 10.0,
               mip_rel_gap: float = 1e-4, threads: int = 1) -> dict[str, Any]:
-        from cmommt.mld.cmommt_model import ModelCache
-        from cmommt.solvers import SolverOptions, get_backend
-
         if not isinstance(backend, str):
             raise RequestError("solver.backend", f"must be a backend name, got {backend!r}")
         try:
@@ -200,32 +188,30 @@ class MPCService:
             raise RequestError(f"solver.{exc.field}", exc.message) from None
         except UsageError as exc:
             raise RequestError("solver.backend", str(exc).split(": ", 1)[-1]) from None
-        cache = self._caches.setdefault((backend, threads), ModelCache(backend=backend))
-        builds = cache.build_count
-        t_build = time.perf_counter()
-        try:
-            model, session = cache.session(robots.shape[0], targets.shape[0], horizon, params)
-        except ValueError as exc:
-            raise RequestError("request", str(exc)) from None
-        build_time = time.perf_counter() - t_build if cache.build_count > builds else 0.0
-        t0 = time.perf_counter()
-        try:
-            model.write_state(session, robots, targets)
-        except ValueError as exc:
-            raise RequestError("robots", str(exc)) from None
-        result = session.solve(options=options)
-        elapsed = time.perf_counter() - t0
-        answer: dict[str, Any] = {"status": result.status.value, "backend": backend,
-                                  "solve_time_s": elapsed, "build_time_s": build_time,
+        planner = self._planners.get((backend, threads))
+        if planner is None:
+            planner = self._planners[(backend, threads)] = Planner(backend)
+        outcome = planner.plan(robots, targets, horizon, params, options=options)
+        if outcome.failed_stage is PlanStage.BUILD and isinstance(outcome.error, ValueError):
+            raise RequestError("request", str(outcome.error))
+        if outcome.failed_stage is PlanStage.STATE and isinstance(outcome.error, ValueError):
+            raise RequestError("robots", str(outcome.error))
+        if outcome.error is not None:
+            raise outcome.error
+        result = outcome.result
+        assert result is not None  # a solve ran: no error above
+        answer: dict[str, Any] = {"status": outcome.status.value, "backend": backend,
+                                  "solve_time_s": outcome.solve_time,
+                                  "build_time_s": outcome.build_time,
                                   "mip_gap": result.mip_gap, "node_count": result.node_count}
-        if result.x is None:
+        plan = outcome.plan
+        if plan is None:
             answer.update(objective=None, inputs=None, robot_states=None)
-            if result.message:
-                answer["message"] = result.message
+            if outcome.message:
+                answer["message"] = outcome.message
             return answer
-        plan = model.decode(result.x)
         answer.update(
-            objective=float(result.objective),
+            objective=float(result.objective) if result.objective is not None else None,
             inputs=plan.inputs.tolist(),
             robot_states=plan.robot_states.tolist(),
             target_states=plan.target_states.tolist(),
@@ -234,7 +220,9 @@ class MPCService:
         return answer
 
     def close(self) -> None:
-        self._caches.clear()
+        for planner in self._planners.values():
+            planner.close()
+        self._planners.clear()
 
 
 def run(args: argparse.Namespace) -> int:

@@ -34,11 +34,15 @@ from typing import ClassVar
 
 import numpy as np
 
-from cmommt.config import _check_float, _check_int
-from cmommt.controllers.base import DecentralizedController, RobotCommand, register_controller
+from cmommt.controllers.base import (
+    DecentralizedController,
+    RobotCommand,
+    register_controller,
+)
 from cmommt.controllers.baselines import RandomWalk, velocity_tracking
 from cmommt.errors import ConfigError
 from cmommt.sim.views import LocalView
+from cmommt.validation import check_int, check_real
 
 #: Speed rules, see :attr:`ForceFieldParams.speed_rule`.
 SPEED_RULES = ("proportional", "constant")
@@ -120,12 +124,12 @@ class ForceFieldParams:
 
     def __post_init__(self) -> None:
         if self.do3 is not None:
-            _check_float("do3", self.do3, 0.0)
-        _check_float("do1_ratio", self.do1_ratio, 0.0)
-        _check_float("do2_ratio", self.do2_ratio, 0.0)
-        _check_float("predictive_ratio", self.predictive_ratio, 0.0)
-        _check_float("dr1_ratio", self.dr1_ratio, 0.0)
-        _check_float("dr2_ratio", self.dr2_ratio, 0.0)
+            check_real("do3", self.do3, 0.0)
+        check_real("do1_ratio", self.do1_ratio, 0.0)
+        check_real("do2_ratio", self.do2_ratio, 0.0)
+        check_real("predictive_ratio", self.predictive_ratio, 0.0)
+        check_real("dr1_ratio", self.dr1_ratio, 0.0)
+        check_real("dr2_ratio", self.dr2_ratio, 0.0)
         # The magnitude functions are only well defined for strictly ordered breakpoints.
         if not self.do1_ratio < self.do2_ratio:
             raise ConfigError("do2_ratio", f"must be > do1_ratio ({self.do1_ratio:g}), "
@@ -141,11 +145,11 @@ class ForceFieldParams:
         if self.speed_rule not in SPEED_RULES:
             raise ConfigError("speed_rule", f"must be one of {', '.join(SPEED_RULES)}, "
                               f"got {self.speed_rule!r}")
-        _check_int("memory_steps", self.memory_steps, 0, 1_000_000)
-        _check_float("wander_speed", self.wander_speed, 0.0)
-        _check_float("wander_turn_probability", self.wander_turn_probability, 0.0, 1.0,
+        check_int("memory_steps", self.memory_steps, 0, 1_000_000)
+        check_real("wander_speed", self.wander_speed, 0.0)
+        check_real("wander_turn_probability", self.wander_turn_probability, 0.0, 1.0,
                      lo_open=False)
-        _check_float("wander_max_turn_deg", self.wander_max_turn_deg, 0.0, 180.0,
+        check_real("wander_max_turn_deg", self.wander_max_turn_deg, 0.0, 180.0,
                      lo_open=False)
 
 
@@ -158,7 +162,7 @@ class ACMOMMTParams(ForceFieldParams):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        _check_float("shared_weight", self.shared_weight, 0.0, 1.0, lo_open=False)
+        check_real("shared_weight", self.shared_weight, 0.0, 1.0, lo_open=False)
 
 
 @dataclass

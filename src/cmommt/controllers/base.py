@@ -17,6 +17,7 @@ validates user-supplied parameters against it (unknown keys and bad values are a
 from __future__ import annotations
 
 import dataclasses
+import typing
 from abc import ABC, abstractmethod
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -24,9 +25,10 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from cmommt.config import Scenario, _key_text, _unknown_key_message
+from cmommt.config import Scenario
 from cmommt.errors import ConfigError, UsageError
 from cmommt.sim.views import LocalView
+from cmommt.validation import key_text, unknown_key_message
 
 
 @dataclass(frozen=True)
@@ -161,16 +163,68 @@ def get_controller(name: str) -> type[Controller]:
                          f"choose from {', '.join(sorted(_REGISTRY))}") from None
 
 
+def _nested_fields(params_cls: type) -> dict[str, type]:
+    """Fields of a Params class that are themselves parameter dataclasses (e.g. ``model``)."""
+    hints = typing.get_type_hints(params_cls)
+    return {f.name: hints[f.name] for f in dataclasses.fields(params_cls)
+            if isinstance(hints.get(f.name), type) and dataclasses.is_dataclass(hints[f.name])}
+
+
+def normalize_params(cls: type[Controller], params: Mapping[str, Any] | None) -> dict[str, Any]:
+    """User parameters as one flat mapping with dotted names for nested tables.
+
+    ``{"model": {"q_center": 1e-4}}`` (a TOML table) and ``{"model.q_center": 1e-4}`` (a
+    ``--param``) both become ``{"model.q_center": 1e-4}``; names listed in the Params
+    class's ``legacy_names`` are renamed to the fields they stand for.
+    """
+    nested = _nested_fields(cls.Params)
+    legacy: Mapping[str, tuple[str, ...]] = getattr(cls.Params, "legacy_names", {})
+    flat: dict[str, Any] = {}
+    for key, value in dict(params or {}).items():
+        if key in nested and isinstance(value, Mapping):
+            flat.update({f"{key}.{k}": v for k, v in value.items()})
+        elif isinstance(key, str) and key in legacy:
+            flat.update(dict.fromkeys(legacy[key], value))
+        else:
+            flat[key] = value
+    return flat
+
+
 def parse_params(cls: type[Controller], params: Mapping[str, Any] | None) -> Any:
-    """Validate a mapping of parameters against ``cls.Params``."""
-    params = dict(params or {})
+    """Validate a mapping of parameters against ``cls.Params``.
+
+    Nested parameter tables (a field whose type is a dataclass, such as the MPC's
+    ``model``) start from the field's default and take the dotted keys given for them.
+    """
+    flat = normalize_params(cls, params)
+    nested = _nested_fields(cls.Params)
     known = {f.name for f in dataclasses.fields(cls.Params)}
-    for key in params:
-        if key not in known:
-            raise ConfigError(f"controller.{_key_text(key)}", _unknown_key_message(key, known)
+    top: dict[str, Any] = {}
+    sub: dict[str, dict[str, Any]] = {}
+    for key, value in flat.items():
+        head, dot, rest = key.partition(".") if isinstance(key, str) else (key, "", "")
+        if dot and head in nested:
+            sub_known = {f.name for f in dataclasses.fields(nested[head])}
+            if rest not in sub_known:
+                raise ConfigError(f"controller.{head}.{key_text(rest)}",
+                                  unknown_key_message(rest, sub_known))
+            sub.setdefault(head, {})[rest] = value
+        elif key in nested:
+            raise ConfigError(f"controller.{head}", "must be a table of options "
+                              f"({head}.NAME = value), got {value!r}")
+        elif key not in known:
+            raise ConfigError(f"controller.{key_text(key)}", unknown_key_message(key, known)
                               if known else f"controller {cls.name!r} takes no parameters")
+        else:
+            top[key] = value
+    defaults = cls.Params()
     try:
-        return cls.Params(**params)
+        for head, values in sub.items():
+            try:
+                top[head] = dataclasses.replace(getattr(defaults, head), **values)
+            except ConfigError as exc:
+                raise ConfigError(f"{head}.{exc.field}", exc.message) from None
+        return cls.Params(**top)
     except ConfigError as exc:
         raise ConfigError(f"controller.{exc.field}", exc.message) from None
     except TypeError as exc:

@@ -12,9 +12,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cmommt.config import _check_float
-from cmommt.controllers.base import DecentralizedController, RobotCommand, register_controller
+from cmommt.controllers.base import (
+    DecentralizedController,
+    RobotCommand,
+    register_controller,
+)
 from cmommt.sim.views import LocalView
+from cmommt.validation import check_real
 
 
 def velocity_tracking(state: np.ndarray, v_des: np.ndarray, dt: float, a_max: float) -> np.ndarray:
@@ -32,9 +36,9 @@ class RandomWalkParams:
     """A heading change is uniform within +/- this angle [deg]."""
 
     def __post_init__(self) -> None:
-        _check_float("speed", self.speed, 0.0)
-        _check_float("turn_probability", self.turn_probability, 0.0, 1.0, lo_open=False)
-        _check_float("max_turn_angle_deg", self.max_turn_angle_deg, 0.0, 180.0, lo_open=False)
+        check_real("speed", self.speed, 0.0)
+        check_real("turn_probability", self.turn_probability, 0.0, 1.0, lo_open=False)
+        check_real("max_turn_angle_deg", self.max_turn_angle_deg, 0.0, 180.0, lo_open=False)
 
 
 class RandomWalk:

@@ -25,13 +25,13 @@ deadline misses are recorded per robot and step.
 from __future__ import annotations
 
 import dataclasses
-import time
-from dataclasses import dataclass
-from typing import Any
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any, ClassVar
 
 import numpy as np
 
-from cmommt.config import _check_float, _check_int
+from cmommt.config import Scenario
 from cmommt.controllers.base import (
     Command,
     Controller,
@@ -42,17 +42,35 @@ from cmommt.controllers.base import (
 )
 from cmommt.controllers.baselines import RandomWalk, velocity_tracking
 from cmommt.errors import ConfigError
+from cmommt.mld.cmommt_model import CmommtModelParams
+from cmommt.planning import Planner, PlanOutcome
 from cmommt.sim.views import LocalView
+from cmommt.solvers import SolverOptions
+from cmommt.validation import check_int, check_real
 
-VELOCITY_RULES = ("box", "polygon")
-CENTER_WEIGHTINGS = ("uniform", "terminal", "linear")
+#: Model fields that the scenario sets (the controller's sample time is the simulation
+#: step, and its limits are the robots'); a controller configuration may not set them.
+SCENARIO_MODEL_FIELDS = ("dt", "observation_range", "work_radius", "u_max", "v_max")
 #: CmommtModelParams flags that keep the optimum and only speed the solve up.
 EXACT_SPEEDUPS = ("fixed_targets", "reach_bounds", "continuous_s", "drop_nonbinding_rows")
+#: Flat parameter names of earlier versions, kept working: each maps onto model fields.
+LEGACY_NAMES: dict[str, tuple[str, ...]] = {
+    **{name: (f"model.{name}",) for name in ("rho", "n_s", "n_d", "q_delta", "q_z", "q_u",
+                                              "q_center", "center_weighting",
+                                              "velocity_constraint")},
+    "exact_speedups": tuple(f"model.{name}" for name in EXACT_SPEEDUPS),
+}
 
 
 @dataclass(frozen=True)
 class MPCParams:
-    """Parameters of the MPC controllers (defaults: the seed's letter, as ``mpc-seed``)."""
+    """Parameters of the MPC controllers (defaults: the seed's letter, as ``mpc-seed``).
+
+    The MILP's own options are one :class:`~cmommt.mld.cmommt_model.CmommtModelParams`
+    in ``model`` (``--param model.q_center=1e-4``); its scenario fields (``dt``, ``R1``,
+    ``R_work``, ``u_max``, ``v_max``) come from the scenario at every reset.  The flat
+    names of earlier versions (``q_center``, ``exact_speedups``, ...) are still accepted.
+    """
 
     horizon: int = 5
     """Prediction horizon N [steps] (seed Fig. 3: 5)."""
@@ -60,28 +78,9 @@ class MPCParams:
     """Largest number of robots in a local model, the robot itself included (seed: 3)."""
     n_targets_max: int = 3
     """Largest number of targets in a local model (seed: 3)."""
-    rho: float = 0.9
-    """Damping of the predicted target velocity per step, eq. (3); seed leaves it open."""
-    n_s: int = 16
-    """Edges of the work-area polygon, eq. (4)."""
-    n_d: int = 8
-    """Directions of the polygonal distance, eq. (8)."""
-    q_delta: float = 1.0
-    """Weight of unobserved targets in cost (18)."""
-    q_z: float = 1e-4
-    """Weight of distances to unobserved targets in cost (18)."""
-    q_u: float = 1e-5
-    """Weight of control effort in cost (18)."""
-    q_center: float = 0.0
-    """[1/length] Weight of the model's centring cost (``CmommtModelParams.q_center``): an
-    observed target costs ``q_center`` times its distance to the robot observing it, per
-    predicted step, so plans hold observed targets away from the rim of R1.  Not in the
-    seed: 0 (off, the seed's model).  Keep ``q_center * R1 < q_delta``."""
-    center_weighting: str = "uniform"
-    """Stage weights of the centring cost: ``"uniform"`` (k = 0..N), ``"terminal"`` (k = N
-    only) or ``"linear"`` (k / N)."""
-    velocity_constraint: str = "box"
-    """``"box"``: eq. (6) per component (seed); ``"polygon"``: inner polygon of the speed disc."""
+    model: CmommtModelParams = field(default_factory=CmommtModelParams)
+    """Options of the MLD model (cost weights, polygons, centring cost, exact speed-ups);
+    the seed's plain model by default."""
     observation_margin: bool = False
     """Use ``R1 cos(pi / n_d)`` inside the model, so that every target the model counts as
     observed is within R1 in truth (the polygonal distance (8) underestimates by up to
@@ -109,130 +108,82 @@ class MPCParams:
     """Per-call time budget [s]; ``None`` = the control period ``dt``."""
     mip_rel_gap: float = 1e-4
     """Relative MIP gap counted as optimal."""
-    exact_speedups: bool = False
-    """Turn on the exact formulation options of ``docs/results/bench_solve.md`` (targets as
-    constants, reach-tightened distance bounds, continuous ``s``, non-binding rows dropped):
-    same optimal value, 1.5-3x faster calls; ties may break differently."""
+
+    legacy_names: ClassVar[Mapping[str, tuple[str, ...]]] = LEGACY_NAMES
 
     def __post_init__(self) -> None:
-        _check_int("horizon", self.horizon, 1, 100)
-        _check_int("n_robots_max", self.n_robots_max, 1, 50)
-        _check_int("n_targets_max", self.n_targets_max, 1, 200)
-        _check_float("rho", self.rho, 0.0, 1.0)
-        _check_int("n_s", self.n_s, 3, 1024)
-        _check_int("n_d", self.n_d, 3, 1024)
-        for name in ("q_delta", "q_z", "q_u", "q_center"):
-            _check_float(name, getattr(self, name), 0.0, lo_open=False)
-        if self.center_weighting not in CENTER_WEIGHTINGS:
-            raise ConfigError("center_weighting", f"must be one of {', '.join(CENTER_WEIGHTINGS)}, "
-                              f"got {self.center_weighting!r}")
-        if self.velocity_constraint not in VELOCITY_RULES:
-            raise ConfigError("velocity_constraint", f"must be one of {', '.join(VELOCITY_RULES)}, "
-                              f"got {self.velocity_constraint!r}")
-        _check_int("follow_min_targets", self.follow_min_targets, 1, 10_000)
-        _check_float("observation_slack", self.observation_slack, 0.0, lo_open=False)
-        _check_int("memory_steps", self.memory_steps, 0, 1_000_000)
-        _check_float("search_speed", self.search_speed, 0.0)
+        check_int("horizon", self.horizon, 1, 100)
+        check_int("n_robots_max", self.n_robots_max, 1, 50)
+        check_int("n_targets_max", self.n_targets_max, 1, 200)
+        if not isinstance(self.model, CmommtModelParams):
+            raise ConfigError("model", f"must be a table of model options, got {self.model!r}")
+        plain = CmommtModelParams()
+        for name in SCENARIO_MODEL_FIELDS:
+            if getattr(self.model, name) != getattr(plain, name):
+                raise ConfigError(f"model.{name}", "is set from the scenario; set it in "
+                                  "[scenario] instead")
+        if self.model.observation_range_model is not None:
+            raise ConfigError("model.observation_range_model", "is derived from "
+                              "observation_margin and observation_slack; set those instead")
+        check_int("follow_min_targets", self.follow_min_targets, 1, 10_000)
+        check_real("observation_slack", self.observation_slack, 0.0, lo_open=False)
+        check_int("memory_steps", self.memory_steps, 0, 1_000_000)
+        check_real("search_speed", self.search_speed, 0.0)
         if self.time_limit is not None:
-            _check_float("time_limit", self.time_limit, 0.0)
-        _check_float("mip_rel_gap", self.mip_rel_gap, 0.0, lo_open=False)
+            check_real("time_limit", self.time_limit, 0.0)
+        check_real("mip_rel_gap", self.mip_rel_gap, 0.0, lo_open=False)
         if not isinstance(self.backend, str):
             raise ConfigError("backend", f"must be a backend name, got {self.backend!r}")
 
-    def model_params(self, scenario: Any) -> Any:
-        """The :class:`~cmommt.mld.cmommt_model.CmommtModelParams` for a scenario."""
-        from cmommt.mld.cmommt_model import CmommtModelParams
-
+    def model_params(self, scenario: Scenario) -> CmommtModelParams:
+        """``model`` completed with the scenario's fields and the in-model range."""
         r1 = scenario.observation_range
-        r1_model = (r1 * np.cos(np.pi / self.n_d) if self.observation_margin else r1) \
+        r1_model = (r1 * np.cos(np.pi / self.model.n_d) if self.observation_margin else r1) \
             - self.observation_slack
         if r1_model <= 0.0:
             raise ConfigError("observation_slack", f"must leave a positive in-model range "
                               f"(R1 = {r1:g}), got {self.observation_slack:g}")
-        return CmommtModelParams(
-            dt=scenario.dt, rho=self.rho, observation_range=r1,
-            work_radius=scenario.work_radius, n_s=self.n_s, n_d=self.n_d,
+        return dataclasses.replace(
+            self.model, dt=scenario.dt, observation_range=r1, work_radius=scenario.work_radius,
             u_max=scenario.robot_max_accel, v_max=scenario.robot_max_speed,
-            velocity_constraint=self.velocity_constraint,
-            q_delta=self.q_delta, q_z=self.q_z, q_u=self.q_u,
-            q_center=self.q_center, center_weighting=self.center_weighting,
-            observation_range_model=None if r1_model == r1 else float(r1_model),
-            **dict.fromkeys(EXACT_SPEEDUPS, bool(self.exact_speedups)),
-        )
+            observation_range_model=None if r1_model == r1 else float(r1_model))
+
+
+def _improved_model() -> CmommtModelParams:
+    return CmommtModelParams(velocity_constraint="polygon", q_center=1e-4,
+                             center_weighting="terminal",
+                             **dict.fromkeys(EXACT_SPEEDUPS, True))
 
 
 @dataclass(frozen=True)
 class ImprovedMPCParams(MPCParams):
-    """Defaults of ``mpc``: the seed's controller with the measured improvements on."""
+    """Defaults of ``mpc``: the seed's controller with the measured improvements on.
 
-    velocity_constraint: str = "polygon"
+    Each default and the screen that chose it are in ``docs/mpc.md``: the speed polygon,
+    the observation margin, a 20-step memory of lost targets, the exact speed-ups, a
+    centring cost on the plan's last step only, and 5 targets per local model.
+    """
+
+    model: CmommtModelParams = field(default_factory=_improved_model)
     observation_margin: bool = True
     memory_steps: int = 20
-    exact_speedups: bool = True
-    q_center: float = 1e-4
-    # Terminal-only centring: level with "uniform" on 8 paired seeds at four points and
-    # 3-8x cheaper per run, with almost no time-limit hits (docs/mpc.md, "Centring cost").
-    center_weighting: str = "terminal"
-    # 5 closest targets per local model instead of 3: ahead of 3 at every 1/4 point of the
-    # study (+0.03 to +0.06 on paired seeds), no time-limit hits (docs/mpc.md, "The study").
     n_targets_max: int = 5
 
 
-#: Fields of :class:`ImprovedMPCParams` whose defaults differ from the seed's letter.
-MPC_DEFAULTS = {f.name: f.default for f in dataclasses.fields(ImprovedMPCParams)
-                if f.default != getattr(MPCParams, f.name, f.default)}
+def _flat(params: Any, prefix: str = "") -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for f in dataclasses.fields(params):
+        value = getattr(params, f.name)
+        if dataclasses.is_dataclass(value):
+            out.update(_flat(value, f"{prefix}{f.name}."))
+        else:
+            out[prefix + f.name] = value
+    return out
 
 
-@dataclass
-class PlanOutcome:
-    """Result of one planning call for a (sub)system."""
-
-    inputs: np.ndarray | None   # (n, N, 2) planned accelerations, None without a plan
-    status: str                 # solver status value, or "error"
-    solve_time: float           # [s] write state + solve
-    message: str = ""
-
-
-class _Planner:
-    """The model bank of one controller instance plus the per-call solve.
-
-    Models and live solver sessions are created once per subsystem size (seed section 4:
-    "set up offline, one for each possible combination") and then only receive the new
-    measured state at every call.
-    """
-
-    def __init__(self, params: MPCParams, scenario: Any) -> None:
-        from cmommt.mld.cmommt_model import ModelCache
-        from cmommt.solvers import SolverOptions, get_backend
-
-        get_backend(params.backend)  # fail early on an unknown/missing backend
-        self.budget = params.time_limit if params.time_limit is not None else scenario.dt
-        self.options = SolverOptions(time_limit=self.budget, mip_rel_gap=params.mip_rel_gap,
-                                     threads=1)
-        self.bank = ModelCache(backend=params.backend, options=self.options)
-        self.model_params = params.model_params(scenario)
-        self.horizon = params.horizon
-
-    def plan(self, robots: np.ndarray, targets: np.ndarray) -> PlanOutcome:
-        t0 = time.perf_counter()
-        try:
-            model, session = self.bank.session(robots.shape[0], targets.shape[0], self.horizon,
-                                               self.model_params)
-            t0 = time.perf_counter()  # the one-time build is not part of the call
-            model.write_state(session, robots, targets)
-            result = session.solve(options=self.options)
-        except Exception as exc:  # noqa: BLE001 - any solver fault must end in a fallback
-            # A robot's controller must never stop the robot's run: whatever the backend
-            # raises, this call has no plan and the fallback of the caller applies.
-            return PlanOutcome(None, "error", time.perf_counter() - t0,
-                               f"{type(exc).__name__}: {exc}")
-        elapsed = time.perf_counter() - t0
-        inputs = model.decode(result.x).inputs if result.x is not None else None
-        return PlanOutcome(inputs, result.status.value, elapsed, result.message)
-
-    @property
-    def build_count(self) -> int:
-        return self.bank.build_count
+#: Parameters of ``mpc`` whose defaults differ from the seed's letter (dotted names).
+MPC_DEFAULTS = {k: v for k, v in _flat(ImprovedMPCParams()).items()
+                if _flat(MPCParams())[k] != v}
 
 
 def _brake(state: np.ndarray, dt: float, a_max: float) -> np.ndarray:
@@ -339,23 +290,35 @@ class _MPCBase:
     scenario: Any
 
     def _setup(self) -> None:
-        self.planner = _Planner(self.params, self.scenario)
+        p, sc = self.params, self.scenario
+        self.budget = p.time_limit if p.time_limit is not None else sc.dt
+        self.planner = Planner(p.backend, SolverOptions(time_limit=self.budget,
+                                                        mip_rel_gap=p.mip_rel_gap, threads=1))
+        self.model_params = p.model_params(sc)
         self.memory = _FallbackMemory()
+
+    def _plan(self, robots: np.ndarray, targets: np.ndarray) -> PlanOutcome:
+        return self.planner.plan(robots, targets, self.params.horizon, self.model_params)
+
+    def close(self) -> None:
+        planner = getattr(self, "planner", None)
+        if planner is not None:
+            planner.close()
 
     def _command_from(self, robot: int, step: int, state: np.ndarray, outcome: PlanOutcome,
                       row: int) -> RobotCommand:
         sc = self.scenario
-        missed = outcome.solve_time > self.planner.budget
+        missed = outcome.solve_time > self.budget
         if outcome.inputs is not None:
             own = outcome.inputs[row]
             self.memory.store(robot, step, own)
             return RobotCommand(accel=own[0], role="mpc", solve_time=outcome.solve_time,
-                                status=outcome.status, deadline_missed=missed)
+                                status=outcome.status.value, deadline_missed=missed)
         u = self.memory.shifted(robot, step)
         if u is None:
             u = _brake(state, sc.dt, sc.robot_max_accel)
         return RobotCommand(accel=u, role="fallback", solve_time=outcome.solve_time,
-                            status=outcome.status, deadline_missed=missed)
+                            status=outcome.status.value, deadline_missed=missed)
 
 
 class DecentralizedMPC(_MPCBase, DecentralizedController):
@@ -440,7 +403,7 @@ class DecentralizedMPC(_MPCBase, DecentralizedController):
         sub = self.subsystem(view)
         if sub.n_targets == 0:
             return self._no_target(view, rng)
-        outcome = self.planner.plan(sub.robots, sub.targets)
+        outcome = self._plan(sub.robots, sub.targets)
         return self._command_from(view.robot, view.step, view.state, outcome, row=0)
 
 
@@ -481,7 +444,7 @@ class CentralMPC(_MPCBase, Controller):
         world = obs.world
         if world is None:
             raise ValueError("mpc-central needs the global state")
-        outcome = self.planner.plan(world.robots, world.targets)
+        outcome = self._plan(world.robots, world.targets)
         cmds = [self._command_from(i, obs.step, world.robots[i], outcome, row=i)
                 for i in range(world.robots.shape[0])]
         # One solve serves the whole team: record its time once, on robot 0.

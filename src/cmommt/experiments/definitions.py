@@ -21,9 +21,10 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from cmommt.config import KNOWLEDGE_RULES, _check_int
+from cmommt.config import KNOWLEDGE_RULES
 from cmommt.errors import ConfigError, UsageError
 from cmommt.experiments.seeding import run_seed
+from cmommt.validation import check_int
 
 #: The work-radius grid of the seed's Fig. 3 [units].
 SEED_RADII = (1000.0, 2000.0, 5000.0, 8000.0, 11000.0, 15000.0, 22000.0, 30000.0,
@@ -112,8 +113,8 @@ class Definition:
 
     def __post_init__(self) -> None:
         get_experiment(self.experiment)
-        _check_int("steps", self.steps, 1, 10_000_000)
-        _check_int("seed", self.seed, 0, 2**63 - 1)
+        check_int("steps", self.steps, 1, 10_000_000)
+        check_int("seed", self.seed, 0, 2**63 - 1)
         if self.knowledge not in KNOWLEDGE_RULES:
             raise ConfigError("knowledge", f"must be one of {', '.join(KNOWLEDGE_RULES)}")
         object.__setattr__(self, "controller_params",
@@ -149,7 +150,7 @@ class Grid:
             raise ConfigError("controllers", "empty list")
         if not self.teams:
             raise ConfigError("robots", "empty list")
-        _check_int("runs", self.runs, 1, 10_000_000)
+        check_int("runs", self.runs, 1, 10_000_000)
 
 
 @dataclass(frozen=True)

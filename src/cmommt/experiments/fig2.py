@@ -23,24 +23,16 @@ from typing import Any
 
 import numpy as np
 
+from cmommt import __version__
 from cmommt.config import Scenario
 from cmommt.errors import UsageError
 from cmommt.experiments.definitions import SolveSpec
-
-
-def _import_model() -> tuple[Any, Any, Any, Any, Any]:
-    """The MILP model and solver API, or a one-line error if this tree lacks them."""
-    try:
-        from cmommt.mld.cmommt_model import CmommtMILPModel, CmommtModelParams
-        from cmommt.solvers import SolverOptions, get_backend, installed_backends
-    except ImportError as exc:
-        raise UsageError(f"fig2: needs cmommt.mld.cmommt_model and cmommt.solvers, "
-                         f"which are not available ({exc})") from None
-    return CmommtMILPModel, CmommtModelParams, SolverOptions, get_backend, installed_backends
+from cmommt.planning import Planner
+from cmommt.solvers import SolverOptions, installed_backends
 
 
 def installed_backend_names() -> list[str]:
-    return list(_import_model()[4]())
+    return installed_backends()
 
 
 def _uniform_disc(rng: np.random.Generator, n: int, radius: float) -> np.ndarray:
@@ -70,49 +62,37 @@ def random_state(seed: int, n_robots: int, n_targets: int,
     return robots, targets
 
 
-def solver_options(options_cls: Any, given: Mapping[str, Any]) -> Any:
-    """``SolverOptions`` with one thread (if it has such a field) and the user's options."""
-    names = {f.name for f in dataclasses.fields(options_cls)}
-    opts = {"threads": 1} if "threads" in names else {}
+def solver_options(given: Mapping[str, Any]) -> SolverOptions:
+    """``SolverOptions`` with one thread and the user's options."""
+    names = {f.name for f in dataclasses.fields(SolverOptions)}
+    opts: dict[str, Any] = {"threads": 1}
     for key, value in given.items():
         if key not in names:
             raise UsageError(f"solver.{key}: unknown solver option; allowed: "
                              f"{', '.join(sorted(names))}")
         opts[key] = value
-    return options_cls(**opts)
-
-
-def _status_name(status: Any) -> str:
-    return str(getattr(status, "name", status)).lower()
+    return SolverOptions(**opts)
 
 
 def execute_solves(spec: SolveSpec) -> list[dict[str, Any]]:
-    """One engine task: build one model and session, solve a batch of random states."""
-    from cmommt import __version__
-
-    model_cls, params_cls, options_cls, get_backend, _ = _import_model()
-    model = model_cls(spec.n_robots, spec.n_targets, spec.horizon, params_cls())
-    session = get_backend(spec.backend)(model.milp, solver_options(options_cls, spec.solver))
+    """One engine task: one model and session, a batch of random states solved in turn."""
     rows = []
-    try:
+    with Planner(spec.backend, solver_options(spec.solver)) as planner:
         for index, seed in spec.samples:
             robots, targets = random_state(seed, spec.n_robots, spec.n_targets)
-            model.write_state(session, robots, targets)
-            res = session.solve()
-            objective = getattr(res, "objective", None)
+            out = planner.plan(robots, targets, spec.horizon)
+            res = out.result
+            objective = res.objective if res is not None else None
             rows.append({
                 "experiment": spec.experiment, "backend": spec.backend,
                 "horizon": spec.horizon, "n_robots": spec.n_robots,
                 "n_targets": spec.n_targets, "sample_index": index, "seed": seed,
-                "status": _status_name(res.status),
+                "status": out.status.value,
                 "objective": float(objective) if objective is not None
                 and math.isfinite(float(objective)) else None,
-                "solve_time": float(res.solve_time), "package_version": __version__,
+                "solve_time": float(res.solve_time) if res is not None else out.solve_time,
+                "package_version": __version__,
                 "definition_hash": "",
                 "finished_at": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
             })
-    finally:
-        close = getattr(session, "close", None)
-        if callable(close):
-            close()
     return rows

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from cmommt.config import _check_int
+from cmommt.validation import check_int
 
 
 def run_seed(base: int, index: int) -> int:
@@ -36,8 +36,8 @@ def run_seed(base: int, index: int) -> int:
         A seed in ``[0, 2**63 - 1]``, equal to the first 63 bits of the state of the
         ``index``-th child of ``SeedSequence(base)``.
     """
-    _check_int("seed", base, 0, 2**63 - 1)
-    _check_int("run_index", index, 0)
+    check_int("seed", base, 0, 2**63 - 1)
+    check_int("run_index", index, 0)
     # spawn_key=(index,) is exactly the child SeedSequence(base).spawn() hands out at
     # position ``index``, without spawning the ones before it.
     child = np.random.SeedSequence(entropy=base, spawn_key=(index,))

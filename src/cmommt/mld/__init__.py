@@ -16,7 +16,6 @@ from cmommt.mld.cmommt_model import (
     CmommtModelParams,
     CmommtPlan,
     FeasibilityReport,
-    ModelCache,
     cmommt_mld_system,
     polygon_directions,
 )
@@ -31,7 +30,6 @@ __all__ = [
     "CmommtPlan",
     "FeasibilityReport",
     "MLDSystem",
-    "ModelCache",
     "build_cftoc",
     "cmommt_mld_system",
     "polygon_directions",

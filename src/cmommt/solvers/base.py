@@ -313,6 +313,23 @@ class Backend(ABC):
             self._apply_options(options)
             self._last_verbose = options.verbose
 
+    # ------------------------------------------------------------------ lifetime
+    def close(self) -> None:
+        """Release the native model; later solves return ``Status.ERROR``.  Idempotent."""
+        if self._broken.endswith("session is closed"):
+            return
+        self._broken = f"{self.name}: the session is closed"
+        try:
+            self._native_close()
+        except Exception:  # noqa: BLE001 - releasing a broken native model must not raise
+            pass
+
+    def __enter__(self) -> Backend:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
     # ------------------------------------------------------------------ public updates
     @property
     def num_cols(self) -> int:
@@ -528,6 +545,9 @@ class Backend(ABC):
 
     @abstractmethod
     def _native_set_param(self, key: str, value: Any) -> None: ...
+
+    def _native_close(self) -> None:
+        """Free the native model (default: nothing; garbage collection frees it)."""
 
     @abstractmethod
     def _native_solve(self, mip_start: np.ndarray | None, opts: SolverOptions) -> NativeOutcome:

@@ -12,7 +12,13 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from cmommt.solvers.base import Backend, NativeOutcome, SolverOptions, Status, register_backend
+from cmommt.solvers.base import (
+    Backend,
+    NativeOutcome,
+    SolverOptions,
+    Status,
+    register_backend,
+)
 
 
 @register_backend
@@ -122,6 +128,9 @@ class CplexBackend(Backend):
             text += (f" (model has {self.num_cols} variables and {self.num_rows} rows; the pip cplex "
                      "Community Edition is limited to 1000 of each: install a full CPLEX)")
         return text
+
+    def _native_close(self) -> None:
+        self._c_obj.end()
 
     def _native_solve(self, mip_start: np.ndarray | None, opts: SolverOptions) -> NativeOutcome:
         c, cx = self._c_obj, self._cx

@@ -11,7 +11,13 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from cmommt.solvers.base import Backend, NativeOutcome, SolverOptions, Status, register_backend
+from cmommt.solvers.base import (
+    Backend,
+    NativeOutcome,
+    SolverOptions,
+    Status,
+    register_backend,
+)
 
 _env: Any = None
 
@@ -143,6 +149,9 @@ class GurobiBackend(Backend):
         if self._m.SolCount == 0:
             return None, None
         return np.asarray(self._x.X, dtype=float), float(self._m.MIPGap) if is_mip else 0.0
+
+    def _native_close(self) -> None:
+        self._m.dispose()
 
     def _native_solve(self, mip_start: np.ndarray | None, opts: SolverOptions) -> NativeOutcome:
         m, GRB = self._m, self._GRB

@@ -12,8 +12,14 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from cmommt.solvers.base import (Backend, NativeOutcome, SolverOptions, Status, _flush_c_stdio,
-                                 register_backend)
+from cmommt.solvers.base import (
+    Backend,
+    NativeOutcome,
+    SolverOptions,
+    Status,
+    _flush_c_stdio,
+    register_backend,
+)
 
 _banner_guarded = False
 _scheduler_threads: int | None = None  # thread count HiGHS's process-wide scheduler was started with
@@ -121,6 +127,9 @@ class HighsBackend(Backend):
         if isinstance(value, np.generic):
             value = value.item()
         self._check(self._h.setOptionValue(key, value), f"setOptionValue({key!r})")
+
+    def _native_close(self) -> None:
+        self._h.clear()
 
     def _native_solve(self, mip_start: np.ndarray | None, opts: SolverOptions) -> NativeOutcome:
         if mip_start is None:

@@ -7,7 +7,13 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from cmommt.solvers.base import Backend, NativeOutcome, SolverOptions, Status, register_backend
+from cmommt.solvers.base import (
+    Backend,
+    NativeOutcome,
+    SolverOptions,
+    Status,
+    register_backend,
+)
 
 _OPTIMAL = {"optimal", "gaplimit"}  # gaplimit: stopped at limits/gap == mip_rel_gap, as others report optimal
 _LIMITS = {"timelimit", "nodelimit", "totalnodelimit", "stallnodelimit", "sollimit", "bestsollimit",
@@ -114,6 +120,9 @@ class ScipBackend(Backend):
         if isinstance(value, np.generic):
             value = value.item()
         self._m.setParam(key, value)
+
+    def _native_close(self) -> None:
+        self._m.freeProb()
 
     def _native_solve(self, mip_start: np.ndarray | None, opts: SolverOptions) -> NativeOutcome:
         m = self._m

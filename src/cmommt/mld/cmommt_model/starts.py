@@ -1,0 +1,140 @@
+"""Full MILP vectors from planned inputs (MIP starts, optima found without a solve)."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from cmommt.mld.cftoc import CFTOCProblem
+from cmommt.mld.cmommt_model.params import BigM, CmommtModelParams
+from cmommt.solvers.milp import MILP
+
+
+class ModelStarts:
+    """Feasible MILP vectors built from planned inputs: MIP starts and solve-free optima."""
+
+    # Provided by CmommtMILPModel.
+    params: CmommtModelParams
+    horizon: int
+    n_robots: int
+    n_targets: int
+    milp: MILP
+    cftoc: CFTOCProblem
+    big_m: BigM
+    _dirs_d: np.ndarray
+    _A_r: np.ndarray
+    _B_r: np.ndarray
+    _b_cols: np.ndarray
+    _s_cols: np.ndarray
+    _d_cols: np.ndarray
+    _h_cols: np.ndarray
+    _g_cols: np.ndarray
+    _g_weights: np.ndarray
+
+    if TYPE_CHECKING:  # pragma: no cover
+        def initial_state(self, robots: np.ndarray, targets: np.ndarray) -> np.ndarray: ...
+
+        def predict_targets(self, x0: np.ndarray) -> np.ndarray: ...
+
+        def state_bounds(self, robots: np.ndarray, targets: np.ndarray
+                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]: ...
+
+    def solution_from_inputs(self, robots: np.ndarray, targets: np.ndarray,
+                             inputs: np.ndarray, tol: float = 1e-9) -> np.ndarray | None:
+        """A full feasible MILP vector for the measured states and planned ``(n_R, N, 2)`` inputs.
+
+        Inputs are clipped to ``u_max`` and, per axis, to what keeps ``|v| <= v_max`` (the box
+        of (6)); ``d`` is the polygonal distance (8), ``b = [d <= R1]``, ``s`` by (11),
+        ``h = s d``.  Returns None when the resulting robot path leaves the work-area
+        polygon (4) or the speed polygon, or the vector violates any row (checked), so a
+        returned vector is always a valid MIP start for this model and the plain one.
+        """
+        p, N, nr = self.params, self.horizon, self.n_robots
+        inputs = np.array(inputs, dtype=float).reshape(nr, N, 2)
+        x0 = self.initial_state(robots, targets)
+        xr = np.empty((nr, N + 1, 4))
+        xr[:, 0] = x0[:4 * nr].reshape(nr, 4)
+        u = np.empty_like(inputs)
+        for k in range(N):
+            v = xr[:, k, 2:4]
+            lo = np.maximum(-p.u_max, (-p.v_max - v) / p.dt)
+            hi = np.minimum(p.u_max, (p.v_max - v) / p.dt)
+            u[:, k] = np.clip(inputs[:, k], lo, np.maximum(lo, hi))
+            xr[:, k + 1] = xr[:, k] @ self._A_r.T + u[:, k] @ self._B_r.T
+        xt = self.predict_targets(x0)
+        diff = xr[:, None, :, 0:2] - xt[None, :, :, 0:2]          # (nR, nT, N+1, 2)
+        d = (diff @ self._dirs_d.T).max(axis=-1).transpose(2, 0, 1)   # (N+1, nR, nT)
+        d = np.maximum(d, 0.0)
+        b = (d <= p.r1_model).astype(float)
+        if p.centring:
+            b = self._cheapest_b(d, b)
+        s = (b.sum(axis=1) == 0).astype(float)                    # (N+1, nT)
+        h = s[:, None, :] * d
+        x = np.zeros(self.milp.num_cols)
+        cf = self.cftoc
+        x[cf.x_idx] = np.concatenate([xr.transpose(1, 0, 2).reshape(N + 1, -1),
+                                      xt.transpose(1, 0, 2).reshape(N + 1, -1)], axis=1)
+        x[cf.u_idx] = u.transpose(1, 0, 2).reshape(N, -1)
+        x[self._b_cols] = b.reshape(N + 1, -1)
+        x[self._s_cols] = s
+        x[self._d_cols] = d.reshape(N + 1, -1)
+        x[self._h_cols] = h.reshape(N + 1, -1)
+        if p.centring:
+            x[self._g_cols] = (b * d).reshape(N + 1, -1)
+        # The only epigraph variables are those of |u| (19a), in u's own order.
+        x[cf.epigraph_idx] = np.abs(x[cf.u_idx]).ravel()
+        lo, hi = self.milp.col_lower.copy(), self.milp.col_upper.copy()
+        idx, wlo, whi = self.state_bounds(robots, targets)
+        lo[idx], hi[idx] = wlo, whi
+        act = self.milp.A @ x
+        scale = 1.0 + np.abs(x).max()
+        worst = max(np.max(self.milp.row_lower - act, initial=0.0),
+                    np.max(act - self.milp.row_upper, initial=0.0),
+                    np.max(lo - x, initial=0.0), np.max(x - hi, initial=0.0))
+        return x if worst <= tol * scale else None
+
+    def _cheapest_b(self, d: np.ndarray, in_range: np.ndarray) -> np.ndarray:
+        """The ``b`` of least cost (18) with centring for distances ``d`` (N+1, n_R, n_T).
+
+        Per stage and target: ``b = 1`` only for the nearest robot in range (``in_range``),
+        and only if its centring cost ``q_center w_k d`` is below leaving the target
+        unobserved, ``q_delta + q_z sum_r d``; otherwise all ``b = 0``.
+        """
+        p = self.params
+        d_in = np.where(in_range > 0.5, d, np.inf)
+        near = d_in.argmin(axis=1)                                 # (N+1, nT)
+        d_near = d_in.min(axis=1)
+        found = np.isfinite(d_near)
+        cost_obs = p.q_center * self._g_weights[:, None] * np.where(found, d_near, 0.0)
+        keep = found & (cost_obs < p.q_delta + p.q_z * d.sum(axis=1))
+        b = np.zeros_like(d)
+        kk, tt = np.nonzero(keep)
+        b[kk, near[kk, tt], tt] = 1.0
+        return b
+
+    def shifted_start(self, robots: np.ndarray, targets: np.ndarray,
+                      previous_inputs: np.ndarray) -> np.ndarray | None:
+        """MIP start from the previous call's ``(n_R, N, 2)`` plan shifted by one step.
+
+        The last input is repeated as zero; see :meth:`solution_from_inputs`.
+        """
+        prev = np.asarray(previous_inputs, dtype=float)
+        shifted = np.concatenate([prev[:, 1:], np.zeros_like(prev[:, :1])], axis=1)
+        return self.solution_from_inputs(robots, targets, shifted)
+
+    def known_optimum(self, robots: np.ndarray, targets: np.ndarray) -> np.ndarray | None:
+        """An optimal vector found without a solve, or None.
+
+        If coasting (``u = 0``) keeps every robot feasible and every target within ``R1`` of
+        some robot at every ``k``, the plan's cost (18) is 0, a lower bound of every plan
+        (all terms are nonnegative), so it is optimal.  Never with a centring cost (an
+        observed target costs its distance there).
+        """
+        if self.params.centring:
+            return None
+        zero = np.zeros((self.n_robots, self.horizon, 2))
+        x = self.solution_from_inputs(robots, targets, zero)
+        if x is None or np.any(x[self._s_cols] > 0.5) or np.any(x[self.cftoc.u_idx] != 0.0):
+            return None
+        return x

@@ -1,0 +1,215 @@
+"""Model bank, solver sessions and the one planning call (see :mod:`cmommt.planning`)."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from enum import Enum
+
+import numpy as np
+
+from cmommt.mld.cmommt_model import CmommtMILPModel, CmommtModelParams, CmommtPlan
+from cmommt.solvers import (
+    DEFAULT_BACKEND,
+    Backend,
+    SolveResult,
+    SolverOptions,
+    Status,
+    get_backend,
+)
+
+__all__ = ["ModelBank", "PlanOutcome", "PlanStage", "Planner"]
+
+BankKey = tuple[int, int, int, CmommtModelParams]
+
+
+class ModelBank:
+    """Models and live solver sessions keyed by ``(n_R, n_T, N, params)``.
+
+    The seed sets up one MLD model per subsystem size offline (section 4); here each is
+    built on first use and then reused, with its backend session, by every later call.
+    Use it as a context manager, or call :meth:`close`, to release the sessions.
+
+    Parameters
+    ----------
+    backend : str
+        Name for :func:`cmommt.solvers.get_backend`; checked at construction.
+    options : SolverOptions, optional
+        Options every session is created with; ``SolverOptions()`` by default.
+
+    Attributes
+    ----------
+    build_count : int
+        Models built so far (a reuse does not count).
+    session_count : int
+        Backend sessions created so far.
+    """
+
+    def __init__(self, backend: str = DEFAULT_BACKEND, options: SolverOptions | None = None) -> None:
+        self.backend = backend
+        self.backend_cls: type[Backend] = get_backend(backend)
+        self.options = SolverOptions() if options is None else options
+        self.build_count = 0
+        self.session_count = 0
+        self._models: dict[BankKey, CmommtMILPModel] = {}
+        self._sessions: dict[BankKey, Backend] = {}
+
+    @staticmethod
+    def _key(n_robots: int, n_targets: int, horizon: int,
+             params: CmommtModelParams | None) -> BankKey:
+        return (int(n_robots), int(n_targets), int(horizon),
+                CmommtModelParams() if params is None else params)
+
+    def model(self, n_robots: int, n_targets: int, horizon: int,
+              params: CmommtModelParams | None = None) -> CmommtMILPModel:
+        """The model of that size, built on first request."""
+        key = self._key(n_robots, n_targets, horizon, params)
+        model = self._models.get(key)
+        if model is None:
+            model = CmommtMILPModel(key[0], key[1], key[2], key[3])
+            self._models[key] = model
+            self.build_count += 1
+        return model
+
+    def session(self, n_robots: int, n_targets: int, horizon: int,
+                params: CmommtModelParams | None = None) -> tuple[CmommtMILPModel, Backend]:
+        """``(model, live backend session)``, both created on first request."""
+        key = self._key(n_robots, n_targets, horizon, params)
+        model = self.model(*key)
+        session = self._sessions.get(key)
+        if session is None:
+            session = self.backend_cls(model.milp, self.options)
+            self._sessions[key] = session
+            self.session_count += 1
+        return model, session
+
+    def close(self) -> None:
+        """Close every session (models stay; a later call opens new sessions)."""
+        for session in self._sessions.values():
+            session.close()
+        self._sessions.clear()
+
+    def __enter__(self) -> ModelBank:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def __len__(self) -> int:
+        return len(self._models)
+
+
+class PlanStage(str, Enum):
+    """Where a planning call failed."""
+
+    BUILD = "build"
+    """Building the model or opening its session (sizes, parameters, backend)."""
+    STATE = "state"
+    """Writing the measured state (shapes, non-finite values, outside the model domain)."""
+    SOLVE = "solve"
+    """The solve or the decoding of its answer."""
+
+
+@dataclass(frozen=True, eq=False)
+class PlanOutcome:
+    """Result of one planning call.
+
+    Attributes
+    ----------
+    status : Status
+        The solver's status; ``Status.ERROR`` when the call failed before or during the
+        solve (then ``failed_stage`` and ``error`` say where and why).
+    plan : CmommtPlan or None
+        The decoded plan; None without a solution vector.
+    solve_time : float
+        [s] Writing the state plus solving (the one-time build is not included).
+    build_time : float
+        [s] Model build and session creation of this call; 0 when both were cached.
+    result : SolveResult or None
+        The backend's full answer (objective, gap, nodes); None when no solve ran.
+    message : str
+        The solver's message, or the error's.
+    failed_stage : PlanStage or None
+    error : Exception or None
+    """
+
+    status: Status
+    plan: CmommtPlan | None
+    solve_time: float
+    build_time: float = 0.0
+    result: SolveResult | None = None
+    message: str = ""
+    failed_stage: PlanStage | None = None
+    error: Exception | None = None
+
+    @property
+    def inputs(self) -> np.ndarray | None:
+        """``(n_R, N, 2)`` planned accelerations, or None without a plan."""
+        return None if self.plan is None else self.plan.inputs
+
+
+class Planner:
+    """One timed planning call over a :class:`ModelBank`.
+
+    Parameters
+    ----------
+    backend : str
+        MILP backend name.
+    options : SolverOptions, optional
+        Options of every solve unless a call passes its own.
+    """
+
+    def __init__(self, backend: str = DEFAULT_BACKEND, options: SolverOptions | None = None) -> None:
+        self.bank = ModelBank(backend, options)
+        self.options = self.bank.options
+
+    def plan(self, robots: np.ndarray, targets: np.ndarray, horizon: int,
+             params: CmommtModelParams | None = None, *, options: SolverOptions | None = None,
+             mip_start: np.ndarray | None = None) -> PlanOutcome:
+        """Write the measured states, solve and decode; never raises.
+
+        Parameters
+        ----------
+        robots, targets : (n_R, 4), (n_T, 4) arrays
+            Measured states ``(x, y, v_x, v_y)``; the model of their size is used.
+        horizon : int
+            Prediction horizon ``N``.
+        params : CmommtModelParams, optional
+            Model parameters (the seed's by default).
+        options : SolverOptions, optional
+            Options of this solve; the planner's by default.
+        mip_start : array, optional
+            A full MILP vector handed to the solver as a starting incumbent.
+        """
+        stage = PlanStage.BUILD
+        t_build = time.perf_counter()
+        t0 = t_build
+        build_time = 0.0
+        try:
+            builds, sessions = self.bank.build_count, self.bank.session_count
+            model, session = self.bank.session(len(robots), len(targets), horizon, params)
+            t0 = time.perf_counter()
+            if self.bank.build_count > builds or self.bank.session_count > sessions:
+                build_time = t0 - t_build
+            stage = PlanStage.STATE
+            model.write_state(session, robots, targets)
+            stage = PlanStage.SOLVE
+            result = session.solve(mip_start=mip_start,
+                                   options=self.options if options is None else options)
+            elapsed = time.perf_counter() - t0
+            plan = model.decode(result.x) if result.x is not None else None
+        except Exception as exc:  # noqa: BLE001 - a planning fault is an outcome, not a crash
+            return PlanOutcome(Status.ERROR, None, time.perf_counter() - t0, build_time,
+                               message=f"{type(exc).__name__}: {exc}", failed_stage=stage,
+                               error=exc)
+        return PlanOutcome(result.status, plan, elapsed, build_time, result, result.message)
+
+    def close(self) -> None:
+        """Close every solver session of the bank."""
+        self.bank.close()
+
+    def __enter__(self) -> Planner:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
