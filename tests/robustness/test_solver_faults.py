@@ -130,7 +130,7 @@ EXPECTED = {
 @pytest.fixture
 def injected(monkeypatch: pytest.MonkeyPatch) -> None:
     """Register the faulty backends into a copy of the registry (restored afterwards)."""
-    monkeypatch.setattr(solver_base, "_REGISTRY", dict(solver_base._REGISTRY))
+    monkeypatch.setattr(solver_base.BACKENDS, "_items", dict(solver_base.BACKENDS._items))
     for cls in INJECTED:
         register_backend(cls)
 
@@ -209,8 +209,8 @@ def test_flaky_fallback_is_the_previous_plan_shifted(injected: None) -> None:
     plans: list = []
     real_plan = None
 
-    def spy(robots, targets):
-        outcome = real_plan(robots, targets)
+    def spy(robots, targets, *args, **kwargs):
+        outcome = real_plan(robots, targets, *args, **kwargs)
         plans.append(outcome.inputs)
         return outcome
 

@@ -36,7 +36,7 @@ from cmommt.solvers import (
     register_backend,
     solve_milp,
 )
-from cmommt.solvers.base import _REGISTRY
+from cmommt.solvers.base import BACKENDS as REGISTRY
 
 INF = np.inf
 EXACT = SolverOptions(mip_rel_gap=0.0)
@@ -46,7 +46,7 @@ FEAS_TOL = 1e-6
 def _backend_params() -> list:
     return [
         pytest.param(name, id=name, marks=pytest.mark.skipif(
-            not _REGISTRY[name].is_installed(), reason=f"{_REGISTRY[name].module_name} not installed"))
+            not REGISTRY.get(name).is_installed(), reason=f"{REGISTRY.get(name).module_name} not installed"))
         for name in available_backends()
     ]
 
@@ -531,7 +531,7 @@ def test_registry_lists_and_defaults() -> None:
     assert DEFAULT_BACKEND == "highs" and "highs" in installed_backends()
     assert set(installed_backends()) <= set(available_backends())
     for name in available_backends():
-        assert _REGISTRY[name].name == name
+        assert REGISTRY.get(name).name == name
 
 
 def test_unknown_backend_names_field_and_choices() -> None:
@@ -543,7 +543,7 @@ def test_unknown_backend_names_field_and_choices() -> None:
 
 @pytest.mark.parametrize("name, extra", [("scip", "SCIP"), ("gurobi", "GUROBI"), ("cplex", "CPLEX")])
 def test_not_installed_backend_names_pip_extra(name: str, extra: str, monkeypatch: pytest.MonkeyPatch) -> None:
-    cls = _REGISTRY[name]
+    cls = REGISTRY.get(name)
     monkeypatch.setattr(cls, "module_name", "cmommt_no_such_module")
     assert not cls.is_installed() and name not in installed_backends()
     with pytest.raises(UsageError, match=rf"cmommt\[{extra}\]"):
@@ -556,7 +556,7 @@ def test_register_backend_rejects_duplicates_and_non_backends() -> None:
     with pytest.raises(TypeError):
         register_backend(int)  # type: ignore[arg-type]
 
-    class Impostor(_REGISTRY["highs"]):  # type: ignore[misc, valid-type]
+    class Impostor(REGISTRY.get("highs")):  # type: ignore[misc, valid-type]
         name = "highs"
 
     with pytest.raises(ValueError, match="already registered"):

@@ -26,7 +26,8 @@ from typing import Any, ClassVar
 import numpy as np
 
 from cmommt.config import Scenario
-from cmommt.errors import ConfigError, UsageError
+from cmommt.errors import ConfigError
+from cmommt.registry import Registry
 from cmommt.sim.views import LocalView
 from cmommt.validation import key_text, unknown_key_message
 
@@ -133,34 +134,25 @@ class DecentralizedController(Controller):
         return Command.from_robots([self.act(v, self.rngs[v.robot]) for v in obs.views])
 
 
-_REGISTRY: dict[str, type[Controller]] = {}
-
-
-def register_controller(cls: type[Controller]) -> type[Controller]:
-    """Class decorator: register a controller under ``cls.name`` (the one place to do it)."""
-    if cls.name in _REGISTRY and _REGISTRY[cls.name] is not cls:
-        raise ValueError(f"controller name {cls.name!r} registered twice")
-    _REGISTRY[cls.name] = cls
-    return cls
-
-
 def _load_builtin() -> None:
     # Importing the package registers the built-in controllers.
     import cmommt.controllers  # noqa: F401
 
 
+CONTROLLERS: Registry[type[Controller]] = Registry("controller", loader=_load_builtin)
+
+
+def register_controller(cls: type[Controller]) -> type[Controller]:
+    """Class decorator: register a controller under ``cls.name`` (the one place to do it)."""
+    return CONTROLLERS.add(cls.name, cls)
+
+
 def available_controllers() -> list[str]:
-    _load_builtin()
-    return sorted(_REGISTRY)
+    return sorted(CONTROLLERS.names())
 
 
 def get_controller(name: str) -> type[Controller]:
-    _load_builtin()
-    try:
-        return _REGISTRY[name]
-    except KeyError:
-        raise UsageError(f"controller: unknown controller {name!r}; "
-                         f"choose from {', '.join(sorted(_REGISTRY))}") from None
+    return CONTROLLERS.get(name)
 
 
 def _nested_fields(params_cls: type) -> dict[str, type]:

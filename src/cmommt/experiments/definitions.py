@@ -22,8 +22,9 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from cmommt.config import KNOWLEDGE_RULES
-from cmommt.errors import ConfigError, UsageError
+from cmommt.errors import ConfigError
 from cmommt.experiments.seeding import run_seed
+from cmommt.registry import Registry
 from cmommt.validation import check_int
 
 #: The work-radius grid of the seed's Fig. 3 [units].
@@ -57,8 +58,8 @@ class ExperimentInfo:
     """Prediction horizons N (``fig2``)."""
 
 
-EXPERIMENTS: dict[str, ExperimentInfo] = {
-    e.name: e for e in (
+EXPERIMENTS: Registry[ExperimentInfo] = Registry("experiment")
+for _info in (
         ExperimentInfo("fig2", "solves", "solve time of one MILP vs model size (seed Fig. 2)",
                        targets_per_robot=2, runs=200, radii=(), horizons=(3, 5)),
         ExperimentInfo("fig3", "sweep", "mean A-metric vs work radius, n_T = 4 n_R "
@@ -78,16 +79,12 @@ EXPERIMENTS: dict[str, ExperimentInfo] = {
                        controllers=("mpc-seed", "mpc", "acmommt", "mpc-central"),
                        teams=((2, 8), (3, 3), (5, 20)), radii=(5000.0, 20000.0, 50000.0),
                        runs=32),
-    )
-}
+    ):
+    EXPERIMENTS.add(_info.name, _info)
 
 
 def get_experiment(name: str) -> ExperimentInfo:
-    try:
-        return EXPERIMENTS[name]
-    except KeyError:
-        raise UsageError(f"experiment: unknown experiment {name!r}; choose from "
-                         f"{', '.join(EXPERIMENTS)}") from None
+    return EXPERIMENTS.get(name)
 
 
 def _canonical(obj: Any) -> str:

@@ -29,6 +29,7 @@ from collections.abc import Callable, Iterator, Sequence
 from typing import Any, ClassVar
 
 from cmommt.errors import UsageError
+from cmommt.registry import Registry
 
 #: One thread per worker for BLAS/OpenMP and MILP solvers: parallelism comes from the
 #: workers, and oversubscribed threads would make solve times (and time-limit hits)
@@ -81,28 +82,20 @@ class Engine(ABC):
         self.close()
 
 
-_ENGINES: dict[str, type[Engine]] = {}
+ENGINES: Registry[type[Engine]] = Registry("engine")
 
 
 def register_engine(cls: type[Engine]) -> type[Engine]:
     """Class decorator: register an engine under ``cls.name``."""
-    if cls.name in _ENGINES and _ENGINES[cls.name] is not cls:
-        raise ValueError(f"engine name {cls.name!r} registered twice")
-    _ENGINES[cls.name] = cls
-    return cls
+    return ENGINES.add(cls.name, cls)
 
 
 def available_engines() -> list[str]:
-    return sorted(_ENGINES)
+    return sorted(ENGINES.names())
 
 
 def make_engine(name: str, workers: int) -> Engine:
-    try:
-        cls = _ENGINES[name]
-    except KeyError:
-        raise UsageError(f"engine: unknown engine {name!r}; choose from "
-                         f"{', '.join(available_engines())}") from None
-    return cls(workers)
+    return ENGINES.get(name)(workers)
 
 
 @register_engine

@@ -30,6 +30,7 @@ from typing import Any, ClassVar, TypeVar
 import numpy as np
 
 from cmommt.errors import ConfigError, UsageError
+from cmommt.registry import Registry
 from cmommt.solvers.milp import MILP
 
 __all__ = [
@@ -568,7 +569,7 @@ def _describe(exc: BaseException) -> str:
 
 # ----------------------------------------------------------------------------- registry
 
-_REGISTRY: dict[str, type[Backend]] = {}
+BACKENDS: Registry[type[Backend]] = Registry("backend")
 B = TypeVar("B", bound=type[Backend])
 
 
@@ -576,24 +577,18 @@ def register_backend(cls: B) -> B:
     """Class decorator adding a :class:`Backend` subclass to the registry under ``cls.name``."""
     if not (isinstance(cls, type) and issubclass(cls, Backend)):
         raise TypeError(f"register_backend expects a Backend subclass, got {cls!r}")
-    name = getattr(cls, "name", None)
-    if not isinstance(name, str) or not name:
-        raise TypeError(f"{cls.__qualname__} must define a non-empty class attribute 'name'")
-    existing = _REGISTRY.get(name)
-    if existing is not None and existing.__qualname__ != cls.__qualname__:
-        raise ValueError(f"backend name '{name}' is already registered by {existing.__qualname__}")
-    _REGISTRY[name] = cls
+    BACKENDS.add(getattr(cls, "name", None), cls)  # type: ignore[arg-type]
     return cls
 
 
 def available_backends() -> list[str]:
     """Names of all registered backends, installed or not, in registration order."""
-    return list(_REGISTRY)
+    return BACKENDS.names()
 
 
 def installed_backends() -> list[str]:
     """Names of the registered backends whose solver module imports."""
-    return [name for name, cls in _REGISTRY.items() if cls.is_installed()]
+    return [name for name in BACKENDS.names() if BACKENDS.get(name).is_installed()]
 
 
 def get_backend(name: str) -> type[Backend]:
@@ -606,9 +601,7 @@ def get_backend(name: str) -> type[Backend]:
     UsageError
         When the backend is registered but its solver is not installed.
     """
-    cls = _REGISTRY.get(name) if isinstance(name, str) else None
-    if cls is None:
-        raise ConfigError("backend", f"unknown backend {name!r}; registered: {', '.join(_REGISTRY)}")
+    cls = BACKENDS.get(name)
     if not cls.is_installed():
         raise UsageError(f"backend '{name}' is registered but {cls.module_name} is not installed; "
                          f"{cls.install_hint()}")
