@@ -31,6 +31,3 @@ class ConfigError(UsageError, ValueError):
         self.message = message
         super().__init__(f"{field}: {message}")
 
-
-class SolverError(CmommtError):
-    """A MILP backend failed in a way the caller may want to recover from."""

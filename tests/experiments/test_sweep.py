@@ -145,7 +145,6 @@ def test_fig4_examples(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> No
 def test_study_grid_and_paired_report(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     """The decentralized-MPC study: the issue's 3 teams x 3 radii, and a report that pairs
     every controller with A-CMOMMT on shared seeds."""
-    pytest.importorskip("cmommt.controllers.acmommt")
     out = tmp_path / "st"
     code, err = cli(capsys, "experiment", "study", "--controllers", "random,acmommt",
                     "--runs", "2", "--steps", "15", "--out", str(out), "--workers", "1",

@@ -34,7 +34,8 @@ def random_state(rng, nr, nt, spread=900.0, vr=100.0, vt=150.0):
 
 
 def highs_session(milp, gap=1e-9):
-    solvers = pytest.importorskip("cmommt.solvers")
+    import cmommt.solvers as solvers
+
     return solvers.get_backend("highs")(milp, solvers.SolverOptions(mip_rel_gap=gap, threads=1))
 
 

@@ -16,7 +16,7 @@ import pytest
 from cmommt.errors import ConfigError
 from cmommt.mld import CmommtMILPModel, CmommtModelParams
 
-solvers = pytest.importorskip("cmommt.solvers")
+import cmommt.solvers as solvers
 
 FLAGS = ("fixed_targets", "reach_bounds", "continuous_s", "drop_nonbinding_rows")
 ALL = {f: True for f in FLAGS}

@@ -12,7 +12,7 @@ from pettingzoo.test import parallel_api_test, parallel_seed_test  # noqa: E402
 
 from cmommt.config import Scenario  # noqa: E402
 from cmommt.controllers.base import (  # noqa: E402
-    Command, Controller, Observation, available_controllers)
+    Command, Controller, Observation)
 from cmommt.errors import UsageError  # noqa: E402
 from cmommt.rl import CmommtParallelEnv, ControllerPolicy, run_episode  # noqa: E402
 from cmommt.sim.simulator import simulate  # noqa: E402
@@ -128,8 +128,6 @@ def _assert_same_run(res, ref):
 @pytest.mark.parametrize("name", ["random", "acmommt"])
 @pytest.mark.parametrize("knowledge", ["seed-4.2", "sensing"])
 def test_registered_controller_through_env_equals_simulate(name, knowledge):
-    if name not in available_controllers():
-        pytest.skip(f"controller {name!r} is not registered yet")
     sc = SMALL.replace(knowledge=knowledge, steps=60)
     res, _ = run_episode(CmommtParallelEnv(sc), ControllerPolicy(name), seed=21)
     _assert_same_run(res, simulate(sc.replace(seed=21), name))

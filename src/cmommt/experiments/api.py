@@ -25,7 +25,7 @@ from cmommt.experiments import report
 from cmommt.experiments.definitions import (Definition, ExperimentInfo, Grid, RunSpec,
                                             get_experiment, plan_runs, plan_solves)
 from cmommt.experiments.engines import make_engine
-from cmommt.experiments.execute import controller_params, execute_runs
+from cmommt.experiments.execute import execute_runs
 from cmommt.experiments.runner import Progress, auto_batch, chunks, execute
 from cmommt.experiments.store import ResultStore, check_store
 
@@ -133,7 +133,7 @@ def validate_sweep(defn: Definition, grid: Grid) -> None:
         if name not in grid.controllers:
             raise ConfigError(f"param.{name}", f"controller {name!r} is not in --controllers")
     for c in grid.controllers:
-        parse_params(get_controller(c), controller_params(c, defn.controller_params.get(c, {})))
+        parse_params(get_controller(c), defn.controller_params.get(c, {}))
 
 
 def _trajectory_path(out: Path, spec: RunSpec) -> Path:

@@ -5,7 +5,6 @@ These are module-level so that both engines can pickle them by reference.
 
 from __future__ import annotations
 
-import dataclasses
 import datetime as _dt
 import json
 import math
@@ -19,20 +18,6 @@ def _now() -> str:
     return _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
 
 
-def controller_params(name: str, given: dict[str, Any]) -> dict[str, Any]:
-    """User-given parameters plus ``threads=1`` when the controller has such a field.
-
-    Parallelism comes from the workers; a solver that also spreads over every core
-    would oversubscribe them (see :data:`~cmommt.experiments.engines.THREAD_ENV`).
-    """
-    from cmommt.controllers.base import get_controller
-
-    cls = get_controller(name)
-    names = {f.name for f in dataclasses.fields(cls.Params)}
-    params = dict(given)
-    if "threads" in names and "threads" not in params:
-        params["threads"] = 1
-    return params
 
 
 def _finite(x: Any) -> float | None:
@@ -48,7 +33,7 @@ def execute_run(spec: RunSpec) -> tuple[dict[str, Any], Any]:
     scenario = Scenario(n_robots=spec.n_robots, n_targets=spec.n_targets,
                         work_radius=spec.work_radius, steps=spec.steps,
                         knowledge=spec.knowledge, seed=spec.seed)
-    params = controller_params(spec.controller, json.loads(spec.params_json))
+    params = json.loads(spec.params_json)
     result = simulate(scenario, spec.controller, params)
     stats = result.solver_stats()
     row = {

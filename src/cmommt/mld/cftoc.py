@@ -37,6 +37,7 @@ from dataclasses import dataclass
 from typing import Any, Protocol
 
 import numpy as np
+from numpy.typing import ArrayLike
 import scipy.sparse as sp
 
 from cmommt.solvers.milp import MILP
@@ -283,7 +284,7 @@ def build_cftoc(
     col_names: list[str] = []
     ncol = 0
 
-    def new_cols(size: int, lo: np.ndarray, hi: np.ndarray, integer: np.ndarray,
+    def new_cols(size: int, lo: ArrayLike, hi: ArrayLike, integer: ArrayLike,
                  label: str) -> np.ndarray:
         nonlocal ncol
         idx = np.arange(ncol, ncol + size, dtype=np.int64)

@@ -44,6 +44,8 @@ class ModelChecks:
         def state_bounds(self, robots: np.ndarray, targets: np.ndarray
                          ) -> tuple[np.ndarray, np.ndarray, np.ndarray]: ...
 
+        def _cheapest_b(self, d: np.ndarray, in_range: np.ndarray) -> np.ndarray: ...
+
     def polygon_distances(self, plan: CmommtPlan) -> np.ndarray:
         """``(N+1, n_R, n_T)`` smallest ``d`` satisfying (8) for the plan's positions."""
         diff = plan.robot_states[:, None, :, 0:2] - plan.target_states[None, :, :, 0:2]
