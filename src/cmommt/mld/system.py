@@ -16,6 +16,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from typing import Any
+
 import numpy as np
 import scipy.sparse as sp
 
@@ -128,25 +130,26 @@ class MLDSystem:
     r_b: int = 0
     r_c: int = 0
     p: int = 0
-    A: sp.csr_matrix | np.ndarray | None = None
-    B1: sp.csr_matrix | np.ndarray | None = None
-    B2: sp.csr_matrix | np.ndarray | None = None
-    B3: sp.csr_matrix | np.ndarray | None = None
-    C: sp.csr_matrix | np.ndarray | None = None
-    D1: sp.csr_matrix | np.ndarray | None = None
-    D2: sp.csr_matrix | np.ndarray | None = None
-    D3: sp.csr_matrix | np.ndarray | None = None
-    E1: sp.csr_matrix | np.ndarray | None = None
-    E2: sp.csr_matrix | np.ndarray | None = None
-    E3: sp.csr_matrix | np.ndarray | None = None
-    E4: sp.csr_matrix | np.ndarray | None = None
-    E5: np.ndarray | None = None
-    x_lower: np.ndarray | None = None
-    x_upper: np.ndarray | None = None
-    u_lower: np.ndarray | None = None
-    u_upper: np.ndarray | None = None
-    z_lower: np.ndarray | None = None
-    z_upper: np.ndarray | None = None
+    # Array-likes or None on input; __post_init__ stores CSR matrices and float vectors.
+    A: Any = None
+    B1: Any = None
+    B2: Any = None
+    B3: Any = None
+    C: Any = None
+    D1: Any = None
+    D2: Any = None
+    D3: Any = None
+    E1: Any = None
+    E2: Any = None
+    E3: Any = None
+    E4: Any = None
+    E5: Any = None
+    x_lower: Any = None
+    x_upper: Any = None
+    u_lower: Any = None
+    u_upper: Any = None
+    z_lower: Any = None
+    z_upper: Any = None
     q: int = field(init=False)
 
     def __post_init__(self) -> None:

@@ -156,10 +156,10 @@ class GurobiBackend(Backend):
     def _native_solve(self, mip_start: np.ndarray | None, opts: SolverOptions) -> NativeOutcome:
         m, GRB = self._m, self._GRB
         if mip_start is not None:
-            self._x.Start = mip_start
+            self._x.Start = mip_start  # type: ignore[assignment]  # MVar takes an array
             self._start_set = True
         elif self._start_set:  # a start is for one call only
-            self._x.Start = np.full(self.num_cols, GRB.UNDEFINED)
+            self._x.Start = np.full(self.num_cols, GRB.UNDEFINED)  # type: ignore[assignment]
             self._start_set = False
         m.optimize()
         st = m.Status
