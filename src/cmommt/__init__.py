@@ -11,4 +11,6 @@ The package is organised as the system is:
 * :mod:`cmommt.cli` -- the ``cmommt`` command line.
 """
 
-__version__ = "0.1.0"
+from cmommt._version import __version__
+
+__all__ = ["__version__"]

@@ -7,7 +7,8 @@ from typing import Any
 
 from cmommt.cli.common import DelayedProgress, int_arg
 from cmommt.errors import UsageError
-from cmommt.sim.result import RunResult, check_writable
+from cmommt.fileio import check_writable
+from cmommt.sim.result import RunResult
 
 
 def _positive_float(text: str) -> float:

@@ -5,7 +5,8 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from cmommt.sim.result import RunResult, check_writable
+from cmommt.fileio import check_writable
+from cmommt.sim.result import RunResult
 
 
 def add_parser(sub: Any) -> None:
@@ -21,7 +22,7 @@ def add_parser(sub: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     result = RunResult.load(args.file)
     check_writable(args.output)
-    from cmommt.plotting import save_run_plot
+    from cmommt.viz.plot import save_run_plot
 
     save_run_plot(result, args.output, full_area=args.full_area, show_ranges=not args.no_ranges)
     print(args.output)

@@ -8,7 +8,8 @@ from typing import Any
 
 from cmommt.cli.common import int_arg
 from cmommt.errors import UsageError
-from cmommt.sim.result import RunResult, check_writable
+from cmommt.fileio import check_writable
+from cmommt.sim.result import RunResult
 
 
 def add_parser(sub: Any) -> None:

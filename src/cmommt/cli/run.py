@@ -9,7 +9,8 @@ from typing import Any
 from cmommt.cli.common import DelayedProgress, parse_key_values
 from cmommt.config import KNOWLEDGE_RULES, RunConfig, Scenario, load_toml
 from cmommt.controllers.base import make_controller
-from cmommt.sim.result import RunResult, check_writable
+from cmommt.fileio import check_writable
+from cmommt.sim.result import RunResult
 from cmommt.sim.simulator import simulate
 
 # CLI flag -> Scenario field
@@ -85,7 +86,7 @@ def run(args: argparse.Namespace) -> int:
     if args.out is not None:
         result.save(args.out)
     if args.plot is not None:
-        from cmommt.plotting import save_run_plot
+        from cmommt.viz.plot import save_run_plot
 
         save_run_plot(result, args.plot)
     summary = result.summary()

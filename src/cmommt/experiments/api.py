@@ -248,12 +248,9 @@ def _sweep_outputs(req: ExperimentRequest, info: ExperimentInfo,
 
 def _plot_fig4(req: ExperimentRequest, specs: list[RunSpec]) -> list[Path]:
     from cmommt.sim.result import RunResult
+    from cmommt.viz.plot import plot_run
 
     plt = report._pyplot()
-    try:
-        from cmommt.plotting import plot_run
-    except ImportError:
-        plot_run = _fallback_plot
     files = []
     for ctrl in req.grid.controllers:
         for radius in req.grid.radii:
@@ -268,18 +265,6 @@ def _plot_fig4(req: ExperimentRequest, specs: list[RunSpec]) -> list[Path]:
             files.append(report.save_figure(fig, req.out / f"fig4_{ctrl}_r{radius:g}.png"))
             plt.close(fig)
     return files
-
-
-def _fallback_plot(result: Any, ax: Any = None) -> Any:
-    """Trajectories only: robots solid with diamonds, targets dashed with circles."""
-    for i in range(result.n_robots):
-        ax.plot(result.robots[:, i, 0], result.robots[:, i, 1], "-")
-        ax.plot(*result.robots[-1, i, :2], "D")
-    for j in range(result.n_targets):
-        ax.plot(result.targets[:, j, 0], result.targets[:, j, 1], "--", lw=0.8)
-        ax.plot(*result.targets[-1, j, :2], "o", ms=3)
-    ax.set_aspect("equal")
-    return ax
 
 
 def _run_solves(req: ExperimentRequest) -> ExperimentOutcome:

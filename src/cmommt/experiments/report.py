@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from cmommt.sim.result import atomic_write
+from cmommt.fileio import atomic_write
 
 POINT_KEY = ("experiment", "controller", "n_robots", "n_targets", "work_radius", "steps")
 SOLVE_KEY = ("experiment", "backend", "horizon", "n_robots", "n_targets")

@@ -20,8 +20,6 @@ str, ``solve_times`` (T, nR) float seconds (NaN where no solve ran), ``solver_st
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -30,87 +28,11 @@ from typing import Any
 import numpy as np
 
 from cmommt.errors import UsageError
+from cmommt.fileio import atomic_write
 
 REQUIRED_ARRAYS = ("robots", "targets", "accelerations", "observed", "a_metric", "config")
 OPTIONAL_ARRAYS = ("commanded_accelerations", "roles", "solve_times", "solver_status",
                    "deadline_missed")
-
-
-def _folder_error(folder: Path, exc: OSError, field: str) -> UsageError:
-    # mkstemp reports ENOENT both for a missing folder and for pseudo file systems that
-    # refuse new files (/proc); only the first is "does not exist".
-    if isinstance(exc, FileNotFoundError) and not folder.exists():
-        return UsageError(f"{field}: folder does not exist: {folder}")
-    reason = exc.strerror or type(exc).__name__
-    if isinstance(exc, FileNotFoundError):
-        reason = "cannot create files there"
-    return UsageError(f"{field}: cannot write to {folder}: {reason}")
-
-
-def _target_error(path: Path, field: str) -> UsageError | None:
-    """An existing directory where the file should go cannot be replaced by it."""
-    try:
-        is_dir = path.is_dir()
-    except OSError as exc:  # e.g. a name too long for the file system
-        return UsageError(f"{field}: cannot write {_clip(str(path))}: {exc.strerror}")
-    if is_dir:
-        return UsageError(f"{field}: {path} is a directory; give a file name")
-    return None
-
-
-def _clip(text: str, width: int = 60) -> str:
-    return text if len(text) <= width else f"{text[:width // 2]}...{text[-width // 2:]}"
-
-
-def _checked_folder(path: Path, field: str) -> Path:
-    """The folder a file at ``path`` goes into, after the checks both writers share."""
-    bad = _target_error(path, field)
-    if bad is not None:
-        raise bad
-    return path.parent if str(path.parent) else Path(".")
-
-
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
-
-
-def atomic_write(path: str | Path, write: Any, suffix: str = "", field: str = "out") -> Path:
-    """Write a file through ``write(tmp_path)`` to a temporary name, then rename it.
-
-    An interrupted write never leaves a truncated file at ``path``, nor the temporary
-    file.  Errors creating the temporary file (missing folder, read-only location) or a
-    directory at ``path`` are raised as :class:`UsageError` (naming ``field``) before any
-    work is written.  The file gets the mode a plain ``open()`` would give it.
-    """
-    path = Path(path)
-    folder = _checked_folder(path, field)
-    try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=suffix or ".tmp", dir=folder)
-    except OSError as exc:
-        raise _folder_error(folder, exc, field) from None
-    os.close(fd)
-    try:
-        write(tmp)
-        # mkstemp creates 0600, which made shared plots and replay pages unreadable to others.
-        os.chmod(tmp, 0o666 & ~_umask())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
-
-
-def check_writable(path: str | Path, field: str = "out") -> None:
-    """Fail early, before a long run, if ``path`` cannot be written (see :func:`atomic_write`)."""
-    path = Path(path)
-    folder = _checked_folder(path, field)
-    try:
-        with tempfile.NamedTemporaryFile(dir=folder, prefix=f".{path.name}.probe."):
-            pass
-    except OSError as exc:
-        raise _folder_error(folder, exc, field) from None
 
 
 @dataclass(frozen=True, eq=False)
@@ -255,9 +177,3 @@ class RunResult:
         return cls(robots=r, targets=tg, accelerations=u, observed=ob,
                    a_metric=float(arrays["a_metric"]), config=config,
                    **{k: arrays[k] for k in OPTIONAL_ARRAYS if k in arrays})
-
-    def plot(self, ax: Any = None, **kwargs: Any) -> Any:
-        """Draw the run as the seed's Fig. 4 does (see :func:`cmommt.plotting.plot_run`)."""
-        from cmommt.plotting import plot_run
-
-        return plot_run(self, ax=ax, **kwargs)

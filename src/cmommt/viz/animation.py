@@ -4,7 +4,7 @@ Each frame shows one step: the robots (diamonds, one colour each) with their
 observation (R1, solid), sensing (R2, dashed) and communication (R3, dotted) circles,
 the targets (filled when observed at that step, hollow otherwise), the trails of the
 last N steps, the work-area boundary where it is in view, and the step, time and running
-A-metric.  Colours and markers follow the static figure of :mod:`cmommt.plotting`.
+A-metric.  Colours and markers follow the static figure of :mod:`cmommt.viz.plot`.
 
 Frames are drawn with matplotlib's ``MovieWriter`` API on a backend-less
 :class:`~matplotlib.figure.Figure`, so nothing needs a display, and written to a
@@ -22,7 +22,8 @@ from typing import Any
 import numpy as np
 
 from cmommt.errors import UsageError
-from cmommt.sim.result import RunResult, atomic_write
+from cmommt.fileio import atomic_write
+from cmommt.sim.result import RunResult
 
 #: Output formats by file suffix.
 FORMATS = (".gif", ".mp4", ".png")

@@ -22,7 +22,8 @@ from typing import Any
 import numpy as np
 
 from cmommt.errors import UsageError
-from cmommt.sim.result import RunResult, atomic_write
+from cmommt.fileio import atomic_write
+from cmommt.sim.result import RunResult
 from cmommt.viz.animation import config_number, running_a_metric
 
 _PLACEHOLDER = re.compile(r"__REPLAY_(TITLE|DATA|JS)__")

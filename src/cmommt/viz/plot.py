@@ -8,9 +8,13 @@ boundary is drawn where it falls inside the view.
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from cmommt.fileio import atomic_write
+from cmommt.sim.result import RunResult
 
 
 def _colors(n: int) -> list[Any]:
@@ -20,15 +24,24 @@ def _colors(n: int) -> list[Any]:
     return [cmap(i % 10) for i in range(n)]
 
 
-def plot_run(result: Any, ax: Any = None, *, full_area: bool = False, title: str | None = None,
-             show_ranges: bool = True) -> Any:
-    """Draw a :class:`~cmommt.sim.result.RunResult` and return the axes.
+def plot_run(result: RunResult, ax: Any = None, *, full_area: bool = False,
+             title: str | None = None, show_ranges: bool = True) -> Any:
+    """Draw a run as the seed's Fig. 4 and return the axes.
 
     Parameters
     ----------
-    full_area:
+    result : RunResult
+        The run, e.g. from :func:`~cmommt.sim.simulator.simulate` or
+        :meth:`RunResult.load <cmommt.sim.result.RunResult.load>`.
+    ax : matplotlib Axes, optional
+        Where to draw; a new square figure by default.
+    full_area : bool
         Show the whole work area; by default the view is fitted to the trajectories
         (with room for the range circles), which is what makes runs in large areas legible.
+    title : str, optional
+        Replaces the default title (controller, team, work radius, A-metric).
+    show_ranges : bool
+        Draw the R1/R2/R3 circles around the robots' final positions.
     """
     import matplotlib.pyplot as plt
     from matplotlib.patches import Circle
@@ -81,19 +94,17 @@ def plot_run(result: Any, ax: Any = None, *, full_area: bool = False, title: str
     return ax
 
 
-def save_run_plot(result: Any, path: str, **kwargs: Any) -> None:
+def save_run_plot(result: RunResult, path: str | Path, **kwargs: Any) -> None:
     """Plot a run and write it atomically to ``path`` (format from the suffix)."""
     import matplotlib
 
     matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
 
-    from cmommt.sim.result import atomic_write
-
     ax = plot_run(result, **kwargs)
     fig = ax.figure
     fig.tight_layout()
-    suffix = "." + path.rsplit(".", 1)[-1] if "." in path else ".png"
+    suffix = Path(path).suffix or ".png"
     try:
         atomic_write(path, lambda tmp: fig.savefig(tmp, format=suffix[1:]), suffix=suffix)
     finally:
