@@ -13,6 +13,7 @@ from multiprocessing import Pool
 import numpy as np
 
 from cmommt.config import Scenario
+from cmommt.controllers import make_controller
 from cmommt.sim.simulator import simulate
 
 CONTROLLERS = ("acmommt", "local", "random")
@@ -23,7 +24,7 @@ RADII = (5000.0, 20000.0, 50000.0)
 def one(job: tuple[str, int, int, float, int]) -> float:
     name, n_r, n_t, radius, seed = job
     sc = Scenario(n_robots=n_r, n_targets=n_t, work_radius=radius, steps=200, seed=seed)
-    return simulate(sc, name).a_metric
+    return simulate(sc, make_controller(name)).a_metric
 
 
 def main() -> None:

@@ -15,6 +15,7 @@ import statistics
 import time
 
 from cmommt.config import Scenario
+from cmommt.controllers import make_controller
 from cmommt.sim.simulator import simulate
 
 
@@ -29,11 +30,12 @@ def main() -> None:
     ap.add_argument("--profile", action="store_true", help="cProfile one extra run")
     args = ap.parse_args()
 
-    simulate(scenario(0), args.controller)  # warm-up: imports and first-call caches
+    # Warm-up: imports and first-call caches.
+    simulate(scenario(0), make_controller(args.controller))
     walls, ctrl = [], []
     for seed in range(args.seeds):
         t0 = time.perf_counter()
-        res = simulate(scenario(seed), args.controller)
+        res = simulate(scenario(seed), make_controller(args.controller))
         walls.append(time.perf_counter() - t0)
         ctrl.append(res.controller_time)
     med = statistics.median(walls)
@@ -45,7 +47,7 @@ def main() -> None:
     if args.profile:
         prof = cProfile.Profile()
         prof.enable()
-        simulate(scenario(args.seeds), args.controller)
+        simulate(scenario(args.seeds), make_controller(args.controller))
         prof.disable()
         pstats.Stats(prof).sort_stats("cumulative").print_stats(25)
 

@@ -33,7 +33,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from cmommt.config import Scenario
-from cmommt.controllers.base import make_controller
+from cmommt.controllers import make_controller
 from cmommt.sim.simulator import simulate
 
 _PAGE = os.sysconf("SC_PAGE_SIZE")
@@ -100,7 +100,7 @@ def long_run(controller: str, steps: int) -> dict[str, Any]:
     sc = Scenario(n_robots=5, n_targets=20, steps=steps, seed=1)
     before = rss_mb()
     t0 = time.perf_counter()
-    res = simulate(sc, controller)
+    res = simulate(sc, make_controller(controller))
     wall = time.perf_counter() - t0
     summary = res.summary()
     return {"controller": controller, "robots": 5, "targets": 20, "steps": res.steps,

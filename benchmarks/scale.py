@@ -16,6 +16,7 @@ import math
 import sys
 
 from cmommt.config import Scenario
+from cmommt.controllers import make_controller
 from cmommt.sim.simulator import simulate
 
 
@@ -34,7 +35,7 @@ def main(argv: list[str] | None = None) -> int:
     radius = args.work_radius or 20000.0 * math.sqrt(args.targets / 8)
     sc = Scenario(n_robots=args.robots, n_targets=args.targets, steps=args.steps,
                   work_radius=radius, seed=args.seed)
-    res = simulate(sc, args.controller)
+    res = simulate(sc, make_controller(args.controller))
     s = res.summary()
     s["ms_per_step"] = 1e3 * res.wall_time / res.steps
     s["ms_per_robot_step"] = s["ms_per_step"] / res.n_robots

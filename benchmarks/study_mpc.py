@@ -105,6 +105,7 @@ def parse_point(text: str) -> tuple[int, int, float]:
 def run_one(variant: str, point: tuple[int, int, float], index: int, base: int,
             steps: int) -> dict[str, Any]:
     from cmommt.config import Scenario
+    from cmommt.controllers import make_controller
     from cmommt.experiments.seeding import run_seed
     from cmommt.sim.simulator import simulate
 
@@ -112,7 +113,7 @@ def run_one(variant: str, point: tuple[int, int, float], index: int, base: int,
     n_r, n_t, radius = point
     sc = Scenario(n_robots=n_r, n_targets=n_t, work_radius=radius, steps=steps,
                   seed=run_seed(base, index))
-    res = simulate(sc, ctrl, params)
+    res = simulate(sc, make_controller(ctrl, params))
     summ = res.summary()
     stats = res.solver_stats()
     return {"variant": variant, "point": f"{n_r}x{n_t}@{radius:g}", "index": index,

@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from cmommt.config import Scenario
-from cmommt.controllers import available_controllers
+from cmommt.controllers import available_controllers, make_controller
 from cmommt.rl import CmommtParallelEnv, ControllerPolicy, run_episode
 from cmommt.sim.simulator import simulate
 
@@ -38,7 +38,7 @@ def compare(name: str, scenario: Scenario, seed: int, save: Path | None) -> bool
                                        seed=seed)
     t_env = time.perf_counter() - t0
     t0 = time.perf_counter()
-    sim_run = simulate(scenario.replace(seed=seed), name)
+    sim_run = simulate(scenario.replace(seed=seed), make_controller(name))
     t_sim = time.perf_counter() - t0
     same = env_run.a_metric == sim_run.a_metric and all(
         np.array_equal(getattr(env_run, k), getattr(sim_run, k)) for k in ARRAYS)

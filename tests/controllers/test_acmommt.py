@@ -182,7 +182,7 @@ def test_single_target_is_reached_and_followed():
 
 def test_deterministic():
     sc = Scenario(n_robots=3, n_targets=12, work_radius=10000.0, steps=120, seed=7)
-    a, b = simulate(sc, "acmommt"), simulate(sc, "acmommt")
+    a, b = simulate(sc, make_controller("acmommt")), simulate(sc, make_controller("acmommt"))
     for name in ("robots", "targets", "accelerations", "observed", "roles"):
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
     assert a.a_metric == b.a_metric
@@ -199,13 +199,14 @@ def test_reset_clears_memory():
 # ---------------------------------------------------------------- A-metric sanity
 def test_beats_random_on_paired_seeds():
     runs = {name: [simulate(Scenario(n_robots=2, n_targets=8, work_radius=20000.0, seed=s),
-                            name).a_metric for s in range(8)] for name in ("acmommt", "random")}
+                            make_controller(name)).a_metric for s in range(8)] for name in ("acmommt", "random")}
     assert np.mean(runs["acmommt"]) > np.mean(runs["random"]) + 0.15
 
 
 @pytest.mark.parametrize("name", ["acmommt", "local"])
 def test_small_area_everything_observed(name):
-    a = [simulate(Scenario(n_robots=2, n_targets=8, work_radius=1000.0, seed=s), name).a_metric
+    a = [simulate(Scenario(n_robots=2, n_targets=8, work_radius=1000.0, seed=s),
+                  make_controller(name)).a_metric
          for s in range(4)]
     assert np.mean(a) > 0.99
 

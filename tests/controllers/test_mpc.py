@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from cmommt.config import Scenario
-from cmommt.controllers.base import make_controller
+from cmommt.controllers import make_controller
 from cmommt.errors import ConfigError
 from cmommt.sim.simulator import simulate
 from cmommt.sim.views import build_views
@@ -98,8 +98,8 @@ def test_mpc_run_is_deterministic():
     # A generous time limit: a wall-clock limit that binds (on a loaded machine; more often
     # since the centring cost made calls slower) returns whatever incumbent it reached.
     sc = Scenario(n_robots=2, n_targets=4, steps=12, seed=9)
-    a = simulate(sc, "mpc", {"time_limit": 60.0})
-    b = simulate(sc, "mpc", {"time_limit": 60.0})
+    a = simulate(sc, make_controller("mpc", {"time_limit": 60.0}))
+    b = simulate(sc, make_controller("mpc", {"time_limit": 60.0}))
     np.testing.assert_array_equal(a.robots, b.robots)
     assert (a.roles == b.roles).all()
 
@@ -115,7 +115,8 @@ def test_polygon_speeds_stay_in_norm_and_margin_is_applied():
 
 
 def test_central_mpc_runs_with_global_state():
-    res = simulate(Scenario(n_robots=2, n_targets=2, steps=6, seed=2), "mpc-central", {"horizon": 3})
+    res = simulate(Scenario(n_robots=2, n_targets=2, steps=6, seed=2),
+                   make_controller("mpc-central", {"horizon": 3}))
     assert (res.roles[:, 0] != "").all()
     assert np.isfinite(res.solve_times[:, 0]).all() and np.isnan(res.solve_times[:, 1]).all()
 
@@ -245,6 +246,6 @@ def test_bad_centring_parameters(field, value):
 
 
 def test_mpc_with_centring_runs():
-    res = simulate(Scenario(n_robots=2, n_targets=3, steps=5, seed=3), "mpc",
-                   {"q_center": 1e-4, "horizon": 3})
+    res = simulate(Scenario(n_robots=2, n_targets=3, steps=5, seed=3),
+                   make_controller("mpc", {"q_center": 1e-4, "horizon": 3}))
     assert (res.roles != "").all() and np.isfinite(res.a_metric)

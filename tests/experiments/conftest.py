@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from cmommt.cli.main import main
-from cmommt.controllers.base import available_controllers
+from cmommt.controllers import available_controllers
 
 #: Controllers the tiny sweeps use: the random baseline, plus A-CMOMMT when registered.
 CONTROLLERS = ",".join(c for c in ("random", "acmommt") if c in available_controllers())

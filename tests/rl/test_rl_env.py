@@ -11,10 +11,10 @@ pytest.importorskip("gymnasium")
 from pettingzoo.test import parallel_api_test, parallel_seed_test  # noqa: E402
 
 from cmommt.config import Scenario  # noqa: E402
-from cmommt.controllers.base import (  # noqa: E402
-    Command, Controller, Observation, available_controllers)
+from cmommt.controllers import Controller, available_controllers, make_controller  # noqa: E402
 from cmommt.errors import UsageError  # noqa: E402
 from cmommt.rl import CmommtParallelEnv, ControllerPolicy, run_episode  # noqa: E402
+from cmommt.sim.interface import Command, Observation  # noqa: E402
 from cmommt.sim.simulator import simulate  # noqa: E402
 
 SMALL = Scenario(n_robots=3, n_targets=6, steps=40, seed=7)
@@ -132,7 +132,7 @@ def test_registered_controller_through_env_equals_simulate(name, knowledge):
         pytest.skip(f"controller {name!r} is not registered yet")
     sc = SMALL.replace(knowledge=knowledge, steps=60)
     res, _ = run_episode(CmommtParallelEnv(sc), ControllerPolicy(name), seed=21)
-    _assert_same_run(res, simulate(sc.replace(seed=21), name))
+    _assert_same_run(res, simulate(sc.replace(seed=21), make_controller(name)))
 
 
 class _Chase(Controller):

@@ -217,10 +217,11 @@ def extreme_scenario(draw: st.DrawFn) -> Scenario:
 @settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(extreme_scenario(), st.sampled_from(["random", "acmommt", "local", "mpc"]))
 def test_extreme_scenarios_simulate_within_limits(sc: Scenario, controller: str) -> None:
+    from cmommt.controllers import make_controller
     from cmommt.sim.simulator import simulate
 
     params = {"time_limit": 0.2, "horizon": 2} if controller == "mpc" else {}
-    res = simulate(sc, controller, params)
+    res = simulate(sc, make_controller(controller, params))
     assert np.isfinite(res.robots).all() and np.isfinite(res.targets).all()
     tol = 1 + 1e-9
     assert np.hypot(res.robots[..., 0], res.robots[..., 1]).max() <= sc.work_radius * tol

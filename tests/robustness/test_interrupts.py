@@ -87,9 +87,10 @@ def test_sigint_during_save_leaves_no_temp_file(tmp_path: Path, monkeypatch) -> 
     import numpy as np
 
     from cmommt.config import Scenario
+    from cmommt.controllers import make_controller
     from cmommt.sim.simulator import simulate
 
-    res = simulate(Scenario(steps=3), "random")
+    res = simulate(Scenario(steps=3), make_controller("random"))
 
     def interrupted(*args, **kwargs):
         raise KeyboardInterrupt

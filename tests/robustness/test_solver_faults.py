@@ -34,6 +34,7 @@ import pytest
 
 from cmommt.cli.main import main
 from cmommt.config import Scenario
+from cmommt.controllers import make_controller
 from cmommt.sim.result import RunResult
 from cmommt.sim.simulator import simulate
 from cmommt.solvers import base as solver_base
@@ -177,7 +178,8 @@ def test_run_survives_and_records_every_fallback(injected: None, tmp_path: Path,
                                                  controller: str, backend: str) -> None:
     sc = scenario()
     budget = 0.04 if backend == "test-slow" else BUDGET
-    res = simulate(sc, controller, {"backend": backend, "time_limit": budget, "horizon": 3})
+    res = simulate(sc, make_controller(controller, {"backend": backend, "time_limit": budget,
+                                                    "horizon": 3}))
     assert res.steps == sc.steps
     assert_within_limits(res, sc)
     assert_recorded(res, backend)
@@ -201,8 +203,6 @@ def test_run_survives_and_records_every_fallback(injected: None, tmp_path: Path,
 
 def test_flaky_fallback_is_the_previous_plan_shifted(injected: None) -> None:
     """After a failed solve the robot applies step k=1 of its last plan, not a brake."""
-    from cmommt.controllers.base import make_controller
-
     sc = Scenario(n_robots=1, n_targets=2, steps=8, seed=5)
     ctrl = make_controller("mpc-seed", {"backend": "test-flaky", "time_limit": BUDGET,
                                         "horizon": 4})
@@ -251,8 +251,8 @@ def test_cli_summary_counts_the_fallbacks(injected: None, tmp_path: Path,
 
 def test_central_mpc_survives_an_infeasible_backend(injected: None) -> None:
     sc = scenario(steps=5)
-    res = simulate(sc, "mpc-central", {"backend": "test-infeasible", "time_limit": BUDGET,
-                                       "horizon": 2})
+    res = simulate(sc, make_controller("mpc-central", {"backend": "test-infeasible",
+                                                       "time_limit": BUDGET, "horizon": 2}))
     assert_within_limits(res, sc)
     assert (res.roles == "fallback").all()
     assert (res.solver_status == "infeasible").all()

@@ -6,9 +6,11 @@ import numpy as np
 import pytest
 
 from cmommt.config import Scenario
+from cmommt.controllers import make_controller
 from cmommt.errors import UsageError
 from cmommt.sim.result import RunResult
-from cmommt.sim.simulator import a_metric, simulate
+from cmommt.sim.simulator import simulate
+from cmommt.sim.world import a_metric
 from cmommt.sim.views import build_views
 
 
@@ -61,7 +63,8 @@ def test_a_metric_hand_built():
 
 
 def test_a_metric_matches_record_and_small_area_is_fully_observed():
-    res = simulate(Scenario(n_robots=1, n_targets=6, work_radius=1000.0, steps=60, seed=4), "random")
+    res = simulate(Scenario(n_robots=1, n_targets=6, work_radius=1000.0, steps=60, seed=4),
+                   make_controller("random"))
     r, t = res.robots, res.targets
     d = np.linalg.norm(r[:, :, None, :2] - t[:, None, :, :2], axis=3)
     np.testing.assert_array_equal(res.observed, (d <= 2600.0).any(axis=1))
@@ -71,25 +74,25 @@ def test_a_metric_matches_record_and_small_area_is_fully_observed():
 
 def test_same_seed_identical_different_seed_differs():
     sc = Scenario(n_robots=3, n_targets=7, steps=80, seed=11)
-    a, b = simulate(sc, "random"), simulate(sc, "random")
+    a, b = simulate(sc, make_controller("random")), simulate(sc, make_controller("random"))
     for name in ("robots", "targets", "accelerations", "observed"):
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
-    c = simulate(sc.replace(seed=12), "random")
+    c = simulate(sc.replace(seed=12), make_controller("random"))
     assert not np.array_equal(a.targets, c.targets)
 
 
 def test_targets_do_not_depend_on_the_controller():
     # Separate random streams: the robots' behaviour never shifts the targets' motion.
     sc = Scenario(n_robots=2, n_targets=5, steps=50, seed=5)
-    a = simulate(sc, "random")
-    b = simulate(sc, "random", {"turn_probability": 0.5})
+    a = simulate(sc, make_controller("random"))
+    b = simulate(sc, make_controller("random", {"turn_probability": 0.5}))
     np.testing.assert_array_equal(a.targets, b.targets)
     assert not np.array_equal(a.robots, b.robots)
 
 
 def test_stored_states_obey_eq2_and_limits():
     sc = Scenario(n_robots=4, n_targets=4, steps=300, seed=2, work_radius=1500.0)
-    res = simulate(sc, "random")
+    res = simulate(sc, make_controller("random"))
     r, u = res.robots, res.accelerations
     np.testing.assert_allclose(r[1:, :, :2], r[:-1, :, :2] + r[:-1, :, 2:] + 0.5 * u, atol=1e-9)
     np.testing.assert_allclose(r[1:, :, 2:], r[:-1, :, 2:] + u, atol=1e-9)
@@ -100,7 +103,7 @@ def test_stored_states_obey_eq2_and_limits():
 
 
 def test_npz_schema_roundtrip(tmp_path):
-    res = simulate(Scenario(n_robots=2, n_targets=3, steps=20, seed=1), "random")
+    res = simulate(Scenario(n_robots=2, n_targets=3, steps=20, seed=1), make_controller("random"))
     path = res.save(tmp_path / "run.npz")
     with np.load(path) as data:
         assert data["robots"].shape == (21, 2, 4) and data["robots"].dtype == float
@@ -132,7 +135,7 @@ def test_load_rejects_wrong_schema(tmp_path):
 def test_saved_files_get_the_umask_mode(tmp_path):
     import os
 
-    res = simulate(Scenario(n_robots=1, n_targets=1, steps=3, seed=1), "random")
+    res = simulate(Scenario(n_robots=1, n_targets=1, steps=3, seed=1), make_controller("random"))
     old = os.umask(0o022)
     try:
         path = res.save(tmp_path / "run.npz")

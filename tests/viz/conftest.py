@@ -8,6 +8,7 @@ import pytest
 
 from cmommt.cli import main as cli_main
 from cmommt.config import Scenario
+from cmommt.controllers import make_controller
 from cmommt.sim.simulator import simulate
 
 #: 12 steps: frames and pages stay small, yet robots and targets visibly move.
@@ -17,7 +18,8 @@ STEPS = 12
 @pytest.fixture(scope="session")
 def run_file(tmp_path_factory) -> Path:
     path = tmp_path_factory.mktemp("runs") / "run.npz"
-    simulate(Scenario(n_robots=2, n_targets=5, steps=STEPS, seed=3), "random").save(path)
+    sc = Scenario(n_robots=2, n_targets=5, steps=STEPS, seed=3)
+    simulate(sc, make_controller("random")).save(path)
     return path
 
 

@@ -6,7 +6,7 @@ import argparse
 import dataclasses
 from typing import Any
 
-from cmommt.controllers.base import available_controllers, get_controller
+from cmommt.controllers import available_controllers, get_controller
 
 
 def add_parser(sub: Any) -> None:

@@ -17,7 +17,7 @@ import signal
 import sys
 from collections.abc import Sequence
 
-from cmommt import __version__
+from cmommt._version import __version__
 from cmommt.errors import CmommtError, UsageError
 
 #: Subcommand modules, in the order ``cmommt --help`` lists them.

@@ -8,7 +8,7 @@ from typing import Any
 
 from cmommt.cli.common import DelayedProgress, parse_key_values
 from cmommt.config import KNOWLEDGE_RULES, RunConfig, Scenario, load_toml
-from cmommt.controllers.base import make_controller
+from cmommt.controllers import make_controller
 from cmommt.fileio import check_writable
 from cmommt.sim.result import RunResult
 from cmommt.sim.simulator import simulate

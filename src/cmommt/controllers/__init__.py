@@ -16,11 +16,12 @@ from cmommt.controllers.base import (
     available_controllers,
     get_controller,
     make_controller,
+    parse_params,
     register_controller,
 )
 
 __all__ = [
     "Command", "Controller", "DecentralizedController", "Observation", "RobotCommand",
     "WorldState", "available_controllers", "get_controller", "make_controller",
-    "register_controller",
+    "parse_params", "register_controller",
 ]

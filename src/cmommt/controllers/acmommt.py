@@ -35,9 +35,10 @@ from typing import ClassVar
 import numpy as np
 
 from cmommt.config import _check_float, _check_int
-from cmommt.controllers.base import DecentralizedController, RobotCommand, register_controller
+from cmommt.controllers.base import DecentralizedController, register_controller
 from cmommt.controllers.baselines import RandomWalk, velocity_tracking
 from cmommt.errors import ConfigError
+from cmommt.sim.interface import RobotCommand
 from cmommt.sim.views import LocalView
 
 #: Speed rules, see :attr:`ForceFieldParams.speed_rule`.

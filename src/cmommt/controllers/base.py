@@ -1,7 +1,9 @@
-"""The controller interface and the registry by name.
+"""The controllers' base classes and the registry by name.
 
-A controller maps what the robots know at one step to acceleration commands.  Two
-kinds exist:
+A controller maps what the robots know at one step to acceleration commands.  The types
+it exchanges with the simulator (:class:`Observation`, :class:`WorldState`,
+:class:`Command`, :class:`RobotCommand`) are defined below the simulator, in
+:mod:`cmommt.sim.interface`, and re-exported here.  Two kinds exist:
 
 * decentralized controllers (:class:`DecentralizedController`) decide for one robot at
   a time from that robot's :class:`~cmommt.sim.views.LocalView` and that robot's own
@@ -26,7 +28,14 @@ import numpy as np
 
 from cmommt.config import Scenario, _key_text, _unknown_key_message
 from cmommt.errors import ConfigError, UsageError
+from cmommt.sim.interface import Command, Observation, RobotCommand, WorldState
 from cmommt.sim.views import LocalView
+
+__all__ = [
+    "Command", "Controller", "DecentralizedController", "NoParams", "Observation",
+    "RobotCommand", "WorldState", "available_controllers", "get_controller",
+    "make_controller", "parse_params", "register_controller",
+]
 
 
 @dataclass(frozen=True)
@@ -34,60 +43,8 @@ class NoParams:
     """Parameters of a controller that has none."""
 
 
-@dataclass(frozen=True, eq=False)
-class WorldState:
-    """Global truth at one step, given only to centralized controllers."""
-
-    robots: np.ndarray   # (nR, 4)
-    targets: np.ndarray  # (nT, 4)
-
-
-@dataclass(frozen=True, eq=False)
-class Observation:
-    """Everything a controller is given at one step."""
-
-    step: int
-    views: Sequence[LocalView]
-    world: WorldState | None = None  # only for centralized controllers
-
-
-@dataclass(frozen=True, eq=False)
-class RobotCommand:
-    """One robot's decision: acceleration plus what it did to get there.
-
-    ``solve_time`` is NaN and ``status`` empty when no optimisation ran this step.
-    """
-
-    accel: np.ndarray                 # (2,) requested acceleration [units/s^2]
-    role: str = ""                    # e.g. "mpc", "follow", "random", "track"
-    solve_time: float = float("nan")  # [s] per-call update + solve time
-    status: str = ""                  # solver status name, or "" / "fallback"
-    deadline_missed: bool = False
-
-
-@dataclass(frozen=True, eq=False)
-class Command:
-    """The team's decision at one step."""
-
-    accelerations: np.ndarray                      # (nR, 2) requested
-    roles: tuple[str, ...] = ()
-    solve_times: np.ndarray | None = None          # (nR,) [s], NaN where none
-    statuses: tuple[str, ...] = ()
-    deadline_missed: np.ndarray | None = None      # (nR,) bool
-
-    @classmethod
-    def from_robots(cls, cmds: Sequence[RobotCommand]) -> Command:
-        return cls(
-            accelerations=np.array([c.accel for c in cmds], dtype=float).reshape(len(cmds), 2),
-            roles=tuple(c.role for c in cmds),
-            solve_times=np.array([c.solve_time for c in cmds], dtype=float),
-            statuses=tuple(c.status for c in cmds),
-            deadline_missed=np.array([c.deadline_missed for c in cmds], dtype=bool),
-        )
-
-
 class Controller(ABC):
-    """Base class of all controllers.
+    """Base class of all controllers (a :class:`~cmommt.sim.interface.ControllerProtocol`).
 
     Subclasses set ``name`` (registry key), ``description`` (one line for
     ``cmommt controllers``), ``Params`` (a frozen dataclass) and, for global-knowledge
@@ -142,18 +99,18 @@ def register_controller(cls: type[Controller]) -> type[Controller]:
     return cls
 
 
-def _load_builtin() -> None:
-    # Importing the package registers the built-in controllers.
-    import cmommt.controllers  # noqa: F401
+# The built-in controllers register themselves when the package cmommt.controllers is
+# imported, which Python does before it imports this module: the registry needs no
+# import of its own (one would close the cycle package -> built-ins -> base -> package).
 
 
 def available_controllers() -> list[str]:
-    _load_builtin()
+    """Names of the registered controllers, sorted."""
     return sorted(_REGISTRY)
 
 
 def get_controller(name: str) -> type[Controller]:
-    _load_builtin()
+    """The controller class registered as ``name`` (unknown names: :class:`UsageError`)."""
     try:
         return _REGISTRY[name]
     except KeyError:

@@ -13,7 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from cmommt.config import _check_float
-from cmommt.controllers.base import DecentralizedController, RobotCommand, register_controller
+from cmommt.controllers.base import DecentralizedController, register_controller
+from cmommt.sim.interface import RobotCommand
 from cmommt.sim.views import LocalView
 
 

@@ -32,16 +32,10 @@ from typing import Any
 import numpy as np
 
 from cmommt.config import _check_float, _check_int
-from cmommt.controllers.base import (
-    Command,
-    Controller,
-    DecentralizedController,
-    Observation,
-    RobotCommand,
-    register_controller,
-)
+from cmommt.controllers.base import Controller, DecentralizedController, register_controller
 from cmommt.controllers.baselines import RandomWalk, velocity_tracking
 from cmommt.errors import ConfigError
+from cmommt.sim.interface import Command, Observation, RobotCommand
 from cmommt.sim.views import LocalView
 
 VELOCITY_RULES = ("box", "polygon")

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from cmommt import __version__
+from cmommt._version import __version__
 from cmommt.config import Scenario
 from cmommt.errors import ConfigError, UsageError
 from cmommt.experiments import fig2 as fig2_mod
@@ -37,7 +37,7 @@ def resolve_controllers(info: ExperimentInfo, requested: tuple[str, ...] | None
     Explicitly requested names must all be registered; the seed's defaults are filtered
     to the registered ones (the MPC controllers may not exist in this tree yet).
     """
-    from cmommt.controllers.base import available_controllers
+    from cmommt.controllers import available_controllers
 
     known = available_controllers()
     if requested is not None:
@@ -117,7 +117,7 @@ class ExperimentOutcome:
 
 def validate_sweep(defn: Definition, grid: Grid) -> None:
     """Build every point's Scenario and every controller once, so bad values fail now."""
-    from cmommt.controllers.base import get_controller, parse_params
+    from cmommt.controllers import get_controller, parse_params
 
     if not grid.radii:
         raise ConfigError("work_radius", "empty list")

@@ -25,7 +25,7 @@ def controller_params(name: str, given: dict[str, Any]) -> dict[str, Any]:
     Parallelism comes from the workers; a solver that also spreads over every core
     would oversubscribe them (see :data:`~cmommt.experiments.engines.THREAD_ENV`).
     """
-    from cmommt.controllers.base import get_controller
+    from cmommt.controllers import get_controller
 
     cls = get_controller(name)
     names = {f.name for f in dataclasses.fields(cls.Params)}
@@ -41,15 +41,16 @@ def _finite(x: Any) -> float | None:
 
 def execute_run(spec: RunSpec) -> tuple[dict[str, Any], Any]:
     """Simulate one run; return its store row and (if asked) the full result."""
-    from cmommt import __version__
+    from cmommt._version import __version__
     from cmommt.config import Scenario
+    from cmommt.controllers import make_controller
     from cmommt.sim.simulator import simulate
 
     scenario = Scenario(n_robots=spec.n_robots, n_targets=spec.n_targets,
                         work_radius=spec.work_radius, steps=spec.steps,
                         knowledge=spec.knowledge, seed=spec.seed)
     params = controller_params(spec.controller, json.loads(spec.params_json))
-    result = simulate(scenario, spec.controller, params)
+    result = simulate(scenario, make_controller(spec.controller, params))
     stats = result.solver_stats()
     row = {
         "experiment": spec.experiment, "controller": spec.controller,

@@ -6,7 +6,7 @@ A run's scenario seed depends on the sweep's base seed and the run's index only:
 
 It does *not* depend on the point (controller, team size, work radius).  Run ``i`` of
 every point therefore starts from the same placement stream and the same target
-heading-change stream (see :mod:`cmommt.sim.simulator`), so controllers and radii are
+heading-change stream (see :mod:`cmommt.sim.world`), so controllers and radii are
 compared on paired samples: the difference between two controllers at one point is a
 mean of per-seed differences, whose standard error is smaller than that of two
 independent samples.  Because the seed is a pure function of ``(base, i)``, the result of

@@ -1,12 +1,12 @@
 """CMOMMT as a PettingZoo :class:`~pettingzoo.ParallelEnv`.
 
-The environment drives the simulator's own functions in the simulator's order and with
-its random streams (:func:`~cmommt.sim.simulator.seed_streams`,
-:func:`~cmommt.sim.simulator.initial_state`, :func:`~cmommt.sim.views.build_views`,
-:func:`~cmommt.sim.bounds.admissible_accelerations`, :func:`~cmommt.sim.dynamics.step`,
-then the target model's ``turn`` and ``move_reflecting``).  It does not copy the loop
-body's logic, so an episode started with ``reset(seed=s)`` and driven by a controller's
-commands (see :class:`cmommt.rl.policy.ControllerPolicy`) reproduces
+The environment advances the world with the simulator's own step,
+:func:`~cmommt.sim.world.step_world` (limits, eq. (2), target turn and motion,
+observation), from the simulator's initial state and random streams
+(:func:`~cmommt.sim.world.seed_streams`, :func:`~cmommt.sim.world.initial_state`), and
+builds the robots' views with :func:`~cmommt.sim.views.build_views`.  It sequences no
+part of the step itself, so an episode started with ``reset(seed=s)`` and driven by a
+controller's commands (see :class:`cmommt.rl.policy.ControllerPolicy`) reproduces
 ``simulate(scenario.replace(seed=s), controller)`` bit for bit: same trajectories, same
 ``observed`` record, same A-metric.
 
@@ -14,7 +14,7 @@ Agents are ``"robot_0" .. "robot_{n-1}"``; all act at every step.
 
 Action
     The robot's requested acceleration ``(ax, ay)`` [units/s^2], a ``Box`` bounded by
-    ``+/- robot_max_accel`` per component.  The simulator's limit enforcement
+    ``+/- robot_max_accel`` per component.  The world step's limit enforcement
     (:mod:`cmommt.sim.bounds`) then applies it, exactly as in ``simulate``.
 
 Observation (a ``Dict`` space; fixed sizes, padded with zeros, masks mark real rows)
@@ -58,14 +58,13 @@ except ModuleNotFoundError as exc:  # pragma: no cover - depends on the environm
         f"cmommt.rl needs the optional 'rl' extra ({exc.name} is missing): "
         "pip install 'cmommt[rl]'") from exc
 
+from cmommt._version import __version__
 from cmommt.config import Scenario
-from cmommt.controllers.base import WorldState
 from cmommt.errors import UsageError
-from cmommt.sim import dynamics, targets as target_model
-from cmommt.sim.bounds import admissible_accelerations
+from cmommt.sim.interface import WorldState
 from cmommt.sim.result import RunResult
-from cmommt.sim.simulator import a_metric, initial_state, seed_streams
-from cmommt.sim.views import Geometry, LocalView, build_views
+from cmommt.sim.views import LocalView, build_views
+from cmommt.sim.world import Snapshot, a_metric, initial_state, seed_streams, step_world
 
 #: Slack on the velocity bounds of the observation space: the speed limit is enforced
 #: by a projection whose float result may exceed ``robot_max_speed`` by a few ulps.
@@ -95,10 +94,11 @@ class CmommtParallelEnv(ParallelEnv):
 
     Notes
     -----
-    ``reset(seed=s)`` starts the episode that ``simulate(scenario.replace(seed=s))``
-    runs.  ``reset()`` without a seed uses ``scenario.seed`` the first time and after
-    that a seed drawn from a generator seeded by the previous episode's seed, so a
-    sequence of resets is reproducible from its first seed.
+    ``reset(seed=s)`` starts the episode that
+    ``simulate(scenario.replace(seed=s), controller)`` runs.  ``reset()`` without a seed
+    uses ``scenario.seed`` the first time and after that a seed drawn from a generator
+    seeded by the previous episode's seed, so a sequence of resets is reproducible from
+    its first seed.
     """
 
     metadata = {"name": "cmommt_v0", "render_modes": [], "is_parallelizable": True}
@@ -185,8 +185,7 @@ class CmommtParallelEnv(ParallelEnv):
 
         # The same generator tree and initial draw as simulate().
         rng_place, self._rng_targets, self._rng_robots = seed_streams(sc.seed, sc.n_robots)
-        self._robots, self._targets = initial_state(sc, rng_place)
-        self._max_turn = np.deg2rad(sc.max_turn_angle_deg)
+        self._world = Snapshot.of(sc, *initial_state(sc, rng_place))
 
         T, nR, nT = sc.steps, sc.n_robots, sc.n_targets
         self._rec_r = np.empty((T + 1, nR, 4))
@@ -202,11 +201,10 @@ class CmommtParallelEnv(ParallelEnv):
 
     def _record_and_view(self) -> None:
         """Record step ``t`` and build its views, as the top of simulate's loop does."""
-        t, sc = self._t, self.scenario
-        self._rec_r[t], self._rec_t[t] = self._robots, self._targets
-        geo = Geometry.of(self._robots, self._targets)
-        self._observed[t] = (geo.rt <= sc.observation_range).any(axis=0)
-        self._views = build_views(sc, self._robots, self._targets, step=t, geometry=geo)
+        t, w = self._t, self._world
+        self._rec_r[t], self._rec_t[t], self._observed[t] = w.robots, w.targets, w.observed
+        self._views = build_views(self.scenario, w.robots, w.targets, step=t,
+                                  geometry=w.geometry)
 
     def step(self, actions: Mapping[str, Any]):
         """Apply every robot's acceleration and advance one step.
@@ -232,13 +230,8 @@ class CmommtParallelEnv(ParallelEnv):
                 raise UsageError(f"actions[{agent!r}]: expected 2 numbers (ax, ay), "
                                  f"got shape {a.shape}")
             u_cmd[i] = a.reshape(2)
-        u = admissible_accelerations(self._robots, u_cmd, sc.dt, sc.robot_max_speed,
-                                     sc.robot_max_accel, sc.work_radius)
-        self._rec_cmd[t], self._rec_u[t] = u_cmd, u
-        self._robots = dynamics.step(self._robots, u, sc.dt)
-        self._targets = target_model.turn(self._rng_targets, self._targets,
-                                          sc.turn_probability, self._max_turn)
-        self._targets = target_model.move_reflecting(self._targets, sc.dt, sc.work_radius)
+        step = step_world(sc, self._world, u_cmd, self._rng_targets)
+        self._rec_cmd[t], self._rec_u[t], self._world = u_cmd, step.accelerations, step.world
         self._t = t + 1
         self._record_and_view()
 
@@ -304,12 +297,12 @@ class CmommtParallelEnv(ParallelEnv):
     def world_state(self) -> WorldState:
         """Global truth at the current step (for centralized controllers), as copies."""
         self._require_started("world_state")
-        return WorldState(self._robots.copy(), self._targets.copy())
+        return WorldState(self._world.robots.copy(), self._world.targets.copy())
 
     def state(self) -> np.ndarray:
         """Global state, robots then targets, each ``x, y, vx, vy`` (for centralized critics)."""
         self._require_started("state")
-        return np.concatenate([self._robots.ravel(), self._targets.ravel()])
+        return np.concatenate([self._world.robots.ravel(), self._world.targets.ravel()])
 
     def a_metric(self) -> float:
         """A-metric of the steps taken so far (the run's A-metric once truncated)."""
@@ -331,7 +324,6 @@ class CmommtParallelEnv(ParallelEnv):
         cfg = sc.to_dict()
         cfg["controller"] = controller
         cfg["controller_params"] = {}
-        from cmommt import __version__
         cfg["cmommt_version"] = __version__
         return RunResult(
             robots=self._rec_r[: t + 1].copy(), targets=self._rec_t[: t + 1].copy(),

@@ -14,8 +14,9 @@ from typing import Any
 
 import numpy as np
 
-from cmommt.controllers.base import Command, Controller, Observation, make_controller
+from cmommt.controllers import Controller, make_controller
 from cmommt.rl.env import CmommtParallelEnv, agent_name
+from cmommt.sim.interface import Command, Observation
 from cmommt.sim.result import RunResult
 
 
@@ -70,11 +71,13 @@ def run_episode(env: CmommtParallelEnv, policy: ControllerPolicy, seed: int | No
                 ) -> tuple[RunResult, float]:
     """Run one full episode; returns ``(env.result(...), mean shared reward)``."""
     env.reset(seed=seed)
-    policy.reset(env)
     total, steps = 0.0, 0
-    while env.agents:
-        _, rewards, _, _, _ = env.step(policy.actions(env))
-        total += next(iter(rewards.values()))
-        steps += 1
-    policy.close()
+    try:
+        policy.reset(env)
+        while env.agents:
+            _, rewards, _, _, _ = env.step(policy.actions(env))
+            total += next(iter(rewards.values()))
+            steps += 1
+    finally:
+        policy.close()
     return env.result(controller=policy.name), total / steps

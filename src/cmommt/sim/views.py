@@ -102,7 +102,7 @@ def knowledge_matrix(scenario: Scenario, geometry: Geometry) -> tuple[np.ndarray
     comm = geometry.rr <= scenario.communication_range
     np.fill_diagonal(comm, False)
     senses = geometry.rt <= scenario.sensing_range
-    observes = geometry.rt <= scenario.observation_range
+    observes = observed_matrix(geometry, scenario.observation_range)
     comm_i = comm.astype(np.int32)
     if scenario.knowledge == "sensing":
         known = senses | ((comm_i @ senses.astype(np.int32)) > 0)
@@ -117,7 +117,7 @@ def build_views(scenario: Scenario, robots: np.ndarray, targets: np.ndarray, ste
     """The local view of every robot for one global state."""
     geo = geometry if geometry is not None else Geometry.of(robots, targets)
     known, comm = knowledge_matrix(scenario, geo)
-    observes = geo.rt <= scenario.observation_range
+    observes = observed_matrix(geo, scenario.observation_range)
     obs_counts = observes.sum(axis=1)
     comm_i = comm.astype(np.int32)
     by_teammate = (comm_i @ observes.astype(np.int32)) > 0

@@ -1,0 +1,113 @@
+"""The world of one run: its random streams, its initial state and one step of it.
+
+:func:`simulate <cmommt.sim.simulator.simulate>` and the PettingZoo environment
+(:class:`cmommt.rl.env.CmommtParallelEnv`) both advance the world only through
+:func:`step_world`, so the two produce the same trajectories bit for bit.
+
+Random numbers come from one :class:`numpy.random.SeedSequence` tree rooted at
+``scenario.seed`` (:func:`seed_streams`)::
+
+    root ─┬─ placement  (initial robot and target positions, target headings/speeds)
+          ├─ targets    (heading changes during the run)
+          └─ robots ─┬─ robot 0  (that robot's own random behaviour, e.g. random search)
+                     ├─ robot 1
+                     └─ ...
+
+so a controller's use of randomness never shifts the targets' motion, and results do not
+depend on the process or machine that runs them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from cmommt.config import Scenario
+from cmommt.sim import dynamics, targets as target_model
+from cmommt.sim.bounds import admissible_accelerations
+from cmommt.sim.views import Geometry, observed_matrix
+
+
+def seed_streams(seed: int, n_robots: int) -> tuple[np.random.Generator, np.random.Generator,
+                                                     list[np.random.Generator]]:
+    """``(placement, targets, [robot_0, ...])`` generators of a run (see module docstring)."""
+    placement, tgt, robots = np.random.SeedSequence(seed).spawn(3)
+    return (np.random.default_rng(placement), np.random.default_rng(tgt),
+            [np.random.default_rng(s) for s in robots.spawn(n_robots)])
+
+
+def initial_state(scenario: Scenario, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """Robots at rest and targets, uniform in the centred start square (seed section 4.2)."""
+    half = 0.5 * scenario.start_square
+    robots = np.zeros((scenario.n_robots, 4))
+    robots[:, 0:2] = rng.uniform(-half, half, size=(scenario.n_robots, 2))
+    tg = target_model.initial_targets(rng, scenario.n_targets, scenario.start_square,
+                                      scenario.target_max_speed)
+    return robots, tg
+
+
+def observed_targets(geometry: Geometry, observation_range: float) -> np.ndarray:
+    """``(nT,)`` bool: target j is within R1 of some robot (what the A-metric counts)."""
+    return observed_matrix(geometry, observation_range).any(axis=0)
+
+
+def a_metric(observed: np.ndarray) -> float:
+    """A-metric (Parker 2002): mean over steps 1..T and targets of 'observed'.
+
+    ``observed`` is the ``(T+1, nT)`` record including step 0, which is excluded.
+    """
+    return float(np.mean(observed[1:]))
+
+
+@dataclass(frozen=True, eq=False)
+class Snapshot:
+    """The world at one step, with what is derived from it once for everyone."""
+
+    robots: np.ndarray    # (nR, 4) x, y, vx, vy
+    targets: np.ndarray   # (nT, 4) x, y, vx, vy
+    geometry: Geometry    # pairwise distances of this state
+    observed: np.ndarray  # (nT,) bool, see observed_targets
+
+    @classmethod
+    def of(cls, scenario: Scenario, robots: np.ndarray, targets: np.ndarray) -> Snapshot:
+        geo = Geometry.of(robots, targets)
+        return cls(robots, targets, geo, observed_targets(geo, scenario.observation_range))
+
+
+@dataclass(frozen=True, eq=False)
+class StepResult:
+    """What one call of :func:`step_world` produced."""
+
+    accelerations: np.ndarray  # (nR, 2) applied, after the limits
+    world: Snapshot            # the world after the step
+
+
+def step_world(scenario: Scenario, world: Snapshot, commanded: np.ndarray,
+               rng_targets: np.random.Generator) -> StepResult:
+    """Advance the world by one step under the robots' commanded accelerations.
+
+    In this order: the limits (:func:`~cmommt.sim.bounds.admissible_accelerations`),
+    the robots' motion by eq. (2) (:func:`~cmommt.sim.dynamics.step`), the targets' turn
+    (drawing from ``rng_targets``), the targets' reflected motion, then what is observed
+    in the new state.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Limits, step ``dt`` and target model.
+    world : Snapshot
+        The state before the step.
+    commanded : (nR, 2) array
+        Requested accelerations [units/s^2].
+    rng_targets : numpy.random.Generator
+        The run's target stream (:func:`seed_streams`).
+    """
+    sc = scenario
+    u = admissible_accelerations(world.robots, commanded, sc.dt, sc.robot_max_speed,
+                                 sc.robot_max_accel, sc.work_radius)
+    robots = dynamics.step(world.robots, u, sc.dt)
+    tgts = target_model.turn(rng_targets, world.targets, sc.turn_probability,
+                             np.deg2rad(sc.max_turn_angle_deg))
+    tgts = target_model.move_reflecting(tgts, sc.dt, sc.work_radius)
+    return StepResult(u, Snapshot.of(sc, robots, tgts))
