@@ -152,7 +152,7 @@ def test_prediction_dropped_beyond_predictive_range():
     ctrl.act(make_view([0, 0, 0, 0], targets=[[3000, 0, 150, 0]], step=0), rng)
     # Predicted at 3000 + 2 * 150 = 3300 > do4 = 3120: forgotten.
     assert ctrl.act(make_view([0, 0, 0, 0], step=2), rng).role == "wander"
-    assert ctrl.memory[0] == {}
+    assert ctrl.memory.remembered(0) == ()
 
 
 # ---------------------------------------------------------------- closed loop

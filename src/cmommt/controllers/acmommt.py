@@ -37,6 +37,7 @@ import numpy as np
 from cmommt.config import _check_float, _check_int
 from cmommt.controllers.base import DecentralizedController, register_controller
 from cmommt.controllers.baselines import RandomWalk, velocity_tracking
+from cmommt.controllers.memory import TargetMemory
 from cmommt.errors import ConfigError
 from cmommt.sim.interface import RobotCommand
 from cmommt.sim.views import LocalView
@@ -162,15 +163,6 @@ class ACMOMMTParams(ForceFieldParams):
         _check_float("shared_weight", self.shared_weight, 0.0, 1.0, lo_open=False)
 
 
-@dataclass
-class _Memory:
-    """What one robot remembers of one target it has seen."""
-
-    state: np.ndarray          # (4,) last seen (x, y, vx, vy)
-    step: int                  # step it was last seen
-    shared: bool               # whether a teammate observed it then
-
-
 class ForceFieldController(DecentralizedController):
     """Common machinery of ``acmommt`` and ``local``; subclasses choose the weights."""
 
@@ -187,7 +179,8 @@ class ForceFieldController(DecentralizedController):
         self.do = (p.do1_ratio * do3, p.do2_ratio * do3, do3, p.predictive_ratio * do3)
         self.dr = (p.dr1_ratio * do3, p.dr2_ratio * do3)
         self.walk = RandomWalk(p.wander_speed, p.wander_turn_probability, p.wander_max_turn_deg)
-        self.memory: dict[int, dict[int, _Memory]] = {}
+        # Every known target is recorded; a prediction beyond do4 is forgotten.
+        self.memory = TargetMemory(record="known")
         # Whether each robot wandered last step, to hand its current heading to the walk.
         self.wandering: dict[int, bool] = {}
 
@@ -196,34 +189,18 @@ class ForceFieldController(DecentralizedController):
         """Positions ``(m, 2)`` and weights ``(m,)`` of the seen plus predicted targets."""
         pos = view.targets[:, 0:2]
         w = self._weights(view.observed_by_teammate)
-        mem = self.memory.setdefault(view.robot, {})
         p = self.params
         if p.memory_steps == 0:
             return pos, w
-        for tid, state, shared in zip(view.target_ids.tolist(), view.targets,
-                                      view.observed_by_teammate.tolist()):
-            mem[tid] = _Memory(state.copy(), view.step, bool(shared))
-        seen = set(view.target_ids.tolist())
-        lost = [(tid, m) for tid, m in mem.items() if tid not in seen]
-        if not lost:
+        self.memory.record(view)
+        # Parker tracks a lost target only out to the predictive tracking range; a
+        # stale prediction (older than the memory) is no better than a guess.
+        lost = self.memory.lost(view, p.memory_steps, self.scenario.dt, radius=self.do[3],
+                                center=view.state[0:2])
+        if not lost.ids.size:
             return pos, w
-        dt = self.scenario.dt
-        me = view.state[0:2]
-        keep_pos, keep_shared = [], []
-        for tid, m in lost:
-            age = view.step - m.step
-            pred = m.state[0:2] + m.state[2:4] * (age * dt)
-            # Parker tracks a lost target only out to the predictive tracking range; a
-            # stale prediction (older than the memory) is no better than a guess.
-            if age > p.memory_steps or np.hypot(*(pred - me)) > self.do[3]:
-                del mem[tid]
-                continue
-            keep_pos.append(pred)
-            keep_shared.append(m.shared)
-        if not keep_pos:
-            return pos, w
-        pos = np.vstack([pos, np.array(keep_pos)])
-        w = np.concatenate([w, self._weights(np.array(keep_shared, dtype=bool))])
+        pos = np.vstack([pos, lost.states[:, 0:2]])
+        w = np.concatenate([w, self._weights(lost.shared)])
         return pos, w
 
     def forces(self, view: LocalView) -> tuple[np.ndarray, np.ndarray]:

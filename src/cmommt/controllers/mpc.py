@@ -34,6 +34,7 @@ import numpy as np
 from cmommt.config import _check_float, _check_int
 from cmommt.controllers.base import Controller, DecentralizedController, register_controller
 from cmommt.controllers.baselines import RandomWalk, velocity_tracking
+from cmommt.controllers.memory import TargetMemory
 from cmommt.errors import ConfigError
 from cmommt.sim.interface import Command, Observation, RobotCommand
 from cmommt.sim.views import LocalView
@@ -254,64 +255,6 @@ class _FallbackMemory:
         self._plans.clear()
 
 
-@dataclass
-class _Sighting:
-    """One robot's last sighting of one target."""
-
-    state: np.ndarray   # (4,) last known (x, y, vx, vy)
-    step: int           # step of that sighting
-    shared: bool        # a teammate observed it then (so it is the teammate's to keep)
-
-
-class TargetMemory:
-    """Per-robot memory of targets for ``memory_steps`` (A-CMOMMT-style predictive tracking).
-
-    A robot starts remembering a target when it observes it itself (within R1); every later
-    step in which it knows the target refreshes the sighting.  Only this robot's own views
-    enter its memory, so the controller stays decentralized.
-    """
-
-    def __init__(self) -> None:
-        self._mem: dict[int, dict[int, _Sighting]] = {}
-
-    def clear(self) -> None:
-        self._mem.clear()
-
-    def record(self, view: LocalView) -> None:
-        mem = self._mem.setdefault(view.robot, {})
-        for tid, state, own, mate in zip(view.target_ids.tolist(), view.targets,
-                                         view.observed_by_self.tolist(),
-                                         view.observed_by_teammate.tolist()):
-            if own or tid in mem:
-                mem[tid] = _Sighting(state.copy(), view.step, bool(mate))
-
-    def lost(self, view: LocalView, max_age: int, dt: float,
-             work_radius: float) -> tuple[np.ndarray, np.ndarray]:
-        """``(ids, states)`` of remembered targets not in ``view``, dead-reckoned to now.
-
-        Forgets targets older than ``max_age`` steps and those whose prediction has left the
-        work area (a reflected target is no longer where dead reckoning puts it).  Targets
-        last seen while a teammate observed them are left to that teammate.
-        """
-        mem = self._mem.setdefault(view.robot, {})
-        seen = set(view.target_ids.tolist())
-        ids, states = [], []
-        for tid in list(mem):
-            if tid in seen:
-                continue
-            m = mem[tid]
-            age = view.step - m.step
-            pred = m.state[0:2] + m.state[2:4] * (age * dt)
-            if age > max_age or np.hypot(pred[0], pred[1]) > work_radius:
-                del mem[tid]
-                continue
-            if m.shared:
-                continue
-            ids.append(tid)
-            states.append(np.concatenate([pred, m.state[2:4]]))
-        return np.array(ids, dtype=int), np.array(states, dtype=float).reshape(-1, 4)
-
-
 @dataclass(frozen=True, eq=False)
 class Subsystem:
     """The local subsystem one robot plans for (seed section 2.2 plus optional memory)."""
@@ -362,7 +305,9 @@ class DecentralizedMPC(_MPCBase, DecentralizedController):
         self._setup()
         self.search = RandomWalk(self.params.search_speed, scenario.turn_probability,
                                  scenario.max_turn_angle_deg)
-        self.targets_memory = TargetMemory()
+        # Remembered from the robot's own observation on; forgotten outside the work area
+        # (a reflected target is no longer where dead reckoning puts it).
+        self.targets_memory = TargetMemory(record="observed")
 
     def select(self, view: LocalView) -> tuple[np.ndarray, np.ndarray]:
         """Indices (into the view) of the robots and targets of the local subsystem.
@@ -399,8 +344,9 @@ class DecentralizedMPC(_MPCBase, DecentralizedController):
         if p.memory_steps > 0:
             self.targets_memory.record(view)
             free = p.n_targets_max - tsel.size
-            lost_ids, lost = self.targets_memory.lost(view, p.memory_steps, sc.dt,
-                                                      sc.work_radius)
+            gone = self.targets_memory.lost(view, p.memory_steps, sc.dt, sc.work_radius)
+            # Targets last seen while a teammate observed them are left to that teammate.
+            lost_ids, lost = gone.ids[~gone.shared], gone.states[~gone.shared]
             if free > 0 and lost_ids.size:
                 if view.n_teammates:
                     d_m = np.linalg.norm(lost[None, :, 0:2] - view.teammates[:, None, 0:2], axis=2)
