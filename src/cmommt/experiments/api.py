@@ -27,7 +27,7 @@ from cmommt.experiments.definitions import (Definition, ExperimentInfo, Grid, Ru
 from cmommt.experiments.engines import make_engine
 from cmommt.experiments.execute import controller_params, execute_runs
 from cmommt.experiments.runner import Progress, auto_batch, chunks, execute
-from cmommt.experiments.store import ResultStore, check_store
+from cmommt.experiments.store import ResultStore, check_store, row_key
 
 
 def resolve_controllers(info: ExperimentInfo, requested: tuple[str, ...] | None
@@ -160,14 +160,13 @@ def run_experiment(req: ExperimentRequest) -> ExperimentOutcome:
             stored = store.keys("runs")
             todo = [s for s in specs if s.key() not in stored
                     or (keep and not _trajectory_path(req.out, s).exists())]
+            todo_by_key = {s.key(): s for s in todo}
             batches = chunks(todo, req.batch or auto_batch(len(todo), req.workers))
 
             def save(item: Any) -> None:
                 row, result = item
                 if result is not None:
-                    spec = next(s for s in todo if s.key() == (
-                        row["experiment"], row["controller"], row["n_robots"],
-                        row["n_targets"], row["work_radius"], row["steps"], row["run_index"]))
+                    spec = todo_by_key[row_key("runs", row)]
                     result.save(_trajectory_path(req.out, spec))
 
             progress = execute(store, "runs", defn.hash, engine, execute_runs, batches,
@@ -175,9 +174,7 @@ def run_experiment(req: ExperimentRequest) -> ExperimentOutcome:
                                label=defn.experiment, show_progress=req.show_progress,
                                row_of=lambda item: item[0], on_item=save if keep else None)
             wanted = {s.key() for s in specs}
-            rows = [r for r in store.rows("runs") if (
-                r["experiment"], r["controller"], r["n_robots"], r["n_targets"],
-                r["work_radius"], r["steps"], r["run_index"]) in wanted]
+            rows = [r for r in store.rows("runs") if row_key("runs", r) in wanted]
     stats = report.point_stats(rows)
     files = _sweep_outputs(req, info, stats, specs, rows)
     return ExperimentOutcome(progress, stats, files)

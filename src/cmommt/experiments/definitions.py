@@ -24,6 +24,7 @@ from typing import Any
 from cmommt.config import KNOWLEDGE_RULES, _check_int
 from cmommt.errors import ConfigError, UsageError
 from cmommt.experiments.seeding import run_seed
+from cmommt.experiments.store import row_key
 
 #: The work-radius grid of the seed's Fig. 3 [units].
 SEED_RADII = (1000.0, 2000.0, 5000.0, 8000.0, 11000.0, 15000.0, 22000.0, 30000.0,
@@ -171,9 +172,8 @@ class RunSpec:
     """Return the whole :class:`~cmommt.sim.result.RunResult` (``fig4`` plots it)."""
 
     def key(self) -> tuple[Any, ...]:
-        """The store's unique key of this run (see :data:`~.store.KEYS`)."""
-        return (self.experiment, self.controller, self.n_robots, self.n_targets,
-                float(self.work_radius), self.steps, self.run_index)
+        """The store's unique key of this run (:func:`~cmommt.experiments.store.row_key`)."""
+        return row_key("runs", vars(self))
 
 
 @dataclass(frozen=True)
@@ -188,10 +188,6 @@ class SolveSpec:
     samples: tuple[tuple[int, int], ...]
     """(sample_index, seed) pairs."""
     solver: Mapping[str, Any] = field(default_factory=dict)
-
-    def keys(self) -> list[tuple[Any, ...]]:
-        return [(self.experiment, self.backend, self.horizon, self.n_robots, self.n_targets, i)
-                for i, _ in self.samples]
 
 
 def plan_runs(defn: Definition, grid: Grid, keep_result: bool = False) -> list[RunSpec]:
@@ -216,8 +212,10 @@ def plan_solves(defn: Definition, grid: Grid, stored: set[tuple[Any, ...]],
     for backend in grid.controllers:
         for horizon in grid.horizons:
             for n_r, n_t in grid.teams:
+                point = {"experiment": defn.experiment, "backend": backend,
+                         "horizon": horizon, "n_robots": n_r, "n_targets": n_t}
                 todo = [(i, run_seed(defn.seed, i)) for i in range(grid.runs)
-                        if (defn.experiment, backend, horizon, n_r, n_t, i) not in stored]
+                        if row_key("solves", {**point, "sample_index": i}) not in stored]
                 for k in range(0, len(todo), batch):
                     out.append(SolveSpec(defn.experiment, backend, horizon, n_r, n_t,
                                          tuple(todo[k:k + batch]), defn.solver))

@@ -18,10 +18,13 @@ from typing import Any
 
 import numpy as np
 
+from cmommt.experiments.store import KEYS
 from cmommt.fileio import atomic_write
 
-POINT_KEY = ("experiment", "controller", "n_robots", "n_targets", "work_radius", "steps")
-SOLVE_KEY = ("experiment", "backend", "horizon", "n_robots", "n_targets")
+#: A point of a sweep (or a model size of ``fig2``): the store's key without the index
+#: of the run (or sample) within the point.
+POINT_KEY = tuple(c for c in KEYS["runs"] if c != "run_index")
+SOLVE_KEY = tuple(c for c in KEYS["solves"] if c != "sample_index")
 
 #: What the seed reports in section 4.2 (approximate, read from the text).
 SEED_CLAIMS = {

@@ -69,6 +69,17 @@ KEYS: dict[str, tuple[str, ...]] = {
 }
 
 
+def row_key(table: str, row: Mapping[str, Any]) -> tuple[Any, ...]:
+    """The unique key of a row of ``table``: its :data:`KEYS` columns, in order.
+
+    The one definition of a run's (or solve's) identity: the store's ``UNIQUE`` constraint,
+    :meth:`ResultStore.keys`, :meth:`~cmommt.experiments.definitions.RunSpec.key` and the
+    sweep's bookkeeping all use it.  ``row`` is any mapping with those names (a store row,
+    the fields of a spec).
+    """
+    return tuple(row[c] for c in KEYS[table])
+
+
 def _read_meta(conn: sqlite3.Connection, path: Path) -> dict[str, str]:
     try:
         return dict(conn.execute("SELECT key, value FROM meta").fetchall())
