@@ -8,6 +8,8 @@ The package is organised as the system is:
 * :mod:`cmommt.solvers` -- MILP solver backends behind one interface (HiGHS by default);
 * :mod:`cmommt.controllers` -- controllers (A-CMOMMT, baselines, MPC) behind one registry;
 * :mod:`cmommt.experiments` -- the seed's experiments as resumable sweeps;
+* :mod:`cmommt.viz` -- figures, animations and the replay page of runs;
+* :mod:`cmommt.rl` -- the scenario as a PettingZoo environment;
 * :mod:`cmommt.cli` -- the ``cmommt`` command line.
 """
 
