@@ -11,14 +11,14 @@ import os
 import shlex
 import sys
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 from cmommt.cli.common import parse_key_values
 from cmommt.config import KNOWLEDGE_RULES
 from cmommt.errors import UsageError
 
 
-def _list_of(kind: type, what: str) -> Any:
+def _list_of(kind: Callable[[str], Any], what: str) -> Any:
     """argparse type: a comma-separated, non-empty list of ``kind``."""
     def parse(text: str) -> tuple[Any, ...]:
         items = [t.strip() for t in text.split(",")]

@@ -12,11 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cmommt.controllers.base import (
-    DecentralizedController,
-    RobotCommand,
-    register_controller,
-)
+from cmommt.controllers.base import DecentralizedController, register_controller
+from cmommt.sim.interface import RobotCommand
 from cmommt.sim.views import LocalView
 from cmommt.validation import check_real
 

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from cmommt import __version__
+from cmommt._version import __version__
 from cmommt.config import Scenario
 from cmommt.errors import ConfigError, UsageError
 from cmommt.experiments import fig2 as fig2_mod
@@ -27,7 +27,7 @@ from cmommt.experiments.definitions import (Definition, ExperimentInfo, Grid, Ru
 from cmommt.experiments.engines import make_engine
 from cmommt.experiments.execute import execute_runs
 from cmommt.experiments.runner import Progress, auto_batch, chunks, execute
-from cmommt.experiments.store import ResultStore, check_store
+from cmommt.experiments.store import ResultStore, check_store, row_key
 
 
 def resolve_controllers(info: ExperimentInfo, requested: tuple[str, ...] | None
@@ -37,7 +37,7 @@ def resolve_controllers(info: ExperimentInfo, requested: tuple[str, ...] | None
     Explicitly requested names must all be registered; the seed's defaults are filtered
     to the registered ones (the MPC controllers may not exist in this tree yet).
     """
-    from cmommt.controllers.base import available_controllers
+    from cmommt.controllers import available_controllers
 
     known = available_controllers()
     if requested is not None:
@@ -117,7 +117,7 @@ class ExperimentOutcome:
 
 def validate_sweep(defn: Definition, grid: Grid) -> None:
     """Build every point's Scenario and every controller once, so bad values fail now."""
-    from cmommt.controllers.base import get_controller, parse_params
+    from cmommt.controllers import get_controller, parse_params
 
     if not grid.radii:
         raise ConfigError("work_radius", "empty list")
@@ -160,14 +160,13 @@ def run_experiment(req: ExperimentRequest) -> ExperimentOutcome:
             stored = store.keys("runs")
             todo = [s for s in specs if s.key() not in stored
                     or (keep and not _trajectory_path(req.out, s).exists())]
+            todo_by_key = {s.key(): s for s in todo}
             batches = chunks(todo, req.batch or auto_batch(len(todo), req.workers))
 
             def save(item: Any) -> None:
                 row, result = item
                 if result is not None:
-                    spec = next(s for s in todo if s.key() == (
-                        row["experiment"], row["controller"], row["n_robots"],
-                        row["n_targets"], row["work_radius"], row["steps"], row["run_index"]))
+                    spec = todo_by_key[row_key("runs", row)]
                     result.save(_trajectory_path(req.out, spec))
 
             progress = execute(store, "runs", defn.hash, engine, execute_runs, batches,
@@ -175,9 +174,7 @@ def run_experiment(req: ExperimentRequest) -> ExperimentOutcome:
                                label=defn.experiment, show_progress=req.show_progress,
                                row_of=lambda item: item[0], on_item=save if keep else None)
             wanted = {s.key() for s in specs}
-            rows = [r for r in store.rows("runs") if (
-                r["experiment"], r["controller"], r["n_robots"], r["n_targets"],
-                r["work_radius"], r["steps"], r["run_index"]) in wanted]
+            rows = [r for r in store.rows("runs") if row_key("runs", r) in wanted]
     stats = report.point_stats(rows)
     files = _sweep_outputs(req, info, stats, specs, rows)
     return ExperimentOutcome(progress, stats, files)
@@ -248,12 +245,9 @@ def _sweep_outputs(req: ExperimentRequest, info: ExperimentInfo,
 
 def _plot_fig4(req: ExperimentRequest, specs: list[RunSpec]) -> list[Path]:
     from cmommt.sim.result import RunResult
+    from cmommt.viz.plot import plot_run
 
     plt = report._pyplot()
-    try:
-        from cmommt.plotting import plot_run
-    except ImportError:
-        plot_run = _fallback_plot
     files = []
     for ctrl in req.grid.controllers:
         for radius in req.grid.radii:
@@ -268,18 +262,6 @@ def _plot_fig4(req: ExperimentRequest, specs: list[RunSpec]) -> list[Path]:
             files.append(report.save_figure(fig, req.out / f"fig4_{ctrl}_r{radius:g}.png"))
             plt.close(fig)
     return files
-
-
-def _fallback_plot(result: Any, ax: Any = None) -> Any:
-    """Trajectories only: robots solid with diamonds, targets dashed with circles."""
-    for i in range(result.n_robots):
-        ax.plot(result.robots[:, i, 0], result.robots[:, i, 1], "-")
-        ax.plot(*result.robots[-1, i, :2], "D")
-    for j in range(result.n_targets):
-        ax.plot(result.targets[:, j, 0], result.targets[:, j, 1], "--", lw=0.8)
-        ax.plot(*result.targets[-1, j, :2], "o", ms=3)
-    ax.set_aspect("equal")
-    return ax
 
 
 def _run_solves(req: ExperimentRequest) -> ExperimentOutcome:

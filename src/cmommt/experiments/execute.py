@@ -26,15 +26,16 @@ def _finite(x: Any) -> float | None:
 
 def execute_run(spec: RunSpec) -> tuple[dict[str, Any], Any]:
     """Simulate one run; return its store row and (if asked) the full result."""
-    from cmommt import __version__
+    from cmommt._version import __version__
     from cmommt.config import Scenario
+    from cmommt.controllers import make_controller
     from cmommt.sim.simulator import simulate
 
     scenario = Scenario(n_robots=spec.n_robots, n_targets=spec.n_targets,
                         work_radius=spec.work_radius, steps=spec.steps,
                         knowledge=spec.knowledge, seed=spec.seed)
     params = json.loads(spec.params_json)
-    result = simulate(scenario, spec.controller, params)
+    result = simulate(scenario, make_controller(spec.controller, params))
     stats = result.solver_stats()
     row = {
         "experiment": spec.experiment, "controller": spec.controller,

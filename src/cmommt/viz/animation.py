@@ -4,7 +4,7 @@ Each frame shows one step: the robots (diamonds, one colour each) with their
 observation (R1, solid), sensing (R2, dashed) and communication (R3, dotted) circles,
 the targets (filled when observed at that step, hollow otherwise), the trails of the
 last N steps, the work-area boundary where it is in view, and the step, time and running
-A-metric.  Colours and markers follow the static figure of :mod:`cmommt.plotting`.
+A-metric.  Colours and markers follow the static figure of :mod:`cmommt.viz.plot`.
 
 Frames are drawn with matplotlib's ``MovieWriter`` API on a backend-less
 :class:`~matplotlib.figure.Figure`, so nothing needs a display, and written to a
@@ -22,7 +22,8 @@ from typing import Any
 import numpy as np
 
 from cmommt.errors import UsageError
-from cmommt.sim.result import RunResult, atomic_write
+from cmommt.fileio import atomic_write
+from cmommt.sim.result import RunResult
 
 #: Output formats by file suffix.
 FORMATS = (".gif", ".mp4", ".png")
@@ -207,7 +208,8 @@ class Scene:
                 c.set_center((r[t, i, 0], r[t, i, 1]))
         self.robots.set_offsets(r[t, :, :2])
         self.targets.set_offsets(tg[t, :, :2])
-        self.targets.set_facecolors(np.where(self.result.observed[t], _OBSERVED, _UNOBSERVED))
+        colors = np.where(self.result.observed[t], _OBSERVED, _UNOBSERVED)
+        self.targets.set_facecolors(colors)  # type: ignore[attr-defined]
         a = self.a_run[t]
         n_obs = int(self.result.observed[t].sum())
         self.label.set_text(f"step {t:>{len(str(self.result.steps))}d}/{self.result.steps}"
@@ -228,23 +230,23 @@ def _writer(suffix: str, fps: float) -> Any:
 
     class _BlitPillowWriter(animation.PillowWriter):
         def grab_frame(self, **savefig_kwargs: Any) -> None:
-            rgba = self.fig.canvas.buffer_rgba()
-            self._frames.append(Image.frombuffer("RGBA", self.frame_size, bytes(rgba), "raw",
-                                                 "RGBA", 0, 1).convert("RGB"))
+            rgba = self.fig.canvas.buffer_rgba()  # type: ignore[attr-defined]  # Agg canvas
+            frame = Image.frombuffer("RGBA", self.frame_size, bytes(rgba), "raw", "RGBA", 0, 1)
+            self._frames.append(frame.convert("RGB"))  # type: ignore[attr-defined]
 
     class _BlitFFMpegWriter(animation.FFMpegWriter):
         def grab_frame(self, **savefig_kwargs: Any) -> None:
             # frame_format is "rgba": ffmpeg reads raw RGBA frames of frame_size from the pipe.
-            self._proc.stdin.write(bytes(self.fig.canvas.buffer_rgba()))
+            self._proc.stdin.write(bytes(self.fig.canvas.buffer_rgba()))  # type: ignore[attr-defined]
 
     if suffix == ".gif":
-        return _BlitPillowWriter(fps=fps)
+        return _BlitPillowWriter(fps=fps)  # type: ignore[arg-type]  # any positive rate works
     if not animation.FFMpegWriter.isAvailable():
         raise UsageError(f"output: writing .mp4 needs ffmpeg, which is not on PATH "
                          f"({rcParams['animation.ffmpeg_path']!r} not found); install it "
                          "or write a .gif")
     # h264 in yuv420p (matplotlib adds -pix_fmt) plays in browsers and QuickTime.
-    return _BlitFFMpegWriter(fps=fps, codec="h264")
+    return _BlitFFMpegWriter(fps=fps, codec="h264")  # type: ignore[arg-type]
 
 
 def output_format(path: str | Path) -> str:
