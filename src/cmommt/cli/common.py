@@ -3,10 +3,16 @@
 from __future__ import annotations
 
 import argparse
+import ast
+import inspect
 import json
+import re
+import shutil
 import sys
+import textwrap
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+from pathlib import Path
 from typing import Any
 
 from cmommt.errors import UsageError
@@ -86,3 +92,95 @@ class DelayedProgress:
 
     def __exit__(self, *exc: Any) -> None:
         self.close()
+
+
+#: Figure formats ``--plot`` / ``plot -o`` accept (matplotlib's Agg writers; by suffix).
+FIGURE_FORMATS = (".png", ".pdf", ".svg", ".svgz", ".jpg", ".jpeg", ".webp", ".tif",
+                  ".tiff", ".eps", ".ps")
+
+
+def check_suffix(path: str | Path, field: str, formats: Sequence[str]) -> str:
+    """The lower-case suffix of ``path`` if it is one of ``formats``, else a UsageError.
+
+    Called before any work is done, so a typo in an output name costs nothing.
+    """
+    suffix = Path(path).suffix.lower()
+    if suffix not in formats:
+        raise UsageError(f"{field}: unsupported file type {suffix or '(none)'!r} for "
+                         f"{str(path)!r}; use one of {', '.join(formats)}")
+    return suffix
+
+
+# ---- help texts built from the dataclasses' attribute docstrings ----------------------
+
+def field_docs(cls: type) -> dict[str, str]:
+    """``{field: docstring}`` of a dataclass, read from the attribute docstrings in its source.
+
+    A field's docstring is the string literal right after its annotated assignment (the
+    convention of this package).  Base classes are searched too, so a subclass that only
+    changes defaults inherits the meaning.  Fields without one (or classes whose source is
+    not available) are simply absent.
+    """
+    docs: dict[str, str] = {}
+    for klass in reversed(cls.__mro__):
+        if klass is object:
+            continue
+        try:
+            tree = ast.parse(textwrap.dedent(inspect.getsource(klass)))
+        except (OSError, TypeError, SyntaxError):
+            continue
+        body = tree.body[0].body if tree.body and isinstance(tree.body[0], ast.ClassDef) else []
+        for stmt, nxt in zip(body, body[1:]):
+            if (isinstance(stmt, ast.AnnAssign) and isinstance(stmt.target, ast.Name)
+                    and isinstance(nxt, ast.Expr) and isinstance(nxt.value, ast.Constant)
+                    and isinstance(nxt.value.value, str)):
+                docs[stmt.target.id] = inspect.cleandoc(nxt.value.value)
+    return docs
+
+
+_ROLE = re.compile(r":(?:class|func|meth|data|attr|mod|obj):`~?([^`]+)`")
+_LENGTH_UNIT = re.compile(r"\[([^\]\s]*?)\b(?:units|length)\b([^\]\s]*)\]")
+
+
+def plain_text(doc: str) -> str:
+    """A docstring as one line of terminal text: no reST markup, units spelled out.
+
+    Lengths are in the seed's abstract length unit, written ``[units]`` or ``[length]``
+    in the source; on screen that reads like a placeholder, so it becomes
+    ``[length units]`` (``[units/s]`` -> ``[length units/s]``).  ``None``/``True``/
+    ``False`` become ``null``/``true``/``false``, as ``--param`` and JSON spell them.
+    """
+    text = _ROLE.sub(lambda m: m.group(1).rsplit(".", 1)[-1], doc)
+    text = text.replace("``", "")
+    text = _LENGTH_UNIT.sub(lambda m: f"[{m.group(1)}length units{m.group(2)}]", text)
+    text = text.replace("[-] ", "")
+    # Values as the user types them (--param, JSON, TOML), not as Python spells them.
+    text = re.sub(r"\b(None|True|False)\b",
+                  lambda m: {"None": "null", "True": "true", "False": "false"}[m.group(1)], text)
+    return " ".join(text.split())
+
+
+def format_default(value: Any) -> str:
+    """A default as the user would write it in ``--param KEY=VALUE`` (JSON-like)."""
+    if isinstance(value, bool) or value is None:
+        return json.dumps(value)
+    if isinstance(value, float):
+        return f"{value:g}"
+    return str(value)
+
+
+def wrap(text: str, indent: int, width: int | None = None) -> str:
+    """``text`` wrapped to the terminal (at most 100 columns), every line indented."""
+    if width is None:
+        width = min(100, shutil.get_terminal_size((80, 24)).columns)
+    pad = " " * indent
+    return textwrap.fill(text, width=max(40, width), initial_indent=pad, subsequent_indent=pad)
+
+
+def prose(*paragraphs: str, width: int = 79) -> str:
+    """Paragraphs filled to ``width`` columns, for a RawDescriptionHelpFormatter text.
+
+    argparse either fills every text (and mangles example blocks) or none; commands fill
+    their prose here and keep example lines as written.
+    """
+    return "\n\n".join(textwrap.fill(" ".join(p.split()), width=width) for p in paragraphs)

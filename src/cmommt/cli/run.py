@@ -6,7 +6,8 @@ import argparse
 import json
 from typing import Any
 
-from cmommt.cli.common import DelayedProgress, parse_key_values
+from cmommt.cli.common import (FIGURE_FORMATS, DelayedProgress, check_suffix, format_default,
+                               parse_key_values, prose)
 from cmommt.config import KNOWLEDGE_RULES, RunConfig, Scenario, load_toml
 from cmommt.controllers.base import make_controller
 from cmommt.sim.result import RunResult, check_writable
@@ -19,22 +20,59 @@ _OVERRIDES = {
 }
 
 
+EPILOG = """\
+examples:
+  cmommt run --controller acmommt --robots 2 --targets 8 --seed 1 --out run.npz
+  cmommt run --config scenario.toml --steps 100 --plot run.png
+  cmommt run --controller mpc --param horizon=3 --robots 2 --targets 4 --steps 20
+  cmommt run --controller random --steps 50 --json
+
+""" + prose("Lengths are in the seed's length unit (R1 = 2600, R2 = 3000, R3 = 5000), "
+            "times in seconds.  Every other scenario field (ranges, speeds, the start "
+            "square) can be set in the [scenario] table of a --config file; `cmommt "
+            "controllers -v` lists each controller's parameters.")
+
+
+def _help(field: str, text: str) -> str:
+    """``text`` plus the field's default, taken from :class:`Scenario` itself."""
+    return f"{text} (default: {format_default(getattr(_DEFAULTS, field))})"
+
+
+_DEFAULTS = Scenario()
+
+
 def add_parser(sub: Any) -> None:
     p = sub.add_parser("run", help="simulate one scenario",
-                       description="Simulate one CMOMMT scenario and report its A-metric.")
+                       description=prose(
+                           "Simulate one CMOMMT scenario and print its A-metric: the fraction "
+                           "of targets within R1 of some robot, averaged over steps 1..T.",
+                           "Flags override the --config file; a default applies where neither "
+                           "gives a value."),
+                       epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--config", metavar="TOML", help="scenario/controller file (flags override it)")
-    p.add_argument("--controller", help="controller name (see `cmommt controllers`)")
+    p.add_argument("--controller", metavar="NAME",
+                   help="controller name, see `cmommt controllers` (default: "
+                        f"{RunConfig().controller})")
     p.add_argument("--param", action="append", metavar="KEY=VALUE",
-                   help="controller parameter (repeatable), e.g. --param horizon=5")
-    p.add_argument("--robots", type=int, help="number of robots n_R")
-    p.add_argument("--targets", type=int, help="number of targets n_T")
-    p.add_argument("--work-radius", type=float, help="work-area radius R_work [units]")
-    p.add_argument("--steps", type=int, help="run length T [steps]")
-    p.add_argument("--dt", type=float, help="simulation step [s]")
-    p.add_argument("--seed", type=int, help="root random seed")
-    p.add_argument("--knowledge", choices=KNOWLEDGE_RULES, help="knowledge rule")
-    p.add_argument("--out", metavar="FILE.npz", help="write the trajectory file")
-    p.add_argument("--plot", metavar="FILE.png", help="write a Fig. 4-style plot")
+                   help="controller parameter (repeatable; VALUE as JSON, else a string), "
+                        "e.g. --param memory_steps=10")
+    p.add_argument("--robots", type=int, metavar="N", help=_help("n_robots", "number of robots n_R"))
+    p.add_argument("--targets", type=int, metavar="N",
+                   help=_help("n_targets", "number of targets n_T"))
+    p.add_argument("--work-radius", type=float, metavar="R",
+                   help=_help("work_radius", "radius R_work of the circular work area "
+                                             "[length units]"))
+    p.add_argument("--steps", type=int, metavar="T", help=_help("steps", "run length T [steps]"))
+    p.add_argument("--dt", type=float, metavar="S", help=_help("dt", "simulation step [s]"))
+    p.add_argument("--seed", type=int, help=_help("seed", "root random seed, >= 0"))
+    p.add_argument("--knowledge", choices=KNOWLEDGE_RULES,
+                   help=_help("knowledge", "what a robot knows about targets: seed-4.2 = those "
+                                           "it observes plus those in its R2 observed by a "
+                                           "teammate; sensing = those in its or a teammate's "
+                                           "R2"))
+    p.add_argument("--out", metavar="FILE.npz", help="write the trajectory file (.npz)")
+    p.add_argument("--plot", metavar="FILE.png",
+                   help=f"write a Fig. 4-style plot ({', '.join(FIGURE_FORMATS)})")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.add_argument("--no-progress", action="store_true", help="never show a progress bar")
     p.set_defaults(func=run)
@@ -77,8 +115,10 @@ def run(args: argparse.Namespace) -> int:
     controller = make_controller(config.controller, config.controller_params)
     # Fail on an unwritable destination now, not after the run.
     # An empty --out/--plot is an error, not "no file": `is not None`, not truthiness.
-    for field, path in (("out", args.out), ("plot", args.plot)):
+    for field, path, formats in (("out", args.out, (".npz",)),
+                                 ("plot", args.plot, FIGURE_FORMATS)):
         if path is not None:
+            check_suffix(path, field, formats)
             check_writable(path, field)
     with DelayedProgress(f"{config.controller} run", enabled=not args.no_progress) as bar:
         result: RunResult = simulate(config, controller, progress=bar)

@@ -447,14 +447,14 @@ class DecentralizedMPC(_MPCBase, DecentralizedController):
 @register_controller
 class SeedMPC(DecentralizedMPC):
     name = "mpc-seed"
-    description = "decentralized MPC exactly as the seed writes it (eqs. 2-18, box speeds, 3/3/N=5)"
+    description = "the seed's MPC exactly as written (eqs. 2-18, box speeds, 3/3/N=5)"
     Params = MPCParams
 
 
 @register_controller
 class ImprovedMPC(DecentralizedMPC):
     name = "mpc"
-    description = ("decentralized MPC with measured improvements (speed polygon, observation "
+    description = ("the seed's MPC with measured improvements (speed polygon, observation "
                    "margin, 20-step memory of lost targets, terminal centring cost, "
                    "5 targets per local model)")
     Params = ImprovedMPCParams
@@ -469,7 +469,7 @@ class CentralMPC(_MPCBase, Controller):
     """
 
     name = "mpc-central"
-    description = "centralized MPC: one MILP over all robots and targets, global knowledge"
+    description = "MPC as one MILP over all robots and targets, with global knowledge"
     centralized = True
     Params = MPCParams
 
