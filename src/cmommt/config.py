@@ -198,6 +198,9 @@ def load_toml(path: str | Path) -> RunConfig:
         raise ConfigError("config", f"cannot read {path}: {exc.strerror}") from None
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError("config", f"malformed TOML in {path}: {exc}") from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError("config", f"{path} is not UTF-8 text (TOML files are UTF-8): "
+                          f"byte 0x{exc.object[exc.start]:02x} at offset {exc.start}") from None
     return run_config_from_dict(data)
 
 

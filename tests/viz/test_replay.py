@@ -62,7 +62,7 @@ def test_data_rounding(run_file):
 
 
 @pytest.mark.parametrize("argv, needle", [
-    (["-o", "{tmp}/x.txt"], "expected a .html"),
+    (["-o", "{tmp}/x.txt"], "output: unsupported file type '.txt'"),
     (["-o", "{tmp}/nowhere/x.html"], "folder does not exist"),
     (["-o", "{tmp}/x.html", "--decimals", "9"], "--decimals"),
 ])

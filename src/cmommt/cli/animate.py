@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from cmommt.cli.common import DelayedProgress, int_arg
+from cmommt.cli.common import DelayedProgress, int_arg, prose
 from cmommt.errors import UsageError
 from cmommt.sim.result import RunResult, check_writable
 
@@ -20,15 +20,25 @@ def _positive_float(text: str) -> float:
     return value
 
 
+EPILOG = """\
+examples:
+  cmommt run --controller acmommt --steps 100 --out run.npz
+  cmommt animate run.npz -o run.gif --every 2
+  cmommt animate run.npz -o frame.png --frame 50"""
+
+
 def add_parser(sub: Any) -> None:
     p = sub.add_parser(
         "animate", help="animate a trajectory file (GIF, MP4, or one PNG frame)",
-        description="Animate a trajectory file: robots with their R1/R2/R3 circles, targets "
-                    "filled when observed, trails, the step and the running A-metric.  The "
-                    "output's suffix picks the format: .gif, .mp4 (needs ffmpeg on PATH) or "
-                    ".png (a single frame, see --frame).")
-    p.add_argument("file", metavar="FILE.npz")
-    p.add_argument("-o", "--output", required=True, metavar="OUT.gif|OUT.mp4|OUT.png")
+        description=prose("Animate a trajectory file: robots with their R1/R2/R3 circles "
+                          "(solid, dashed, dotted), targets filled when observed, trails, "
+                          "the step and the running A-metric.  The output's suffix picks the "
+                          "format: .gif, .mp4 (needs ffmpeg on PATH) or .png (a single "
+                          "frame, see --frame)."),
+        epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("file", metavar="FILE.npz", help="trajectory file of `cmommt run --out`")
+    p.add_argument("-o", "--output", required=True, metavar="OUT.gif|OUT.mp4|OUT.png",
+                   help="the animation or frame; the suffix picks the format")
     p.add_argument("--fps", type=_positive_float, default=10.0,
                    help="frames per second (default: 10)")
     p.add_argument("--every", type=int_arg(1), default=1, metavar="K",
@@ -53,7 +63,7 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError("frame: --frame selects the step of a .png output; "
                          f"{args.output} is a {suffix} animation")
     result = RunResult.load(args.file)
-    check_writable(args.output)
+    check_writable(args.output, "output")
     options = AnimationOptions(fps=args.fps, every=args.every, trail=args.trail,
                                full_area=args.full_area, show_ranges=not args.no_ranges,
                                dpi=args.dpi)

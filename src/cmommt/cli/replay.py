@@ -3,22 +3,30 @@
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 from typing import Any
 
-from cmommt.cli.common import int_arg
-from cmommt.errors import UsageError
+from cmommt.cli.common import check_suffix, int_arg, prose
 from cmommt.sim.result import RunResult, check_writable
+
+
+EPILOG = """\
+examples:
+  cmommt run --controller acmommt --steps 100 --out run.npz
+  cmommt replay run.npz -o run.html
+  cmommt replay run.npz -o run.html --decimals 0"""
 
 
 def add_parser(sub: Any) -> None:
     p = sub.add_parser(
         "replay", help="write an HTML page that replays a trajectory file",
-        description="Write ONE self-contained HTML file (inline script and data, no network "
-                    "access) that plays the run: play/pause, time slider, speed, range "
-                    "circles and trails toggles, and the running A-metric curve.")
-    p.add_argument("file", metavar="FILE.npz")
-    p.add_argument("-o", "--output", required=True, metavar="FILE.html")
+        description=prose("Write ONE self-contained HTML file (inline script and data, no "
+                          "network access) that plays the run: play/pause, time slider, "
+                          "speed, range circles and trails toggles, and the running A-metric "
+                          "curve."),
+        epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("file", metavar="FILE.npz", help="trajectory file of `cmommt run --out`")
+    p.add_argument("-o", "--output", required=True, metavar="FILE.html",
+                   help="the page (.html or .htm)")
     p.add_argument("--decimals", type=int_arg(0, 6), default=1,
                    help="decimal places kept of the positions (default: 1)")
     p.set_defaults(func=run)
@@ -27,10 +35,9 @@ def add_parser(sub: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     from cmommt.viz.replay import write_replay
 
-    if Path(args.output).suffix.lower() not in (".html", ".htm"):
-        raise UsageError(f"output: expected a .html file name, got {args.output}")
+    check_suffix(args.output, "output", (".html", ".htm"))
     result = RunResult.load(args.file)
-    check_writable(args.output)
+    check_writable(args.output, "output")
     write_replay(result, args.output, decimals=args.decimals)
     print(args.output)
     return 0

@@ -216,12 +216,15 @@ class Scene:
                             f"  A = {'  -  ' if np.isnan(a) else f'{a:.3f}'}")
 
 
-def _writer(suffix: str, fps: float) -> Any:
+def _writer(suffix: str, fps: float,
+            encoded: Callable[[int], None] | None = None) -> Any:
     """A matplotlib movie writer that takes the frame already drawn on the Agg canvas.
 
     The stock writers' ``grab_frame`` redraws the whole figure through ``savefig``; the
     axes, ticks and legend never change here, so :meth:`Scene.render` blits them from a
     cached background instead and the writer only copies the pixels (about 5x faster).
+    A GIF is encoded only once every frame is drawn, which takes longer than drawing;
+    ``encoded(k)`` is called as Pillow takes frame k (1-based), so progress covers it.
     """
     from matplotlib import animation, rcParams
     from PIL import Image
@@ -231,6 +234,20 @@ def _writer(suffix: str, fps: float) -> Any:
             rgba = self.fig.canvas.buffer_rgba()
             self._frames.append(Image.frombuffer("RGBA", self.frame_size, bytes(rgba), "raw",
                                                  "RGBA", 0, 1).convert("RGB"))
+
+        def finish(self) -> None:
+            # As PillowWriter.finish, with the frames handed over one at a time (Pillow
+            # iterates append_images lazily), so that the encoding reports progress.
+            def frames() -> Any:
+                for k, frame in enumerate(self._frames[1:], start=2):
+                    yield frame
+                    if encoded is not None:
+                        encoded(k)
+
+            self._frames[0].save(self.outfile, save_all=True, append_images=frames(),
+                                 duration=int(1000 / self.fps), loop=0)
+            if encoded is not None:
+                encoded(len(self._frames))
 
     class _BlitFFMpegWriter(animation.FFMpegWriter):
         def grab_frame(self, **savefig_kwargs: Any) -> None:
@@ -271,7 +288,8 @@ def animate_run(result: RunResult, path: str | Path, options: AnimationOptions |
     options : AnimationOptions, optional
         Frame rate, stride, trail length, view.
     progress : callable, optional
-        Called as ``progress(frames_done, frames_total)``.
+        Called as ``progress(done, total)``: per frame drawn and, for a GIF (encoded only
+        once all frames are drawn), per frame encoded, so ``total`` is twice the frames.
 
     Returns
     -------
@@ -288,7 +306,10 @@ def animate_run(result: RunResult, path: str | Path, options: AnimationOptions |
     if suffix == ".png":
         raise UsageError("output: a .png holds one frame; use save_frame()")
     steps = frame_steps(result.steps, opt.every)
-    writer = _writer(suffix, opt.fps)
+    n = len(steps)
+    total = 2 * n if suffix == ".gif" else n
+    writer = _writer(suffix, opt.fps, encoded=None if progress is None else
+                     (lambda k: progress(n + k, total)))
     scene = Scene(result, opt)
 
     def write(tmp: str) -> None:
@@ -297,7 +318,7 @@ def animate_run(result: RunResult, path: str | Path, options: AnimationOptions |
                 scene.render(t)
                 writer.grab_frame()
                 if progress is not None:
-                    progress(k + 1, len(steps))
+                    progress(k + 1, total)
 
     atomic_write(path, write, suffix=suffix)
     return steps
