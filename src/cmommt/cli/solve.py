@@ -25,13 +25,14 @@ goes on with the next request).
 from __future__ import annotations
 
 import argparse
+import inspect
 import json
 import math
 import sys
 import time
 from collections.abc import Iterator, Mapping
 from dataclasses import fields
-from typing import Any, TextIO
+from typing import Any, BinaryIO
 
 import numpy as np
 
@@ -47,11 +48,82 @@ MAX_PAIR_STAGES = 200_000
 _SOLVER_KEYS = ("backend", "time_limit", "mip_rel_gap", "threads")
 
 
+#: The example of ``solve --help``: one robot, one target, the default horizon.
+EXAMPLE = '{"robots": [[0, 0, 0, 0]], "targets": [[2000, 0, 50, 0]]}'
+
+
+def request_format() -> str:
+    """The request and answer fields, as ``cmommt solve --help`` lists them."""
+    from cmommt.cli.common import field_docs, format_default, plain_text, wrap
+    from cmommt.mld.cmommt_model import CmommtModelParams
+
+    solver = inspect.signature(MPCService.solve).parameters
+    sd = {k: format_default(solver[k].default) for k in _SOLVER_KEYS}
+    docs = field_docs(CmommtModelParams)
+    model = "\n".join(f"  {f.name} = {format_default(f.default)}\n"
+                      + wrap(plain_text(docs.get(f.name, "")), 6, width=79)
+                      for f in fields(CmommtModelParams))
+    return f"""\
+request (a JSON object per line; lengths in the seed's length units, times in s):
+  robots   required; [[x, y, vx, vy], ...], one row per robot (>= 1), finite
+           numbers: positions [length units], velocities [length units/s]
+  targets  required; [[x, y, vx, vy], ...], one row per target (>= 1)
+  horizon  prediction horizon N [steps], integer in [1, {MAX_HORIZON}] (default 5)
+  model    object of model parameters, listed below (default: all defaults)
+  solver   object: backend (default {sd['backend']}; installed: see docs/solvers.md),
+           time_limit [s] per solve, > 0 or null for none (default {sd['time_limit']}),
+           mip_rel_gap >= 0 (default {sd['mip_rel_gap']}), threads >= 1 (default {sd['threads']})
+  id       any JSON value, copied into the answer
+  size     n_R * n_T * (N + 1) <= {MAX_PAIR_STAGES}; model n_s, n_d, n_v <= {MAX_POLYGON}
+
+answer (one JSON object per request, in order; non-finite numbers as null):
+  status        optimal, time_limit, infeasible, unbounded or error
+  message       why, for error (names the field) and for a solve without a plan
+  objective     cost (18) of the plan; null without a plan
+  inputs        [n_R][N][2] planned accelerations [length units/s^2]; null
+                without a plan
+  robot_states  [n_R][N+1][4] predicted robot states, k = 0..N; null without a
+                plan
+  target_states [n_T][N+1][4] predicted target states (only with a plan)
+  unobserved    [N+1][n_T] 1 where target t is predicted unobserved at step k
+                (only with a plan)
+  mip_gap       relative MIP gap of the plan (null if the solver gives none)
+  node_count    branch-and-bound nodes
+  backend       the backend that solved the request
+  solve_time_s  [s] writing the state into the cached model plus solving
+  build_time_s  [s] building the model and solver session; 0 for a cache hit
+  line          the request's line number
+  id            the request's id, if it had one
+  An invalid request gets only status, message, line (and id).
+
+exit status: 0; 2 if any request was invalid; 1 if one met an internal error.
+
+model fields (name = default):
+{model}
+
+examples:
+  echo '{EXAMPLE}' | cmommt solve -
+  cmommt solve requests.jsonl --pretty
+
+Reference with an example answer: docs/solve.md."""
+
+
 def add_parser(sub: Any) -> None:
+    from cmommt.cli.common import prose
+
     p = sub.add_parser("solve", help="solve CMOMMT MPC problems given as JSON (Lines)",
-                       description=__doc__.splitlines()[0])
+                       description=prose(
+                           "Solve the CMOMMT MPC problem (the CFTOC (19) of the seed's "
+                           "eqs. (2)-(18)) for the states in each request: JSON Lines (one "
+                           "request per line, or one JSON object) from FILE or standard "
+                           "input, one JSON answer per request, in order, on standard "
+                           "output and nothing else there.  Requests with the same sizes "
+                           "and parameters share one cached model and solver session."),
+                       epilog=request_format,
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("file", metavar="FILE", help="JSON or JSON Lines file, or - for stdin")
-    p.add_argument("--pretty", action="store_true", help="indent single answers")
+    p.add_argument("--pretty", action="store_true", help="indent each answer (then the "
+                   "output is no longer one answer per line)")
     p.set_defaults(func=run)
 
 
@@ -158,11 +230,24 @@ def _strict_json(value: Any) -> Any:
     return value
 
 
-def _iter_requests(stream: TextIO) -> Iterator[tuple[int, Any]]:
+def _not_utf8(line: str) -> RequestError | None:
+    """An error naming the first byte of ``line`` that was not UTF-8 (see _iter_requests)."""
+    try:
+        line.encode("utf-8")
+    except UnicodeEncodeError as exc:
+        byte = ord(line[exc.start]) - 0xDC00  # surrogateescape keeps a bad byte as U+DCxx
+        return RequestError("json", f"not UTF-8 text (byte 0x{byte:02x} at column "
+                                    f"{exc.start + 1})")
+    return None
+
+
+def _iter_requests(stream: BinaryIO) -> Iterator[tuple[int, Any]]:
     """Yield ``(line_number, parsed_or_exception)``; a whole-file JSON object counts as line 1."""
-    text = stream.read()
+    # Bytes that are not UTF-8 survive decoding as lone surrogates, so that only the lines
+    # holding them are refused and every other request is still answered.
+    text = stream.read().decode("utf-8-sig", errors="surrogateescape")
     stripped = text.strip()
-    if stripped.startswith("{") and "\n" in stripped:
+    if stripped.startswith("{") and "\n" in stripped and _not_utf8(stripped) is None:
         # Maybe one pretty-printed object spanning lines.
         try:
             yield 1, json.loads(stripped)
@@ -171,6 +256,10 @@ def _iter_requests(stream: TextIO) -> Iterator[tuple[int, Any]]:
             pass
     for number, line in enumerate(text.splitlines(), start=1):
         if not line.strip():
+            continue
+        bad = _not_utf8(line)
+        if bad is not None:
+            yield number, bad
             continue
         try:
             yield number, json.loads(line)
@@ -239,10 +328,10 @@ class MPCService:
 
 def run(args: argparse.Namespace) -> int:
     if args.file == "-":
-        stream: TextIO = sys.stdin
+        stream: BinaryIO = sys.stdin.buffer
     else:
         try:
-            stream = open(args.file, encoding="utf-8")
+            stream = open(args.file, "rb")
         except OSError as exc:
             raise UsageError(f"file: cannot read {args.file}: {exc.strerror}") from None
     service = MPCService()
