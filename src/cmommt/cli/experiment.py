@@ -13,7 +13,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from cmommt.cli.common import parse_key_values
+from cmommt.cli.common import parse_key_values, prose
 from cmommt.config import KNOWLEDGE_RULES
 from cmommt.errors import UsageError
 
@@ -86,6 +86,20 @@ def command_line(args: argparse.Namespace) -> str:
     return shlex.join(words)
 
 
+EPILOG = """\
+examples:
+  cmommt experiment fig3 --dry-run
+  cmommt experiment fig3 --controllers acmommt,random --robots 1,2 --work-radius 1000,20000 --runs 5 --steps 50 --out results/quick
+  cmommt experiment fig3 --controllers acmommt --param acmommt.memory_steps=10 --runs 2 --steps 50 --out results/memory
+  cmommt experiment fig2 --backends highs --horizons 3 --robots 1,2 --runs 5 --out results/fig2-quick
+  cmommt experiment study --controllers mpc --robots 3 --runs 32 --dry-run
+
+""" + prose("Lengths are in the seed's length unit.  The full seed sweeps take hours to "
+            "days (fig3: 37 500 runs, two thirds of them MPC); try a --dry-run first, and "
+            "stop a sweep at any time with Ctrl-C: the same command resumes it.  Reports, "
+            "plots and the SQLite store go to --out; `cmommt results` summarises a store.")
+
+
 def add_parser(sub: Any) -> None:
     from cmommt.experiments.definitions import EXPERIMENTS
     from cmommt.experiments.engines import available_engines
@@ -94,15 +108,19 @@ def add_parser(sub: Any) -> None:
     p = sub.add_parser(
         "experiment", help="run a seed experiment as a resumable sweep",
         formatter_class=argparse.RawDescriptionHelpFormatter,
-        description="Run one of the seed's experiments; defaults are the seed's settings.\n"
-                    "Rerunning a command resumes it (stored runs are skipped).\n\n" + lines)
+        description=prose("Run one of the seed's experiments; defaults are the seed's "
+                          "settings.  Every finished run is stored at once; rerunning a "
+                          "command resumes it (stored runs are skipped).  Before it starts, "
+                          "a sweep prints how many runs it will do and about how long they "
+                          "take (--dry-run: only that).") + "\n\nexperiments:\n" + lines,
+        epilog=EPILOG)
     p.add_argument("name", metavar="NAME", choices=list(EXPERIMENTS),
                    help=f"experiment: {', '.join(EXPERIMENTS)}")
     p.add_argument("--runs", type=_positive_int, help="runs (fig2: random states) per point")
     p.add_argument("--robots", type=_list_of(int, "integers"), metavar="LIST",
                    help="team sizes n_R, e.g. 1,2,3")
     p.add_argument("--work-radius", type=_list_of(float, "numbers"), metavar="LIST",
-                   help="work radii R_work [units], e.g. 1000,11000,50000")
+                   help="work radii R_work [length units], e.g. 1000,11000,50000")
     p.add_argument("--controllers", type=_list_of(_name, "names"), metavar="LIST",
                    help="controllers (default: the seed's, filtered to registered ones)")
     p.add_argument("--backends", type=_list_of(_name, "names"), metavar="LIST",
@@ -117,7 +135,8 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--seed", type=_seed, help="base seed (default 0); run i uses run_seed(seed, i)")
     p.add_argument("--knowledge", choices=KNOWLEDGE_RULES, help="knowledge rule (default seed-4.2)")
     p.add_argument("--param", action="append", metavar="CONTROLLER.KEY=VALUE",
-                   help="controller parameter (repeatable), e.g. --param acmommt.k=2")
+                   help="controller parameter (repeatable; see `cmommt controllers -v`), "
+                        "e.g. --param acmommt.memory_steps=10")
     p.add_argument("--out", type=Path, metavar="DIR", help="output folder (default results/NAME)")
     p.add_argument("--db", type=Path, metavar="FILE",
                    help="SQLite store (default OUT/results.sqlite)")
@@ -126,6 +145,9 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--workers", type=_positive_int, help="parallel workers (default: CPU count)")
     p.add_argument("--batch", type=_positive_int, help="runs per task (default: automatic)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--dry-run", action="store_true",
+                   help="check everything, print the runs to do and their estimated cost, "
+                        "and stop")
     p.set_defaults(func=run)
 
 
@@ -175,15 +197,26 @@ def build_request(args: argparse.Namespace) -> Any:
     return api.ExperimentRequest(definition=defn, grid=grid, out=out, db=db,
                                  engine=args.engine or "local", workers=workers, batch=args.batch,
                                  show_progress=not args.no_progress, command=command,
-                                 notes=tuple(notes))
+                                 notes=tuple(notes), dry_run=args.dry_run)
 
 
 def run(args: argparse.Namespace) -> int:
     from cmommt.experiments import api
+    from cmommt.experiments.store import stored_count
 
     req = build_request(args)
-    outcome = api.run_experiment(req)
+    try:
+        outcome = api.run_experiment(req)
+    except KeyboardInterrupt as exc:
+        table = "solves" if args.name == "fig2" else "runs"
+        exc.add_note(f"{stored_count(req.db, table)} {table[:-1]}(s) are stored in {req.db} "
+                     f"and kept; to resume, run the same command again:\n  {req.command}")
+        raise
     p = outcome.progress
+    if req.dry_run:
+        print(f"{args.name}: dry run, nothing computed; the command without --dry-run "
+              "runs it", file=sys.stderr)
+        return 0
     print(f"{args.name}: {p.inserted} new run(s) in {p.elapsed:.1f} s, {p.stored_before} "
           f"already stored, {p.total} in the grid; store {req.db}; report "
           f"{req.out / 'report.md'}", file=sys.stderr)

@@ -20,14 +20,14 @@ from typing import Any
 from cmommt import __version__
 from cmommt.config import Scenario
 from cmommt.errors import ConfigError, UsageError
+from cmommt.experiments import estimate, report
 from cmommt.experiments import fig2 as fig2_mod
-from cmommt.experiments import report
 from cmommt.experiments.definitions import (Definition, ExperimentInfo, Grid, RunSpec,
                                             get_experiment, plan_runs, plan_solves)
 from cmommt.experiments.engines import make_engine
 from cmommt.experiments.execute import controller_params, execute_runs
-from cmommt.experiments.runner import Progress, auto_batch, chunks, execute
-from cmommt.experiments.store import ResultStore, check_store
+from cmommt.experiments.runner import Progress, auto_batch, chunks, execute, ramped_chunks
+from cmommt.experiments.store import KEYS, ResultStore, check_store
 
 
 def resolve_controllers(info: ExperimentInfo, requested: tuple[str, ...] | None
@@ -100,6 +100,8 @@ class ExperimentRequest:
     """The command line, quoted into ``report.md``."""
     notes: tuple[str, ...] = ()
     """Lines to put into the report (e.g. skipped controllers)."""
+    dry_run: bool = False
+    """Validate and print the size and cost of what is missing, compute nothing."""
 
     def __post_init__(self) -> None:
         if self.batch is not None and (isinstance(self.batch, bool) or self.batch < 1):
@@ -113,6 +115,8 @@ class ExperimentOutcome:
     progress: Progress
     stats: list[dict[str, Any]]
     files: list[Path]
+    plan: estimate.Plan | None = None
+    """Size and expected cost of the sweep, as printed before it started."""
 
 
 def validate_sweep(defn: Definition, grid: Grid) -> None:
@@ -147,20 +151,32 @@ def run_experiment(req: ExperimentRequest) -> ExperimentOutcome:
     if info.kind == "solves":
         return _run_solves(req)
     validate_sweep(defn, grid)
-    check_store(req.db, defn.to_json(), defn.hash)
+    exists = check_store(req.db, defn.to_json(), defn.hash)
     keep = info.name == "fig4"
     specs = plan_runs(defn, grid, keep_result=keep)
+    stored_keys, stored_rows = _stored(req.db, "runs") if exists else (set(), [])
+
+    def missing(stored: set[tuple[Any, ...]]) -> list[RunSpec]:
+        return [s for s in specs if s.key() not in stored
+                or (keep and not _trajectory_path(req.out, s).exists())]
+
+    todo_keys = {s.key() for s in missing(stored_keys)}
+    plan = estimate.plan_sweep(defn.experiment, specs,
+                               {s.key() for s in specs} - todo_keys, stored_rows, req.workers)
+    if req.dry_run:
+        return _dry_run(req, plan, "controller")
     with make_engine(req.engine, req.workers) as engine:
         # Notes only now, so that a bad input is still reported as exactly one line.
         for note in req.notes:
             print(note, file=sys.stderr)
+        print(plan.table("controller"), file=sys.stderr)
         _make_out(req)
         with ResultStore.open(req.db, defn.experiment, defn.to_json(), defn.hash,
                               __version__) as store:
-            stored = store.keys("runs")
-            todo = [s for s in specs if s.key() not in stored
-                    or (keep and not _trajectory_path(req.out, s).exists())]
-            batches = chunks(todo, req.batch or auto_batch(len(todo), req.workers))
+            todo = missing(store.keys("runs"))
+            size = req.batch or auto_batch(len(todo), req.workers)
+            batches = chunks(todo, size) if req.batch else \
+                ramped_chunks(todo, size, req.workers)
 
             def save(item: Any) -> None:
                 row, result = item
@@ -173,14 +189,31 @@ def run_experiment(req: ExperimentRequest) -> ExperimentOutcome:
             progress = execute(store, "runs", defn.hash, engine, execute_runs, batches,
                                total=len(specs), stored_before=len(specs) - len(todo),
                                label=defn.experiment, show_progress=req.show_progress,
-                               row_of=lambda item: item[0], on_item=save if keep else None)
+                               row_of=lambda item: item[0], on_item=save if keep else None,
+                               eta=estimate.Eta(plan), key_of=_run_key)
             wanted = {s.key() for s in specs}
             rows = [r for r in store.rows("runs") if (
                 r["experiment"], r["controller"], r["n_robots"], r["n_targets"],
                 r["work_radius"], r["steps"], r["run_index"]) in wanted]
     stats = report.point_stats(rows)
     files = _sweep_outputs(req, info, stats, specs, rows)
-    return ExperimentOutcome(progress, stats, files)
+    return ExperimentOutcome(progress, stats, files, plan)
+
+
+def _run_key(row: dict[str, Any]) -> tuple[Any, ...]:
+    return tuple(row[k] for k in KEYS["runs"])
+
+
+def _stored(db: Path, table: str) -> tuple[set[tuple[Any, ...]], list[dict[str, Any]]]:
+    """Keys and rows already in an existing store (read-only)."""
+    with ResultStore.read(db) as store:
+        return store.keys(table), store.rows(table)
+
+
+def _dry_run(req: ExperimentRequest, plan: estimate.Plan, what: str) -> ExperimentOutcome:
+    print(plan.table(what))
+    progress = Progress(plan.total, plan.stored, 0, 0, 0.0)
+    return ExperimentOutcome(progress, [], [], plan)
 
 
 def _make_out(req: ExperimentRequest) -> None:
@@ -194,7 +227,9 @@ def _make_out(req: ExperimentRequest) -> None:
 def _header(req: ExperimentRequest, info: ExperimentInfo) -> list[str]:
     d = req.definition
     lines = [f"# cmommt experiment {info.name}: {info.title}", "",
-             "Made by:", "", "```", req.command or f"cmommt experiment {info.name}", "```", "",
+             # The marker tells the docs test to validate, not rerun, the command.
+             "Made by:", "", "<!-- docs-test: parse-only -->", "```bash",
+             req.command or f"cmommt experiment {info.name}", "```", "",
              f"- package version {__version__}; definition hash `{d.hash}`",
              f"- definition: `{d.to_json()}`",
              f"- grid: controllers/backends {', '.join(req.grid.controllers)}; teams "
@@ -295,9 +330,17 @@ def _run_solves(req: ExperimentRequest) -> ExperimentOutcome:
     for h in grid.horizons:
         if h < 1:
             raise ConfigError("horizons", f"must be integers >= 1, got {h}")
-    check_store(req.db, defn.to_json(), defn.hash)
+    exists = check_store(req.db, defn.to_json(), defn.hash)
     total = len(grid.controllers) * len(grid.horizons) * len(grid.teams) * grid.runs
+    stored_keys, stored_rows = _stored(req.db, "solves") if exists else (set(), [])
+    keys = [(defn.experiment, b, h, n_r, n_t, i) for b in grid.controllers
+            for h in grid.horizons for n_r, n_t in grid.teams for i in range(grid.runs)]
+    plan = estimate.plan_solves(defn.experiment, keys, stored_keys, stored_rows,
+                                defn.solver.get("time_limit"), req.workers)
+    if req.dry_run:
+        return _dry_run(req, plan, "backend")
     with make_engine(req.engine, req.workers) as engine:
+        print(plan.table("backend"), file=sys.stderr)
         _make_out(req)
         with ResultStore.open(req.db, defn.experiment, defn.to_json(), defn.hash,
                               __version__) as store:
@@ -308,7 +351,9 @@ def _run_solves(req: ExperimentRequest) -> ExperimentOutcome:
             todo = sum(len(t.samples) for t in tasks)
             progress = execute(store, "solves", defn.hash, engine, fig2_mod.execute_solves,
                                tasks, total=total, stored_before=total - todo,
-                               label="fig2", show_progress=req.show_progress, unit="solves")
+                               label="fig2", show_progress=req.show_progress, unit="solves",
+                               eta=estimate.Eta(plan),
+                               key_of=lambda row: tuple(row[k] for k in KEYS["solves"]))
             rows = [r for r in store.rows("solves") if r["backend"] in grid.controllers
                     and r["horizon"] in grid.horizons
                     and (r["n_robots"], r["n_targets"]) in grid.teams
@@ -325,4 +370,4 @@ def _run_solves(req: ExperimentRequest) -> ExperimentOutcome:
         "2.53 GHz dual core; compare the growth with model size rather than absolute "
         "times.", ""] + ([f"![fig2]({files[1].name})", ""] if rows else [])
     files.append(report.write_text(req.out / "report.md", "\n".join(md) + "\n", ".md"))
-    return ExperimentOutcome(progress, stats, files)
+    return ExperimentOutcome(progress, stats, files, plan)

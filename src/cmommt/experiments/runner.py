@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from cmommt.experiments.engines import Engine
+from cmommt.experiments.estimate import Eta
 from cmommt.experiments.store import ResultStore
 
 
@@ -41,17 +42,49 @@ def chunks(items: Sequence[Any], size: int) -> list[list[Any]]:
     return [list(items[k:k + size]) for k in range(0, len(items), size)]
 
 
-def _bar(label: str, total: int, done: int, enabled: bool) -> Any:
+def ramped_chunks(items: Sequence[Any], size: int, workers: int) -> list[list[Any]]:
+    """Batches of ``size``, except the first ones: 1, 2, 4, ... items, ``workers`` of each.
+
+    The first finished runs then arrive after one run's time rather than a whole batch's,
+    so the progress bar has a measured pace at once.  Which runs share a task does not
+    change their results.
+    """
+    out: list[list[Any]] = []
+    k, step = 0, 1
+    while k < len(items):
+        n = min(step, size)
+        for _ in range(max(1, workers)):
+            if k >= len(items):
+                break
+            out.append(list(items[k:k + n]))
+            k += n
+        step *= 2
+    return out
+
+
+def _bar(label: str, total: int, done: int, enabled: bool, eta: Eta | None) -> Any:
     from rich.console import Console
     from rich.progress import (BarColumn, MofNCompleteColumn, Progress as RichProgress,
-                               TaskProgressColumn, TextColumn, TimeElapsedColumn,
-                               TimeRemainingColumn)
+                               ProgressColumn, TaskProgressColumn, TextColumn,
+                               TimeElapsedColumn, TimeRemainingColumn)
+    from rich.text import Text
 
+    class EtaColumn(ProgressColumn):
+        """Time remaining from :class:`Eta`: "~" marks the up-front estimate."""
+
+        def render(self, task: Any) -> Text:
+            assert eta is not None
+            seconds, measured = eta.remaining()
+            clock = time.strftime("%H:%M:%S", time.gmtime(seconds)) if seconds < 86400 \
+                else f"{seconds / 86400:.1f} days"
+            return Text(("ETA " if measured else "ETA ~") + clock, style="progress.remaining")
+
+    remaining: list[Any] = [EtaColumn()] if eta is not None else [TextColumn("ETA"),
+                                                                  TimeRemainingColumn()]
     bar = RichProgress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
                        TaskProgressColumn(),
                        TextColumn("{task.fields[rate]}"), TimeElapsedColumn(),
-                       TextColumn("ETA"), TimeRemainingColumn(),
-                       console=Console(stderr=True), disable=not enabled)
+                       *remaining, console=Console(stderr=True), disable=not enabled)
     task = bar.add_task(label, total=total, completed=done, rate="")
     return bar, task
 
@@ -60,7 +93,8 @@ def execute(store: ResultStore, table: str, definition_hash: str, engine: Engine
             fn: Callable[[Any], list[Any]], tasks: Sequence[Any], *, total: int,
             stored_before: int, label: str, show_progress: bool = True, unit: str = "runs",
             row_of: Callable[[Any], dict[str, Any]] = lambda item: item,
-            on_item: Callable[[Any], None] | None = None) -> Progress:
+            on_item: Callable[[Any], None] | None = None, eta: Eta | None = None,
+            key_of: Callable[[dict[str, Any]], tuple[Any, ...]] | None = None) -> Progress:
     """Run ``fn`` over ``tasks`` on ``engine`` and commit every returned row.
 
     Parameters
@@ -73,9 +107,11 @@ def execute(store: ResultStore, table: str, definition_hash: str, engine: Engine
         Extracts the store row from an item (default: the item is the row).
     on_item :
         Called with each item after its row is committed (e.g. to save a trajectory).
+    eta, key_of :
+        Time remaining of the bar, told of each finished row by its store key.
     """
     inserted = duplicates = 0
-    bar, task = _bar(label, total, stored_before, show_progress)
+    bar, task = _bar(label, total, stored_before, show_progress, eta)
     t0 = time.perf_counter()
     with bar:
         for items in engine.imap_unordered(fn, tasks):
@@ -88,6 +124,8 @@ def execute(store: ResultStore, table: str, definition_hash: str, engine: Engine
                     duplicates += 1
                 if on_item is not None:
                     on_item(item)
+                if eta is not None and key_of is not None:
+                    eta.finished(key_of(row))
             elapsed = time.perf_counter() - t0
             done = inserted + duplicates
             bar.update(task, advance=len(items),
