@@ -23,18 +23,30 @@ def add_parser(sub: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from cmommt.cli.common import check_suffix
     from cmommt.errors import UsageError
     from cmommt.experiments import report
     from cmommt.experiments.store import ResultStore
 
     if args.raw and not args.csv:
         raise UsageError("raw: needs --csv FILE")
+    if args.csv is not None:
+        check_suffix(args.csv, "csv", (".csv",))
     with ResultStore.read(args.db) as store:
         runs, solves = store.rows("runs"), store.rows("solves")
         meta = store.meta
+    if solves:
+        # fig2 stores time single MILPs; there is no A-metric to pair.
+        if args.paired:
+            raise UsageError(f"paired: {args.db} holds solve times of experiment "
+                             f"{meta.get('experiment')} (one MILP per row), not runs; "
+                             "--paired compares the A-metric of a sweep's controllers")
+        counts = f"{len(solves)} solve(s)"
+    else:
+        calls = sum(r["solver_calls"] or 0 for r in runs)
+        counts = f"{len(runs)} run(s) with {calls} solver call(s)"
     print(f"{args.db}: experiment {meta.get('experiment')}, definition "
-          f"{meta.get('definition_hash')}, {len(runs)} run(s), {len(solves)} solve(s)",
-          file=sys.stderr)
+          f"{meta.get('definition_hash')}, {counts}", file=sys.stderr)
     versions = sorted({r["package_version"] for r in runs + solves})
     if len(versions) > 1:
         print(f"warning: rows from several package versions: {', '.join(versions)}",

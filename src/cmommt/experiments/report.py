@@ -181,13 +181,20 @@ def markdown_table(head: Sequence[str], body: Sequence[Sequence[str]]) -> str:
     return "\n".join(lines)
 
 
+def _csv_value(value: Any) -> Any:
+    """A missing number is an empty field, as in the store (NULL); never ``nan``."""
+    if isinstance(value, float) and math.isnan(value):
+        return None
+    return value
+
+
 def write_csv(path: str | Path, rows: Sequence[Mapping[str, Any]]) -> Path:
-    """Write dict rows as CSV atomically (columns from the first row)."""
+    """Write dict rows as CSV atomically (columns from the first row; NaN as empty)."""
     buf = io.StringIO()
     if rows:
         w = csv.DictWriter(buf, fieldnames=list(rows[0]), lineterminator="\n")
         w.writeheader()
-        w.writerows(rows)
+        w.writerows({k: _csv_value(v) for k, v in row.items()} for row in rows)
     return write_text(path, buf.getvalue(), ".csv")
 
 
