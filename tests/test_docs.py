@@ -1,0 +1,202 @@
+"""Every code block of README.md and docs/**/*.md runs, so the docs cannot drift.
+
+Each Markdown file is one test, run in a fresh temporary directory; its fenced blocks
+run in document order, so a later block may use files and (for Python) names an earlier
+one made.  Every fence names its language:
+
+``python``
+    executed; all Python blocks of a file share one namespace.
+``bash``, ``sh``, ``shell``, ``console``
+    every command line (``console``: the lines starting with ``$ ``) is checked by
+    :func:`shell_lines.check_line`: ``cmommt`` commands are parsed by the real argparse
+    parser and run; ``experiment`` sweeps only with ``--dry-run``.  A block marked
+    ``parse-only`` (below) is parsed and validated but not run: for commands that take
+    minutes or more.
+``toml``
+    loaded by :func:`cmommt.config.load_toml`, and its controller built with its
+    parameters.
+``json``
+    each line (or the whole block) parses as JSON.
+``text``
+    not code: formulas, layouts, program output.
+
+A block may be preceded by an HTML comment (invisible on the rendered page) with
+markers:
+
+``<!-- docs-test: parse-only -->``
+    shell commands are validated, not run;
+``<!-- docs-test: file=NAME -->``
+    the block is the file NAME: it is written into the directory of every document
+    whose commands read NAME (``requests.jsonl``, ``scenario.toml``);
+``<!-- docs-test: answer-of=NAME -->``
+    the block shows what ``cmommt solve NAME`` answers: the real answers must have the
+    same fields and, apart from the times, the same values;
+``<!-- docs-test: needs=MODULE,... -->``
+    the document needs an optional extra (``rl``: pettingzoo); without it the document's
+    test is skipped, by name of the missing module.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import pytest
+
+from shell_lines import REPO, Workspace, check_line, join_continuations
+
+DOCS = sorted([REPO / "README.md", *(REPO / "docs").rglob("*.md")])
+SHELL = {"bash", "sh", "shell", "console"}
+LANGUAGES = SHELL | {"python", "toml", "json", "text"}
+_MARKER = re.compile(r"<!--\s*docs-test:(.*?)-->")
+
+
+@dataclass
+class Block:
+    path: Path
+    line: int
+    lang: str
+    text: str
+    markers: dict[str, str] = field(default_factory=dict)
+
+    @property
+    def where(self) -> str:
+        return f"{self.path.relative_to(REPO)}:{self.line}"
+
+
+def blocks(path: Path) -> list[Block]:
+    """The fenced blocks of a Markdown file, with the markers of the comment above each."""
+    lines = path.read_text(encoding="utf-8").splitlines()
+    out: list[Block] = []
+    i = 0
+    while i < len(lines):
+        m = re.match(r"^```(\S*)\s*$", lines[i])
+        if not m:
+            i += 1
+            continue
+        start, lang = i, m.group(1)
+        j = i + 1
+        while j < len(lines) and not lines[j].startswith("```"):
+            j += 1
+        markers: dict[str, str] = {}
+        k = start - 1
+        while k >= 0 and not lines[k].strip():
+            k -= 1
+        if k >= 0 and (mm := _MARKER.search(lines[k])):
+            for item in mm.group(1).split():
+                key, _, value = item.partition("=")
+                markers[key] = value
+        out.append(Block(path, start + 1, lang, "\n".join(lines[i + 1:j]) + "\n", markers))
+        i = j + 1
+    return out
+
+
+def named_files() -> dict[str, str]:
+    """``{NAME: text}`` of every block marked ``file=NAME`` in any document."""
+    files: dict[str, str] = {}
+    for path in DOCS:
+        for b in blocks(path):
+            if "file" in b.markers:
+                assert b.markers["file"] not in files, f"{b.where}: file= defined twice"
+                files[b.markers["file"]] = b.text
+    return files
+
+
+def shell_lines_of(block: Block) -> list[str]:
+    raw = block.text.splitlines()
+    if block.lang == "console":
+        raw = [ln[2:] for ln in raw if ln.startswith("$ ")]
+    return [ln for ln in join_continuations(raw) if ln.strip() and not ln.lstrip().startswith("#")]
+
+
+def _same(documented: object, real: object, where: str) -> None:
+    if isinstance(documented, dict):
+        assert isinstance(real, dict) and set(documented) == set(real), \
+            f"{where}: documented fields {sorted(documented)} != real {sorted(real)}"
+        for k, v in documented.items():
+            if not k.endswith("_time_s"):
+                _same(v, real[k], f"{where}.{k}")
+    elif isinstance(documented, list):
+        assert isinstance(real, list) and len(real) == len(documented), where
+        for i, (d, r) in enumerate(zip(documented, real)):
+            _same(d, r, f"{where}[{i}]")
+    elif isinstance(documented, float) and isinstance(real, (int, float)):
+        assert math.isclose(documented, real, rel_tol=1e-3, abs_tol=1e-6), \
+            f"{where}: documented {documented}, real {real}"
+    else:
+        assert documented == real, f"{where}: documented {documented!r}, real {real!r}"
+
+
+def check_answer(block: Block, ws: Workspace) -> None:
+    """An ``answer-of=NAME`` block against what ``cmommt solve NAME`` answers now."""
+    out = ws.cwd / "_answers.jsonl"
+    check_line(f"cmommt solve {block.markers['answer-of']} > {out.name}", ws, execute=True)
+    real = [json.loads(ln) for ln in out.read_text().splitlines()]
+    shown = [json.loads(ln) for ln in block.text.splitlines() if ln.strip()]
+    for i, doc in enumerate(shown):
+        _same(doc, real[i], f"{block.where}: answer {i + 1}")
+
+
+def run_document(path: Path, cwd: Path) -> Workspace:
+    ws = Workspace(cwd, named_files())
+    namespace: dict[str, object] = {"__name__": "__docs__"}
+    for b in blocks(path):
+        for module in filter(None, b.markers.get("needs", "").split(",")):
+            pytest.importorskip(module, reason=f"{b.where} needs the optional {module}")
+        assert b.lang in LANGUAGES, (f"{b.where}: fence language {b.lang!r}; use one of "
+                                     f"{', '.join(sorted(LANGUAGES))} (text for non-code)")
+        if "file" in b.markers:
+            (cwd / b.markers["file"]).write_text(b.text, encoding="utf-8")
+        if b.lang == "python":
+            code = compile(b.text, b.where, "exec")
+            exec(code, namespace)  # noqa: S102 - the docs' own example code
+        elif b.lang in SHELL:
+            for line in shell_lines_of(b):
+                check_line(line, ws, execute="parse-only" not in b.markers)
+        elif b.lang == "toml":
+            from cmommt.config import load_toml
+            from cmommt.controllers.base import make_controller
+
+            target = cwd / (b.markers.get("file") or "_block.toml")
+            target.write_text(b.text, encoding="utf-8")
+            config = load_toml(target)
+            make_controller(config.controller, config.controller_params)
+        elif b.lang == "json":
+            if "answer-of" in b.markers:
+                check_answer(b, ws)
+                continue
+            try:
+                json.loads(b.text)
+            except json.JSONDecodeError:
+                for ln in b.text.splitlines():
+                    if ln.strip():
+                        json.loads(ln)
+    return ws
+
+
+@pytest.mark.parametrize("path", DOCS, ids=[str(p.relative_to(REPO)) for p in DOCS])
+def test_document_runs(path: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("MPLBACKEND", "Agg")
+    monkeypatch.chdir(tmp_path)
+    run_document(path, tmp_path)
+
+
+def test_markers_are_known_and_files_unique() -> None:
+    known = {"parse-only", "file", "answer-of", "needs"}
+    for path in DOCS:
+        for b in blocks(path):
+            assert set(b.markers) <= known, f"{b.where}: unknown marker(s) {b.markers}"
+    named_files()  # asserts no name is defined twice
+
+
+def test_block_parser_on_a_small_document(tmp_path: Path) -> None:
+    doc = tmp_path / "x.md"
+    doc.write_text("text\n\n<!-- docs-test: parse-only file=a.txt -->\n```bash\ncmommt x \\\n"
+                   "  --y\n```\n\n```python\nz = 1\n```\n")
+    got = blocks(doc)
+    assert [(b.lang, b.markers) for b in got] == [("bash", {"parse-only": "", "file": "a.txt"}),
+                                                  ("python", {})]
+    assert shell_lines_of(got[0]) == ["cmommt x  " + "  --y"]
