@@ -303,3 +303,14 @@ def check_line(line: str, ws: Workspace, execute: bool) -> None:
                 raise LineError(f"{line!r}: no such file {words[1]}")
             continue
         raise LineError(f"{line!r}: no rule for command {words[0]!r} (see tests/shell_lines.py)")
+
+
+def help_text(command: str = "") -> str:
+    """What ``cmommt [COMMAND] --help`` prints (at the width of the environment)."""
+    from cmommt.cli.main import build_parser
+
+    parser = build_parser()
+    if not command:
+        return parser.format_help()
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    return sub.choices[command].format_help()

@@ -10,6 +10,7 @@ import argparse
 import os
 import shlex
 import sys
+import textwrap
 from pathlib import Path
 from typing import Any
 
@@ -89,10 +90,10 @@ def command_line(args: argparse.Namespace) -> str:
 EPILOG = """\
 examples:
   cmommt experiment fig3 --dry-run
-  cmommt experiment fig3 --controllers acmommt,random --robots 1,2 --work-radius 1000,20000 --runs 5 --steps 50 --out results/quick
-  cmommt experiment fig3 --controllers acmommt --param acmommt.memory_steps=10 --runs 2 --steps 50 --out results/memory
-  cmommt experiment fig2 --backends highs --horizons 3 --robots 1,2 --runs 5 --out results/fig2-quick
-  cmommt experiment study --controllers mpc --robots 3 --runs 32 --dry-run
+  cmommt experiment fig3 --param acmommt.memory_steps=10 --dry-run
+  cmommt experiment fig3 --controllers acmommt --robots 1 --runs 5 --steps 50
+  cmommt experiment fig2 --backends highs --robots 1,2 --runs 5
+  cmommt experiment study --controllers mpc --robots 3 --dry-run
 
 """ + prose("Lengths are in the seed's length unit.  The full seed sweeps take hours to "
             "days (fig3: 37 500 runs, two thirds of them MPC); try a --dry-run first, and "
@@ -104,7 +105,8 @@ def add_parser(sub: Any) -> None:
     from cmommt.experiments.definitions import EXPERIMENTS
     from cmommt.experiments.engines import available_engines
 
-    lines = "\n".join(f"  {e.name:7s} {e.title}" for e in EXPERIMENTS.values())
+    lines = "\n".join(textwrap.fill(f"{e.name:7s} {e.title}", 79, initial_indent="  ",
+                                   subsequent_indent=" " * 10) for e in EXPERIMENTS.values())
     p = sub.add_parser(
         "experiment", help="run a seed experiment as a resumable sweep",
         formatter_class=argparse.RawDescriptionHelpFormatter,

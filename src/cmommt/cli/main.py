@@ -18,6 +18,7 @@ import sys
 from collections.abc import Sequence
 
 from cmommt import __version__
+from cmommt.cli.common import prose
 from cmommt.errors import CmommtError, UsageError
 
 #: Subcommand modules, in the order ``cmommt --help`` lists them.
@@ -34,11 +35,11 @@ COMMANDS: tuple[str, ...] = (
 
 
 #: What ``cmommt --help`` says the program is.
-DESCRIPTION = """\
-Cooperative multi-robot observation of multiple moving targets (CMOMMT): simulate
-robot teams with A-CMOMMT, baselines or MILP model-predictive controllers, score runs
-with the A-metric (the fraction of targets within observation range R1 of some robot,
-averaged over the steps of a run), and rerun the seed paper's experiments."""
+DESCRIPTION = prose(
+    "Cooperative multi-robot observation of multiple moving targets (CMOMMT): simulate "
+    "robot teams with A-CMOMMT, baselines or MILP model-predictive controllers, score runs "
+    "with the A-metric (the fraction of targets within observation range R1 of some robot, "
+    "averaged over the steps of a run), and rerun the seed paper's experiments.")
 
 EPILOG = """\
 examples:

@@ -7,11 +7,23 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from cmommt.cli.common import check_suffix, prose
+
+
+EPILOG = """\
+examples:
+  cmommt experiment fig3 --controllers acmommt,random --robots 1 --runs 2
+  cmommt results results/fig3/results.sqlite
+  cmommt results results/fig3/results.sqlite --paired acmommt
+  cmommt results results/fig3/results.sqlite --csv points.csv --raw"""
+
 
 def add_parser(sub: Any) -> None:
     p = sub.add_parser("results", help="summarise an experiment's results store",
-                       description="Print mean A-metric ± standard error per point (fig2: "
-                                   "solve-time median/p90/max) of a results store.")
+                       description=prose("Print mean A-metric ± standard error per point "
+                                         "(fig2: solve-time median/p90/max) of a results "
+                                         "store."),
+                       epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("db", metavar="DB", type=Path, help="SQLite store of `cmommt experiment`")
     p.add_argument("--csv", metavar="FILE", type=Path,
                    help="also write the table as CSV (atomically)")
@@ -23,7 +35,6 @@ def add_parser(sub: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from cmommt.cli.common import check_suffix
     from cmommt.errors import UsageError
     from cmommt.experiments import report
     from cmommt.experiments.store import ResultStore

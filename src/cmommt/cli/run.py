@@ -24,7 +24,7 @@ EPILOG = """\
 examples:
   cmommt run --controller acmommt --robots 2 --targets 8 --seed 1 --out run.npz
   cmommt run --config scenario.toml --steps 100 --plot run.png
-  cmommt run --controller mpc --param horizon=3 --robots 2 --targets 4 --steps 20
+  cmommt run --controller mpc --param horizon=3 --targets 4 --steps 20
   cmommt run --controller random --steps 50 --json
 
 """ + prose("Lengths are in the seed's length unit (R1 = 2600, R2 = 3000, R3 = 5000), "

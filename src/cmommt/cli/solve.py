@@ -49,7 +49,7 @@ _SOLVER_KEYS = ("backend", "time_limit", "mip_rel_gap", "threads")
 
 
 #: The example of ``solve --help``: one robot, one target, the default horizon.
-EXAMPLE = '{"robots": [[0, 0, 0, 0]], "targets": [[2000, 0, 50, 0]]}'
+EXAMPLE = '{"robots": [[0,0,0,0]], "targets": [[2000,0,50,0]]}'
 
 
 def request_format() -> str:
@@ -64,7 +64,7 @@ def request_format() -> str:
                       + wrap(plain_text(docs.get(f.name, "")), 6, width=79)
                       for f in fields(CmommtModelParams))
     return f"""\
-request (a JSON object per line; lengths in the seed's length units, times in s):
+request (a JSON object per line; lengths in the seed's length units, times in s)
   robots   required; [[x, y, vx, vy], ...], one row per robot (>= 1), finite
            numbers: positions [length units], velocities [length units/s]
   targets  required; [[x, y, vx, vy], ...], one row per target (>= 1)
