@@ -119,3 +119,47 @@ def test_options_are_validated():
         AnimationOptions(every=0)
     with pytest.raises(UsageError, match="fps"):
         AnimationOptions(fps=float("nan"))
+
+
+def test_progress_covers_drawing_and_the_gif_encoding(run_file, tmp_path):
+    calls = []
+    steps = animate_run(RunResult.load(run_file), tmp_path / "run.gif",
+                        AnimationOptions(dpi=40), progress=lambda k, n: calls.append((k, n)))
+    total = 2 * len(steps)  # a GIF is encoded after all frames are drawn
+    assert {n for _, n in calls} == {total}
+    done = [k for k, _ in calls]
+    assert done == sorted(done) and done[0] == 1 and done[-1] == total
+    assert len(steps) in done  # drawing ends half-way
+
+
+def test_progress_bar_on_a_terminal_only(tmp_path):
+    """Under a pseudo-terminal `cmommt animate` draws a rich bar; on a pipe it stays quiet."""
+    import os
+    import pty
+    import subprocess
+    import sys
+
+    run = tmp_path / "long.npz"
+    from cmommt.config import Scenario
+    from cmommt.sim.simulator import simulate
+
+    simulate(Scenario(n_robots=2, n_targets=5, steps=150, seed=1), "random").save(run)
+    argv = [sys.executable, "-m", "cmommt", "animate", str(run), "-o", str(tmp_path / "a.gif"),
+            "--dpi", "60"]
+    master, slave = pty.openpty()
+    proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=slave)
+    os.close(slave)
+    chunks = []
+    while True:
+        try:
+            data = os.read(master, 4096)
+        except OSError:  # EIO: the child closed the terminal
+            break
+        if not data:
+            break
+        chunks.append(data)
+    assert proc.wait(timeout=120) == 0
+    os.close(master)
+    assert b"animating" in b"".join(chunks)
+    piped = subprocess.run(argv, capture_output=True, timeout=120)
+    assert piped.returncode == 0 and piped.stderr == b""
