@@ -169,10 +169,11 @@ def run_experiment(req: ExperimentRequest) -> ExperimentOutcome:
         # Notes only now, so that a bad input is still reported as exactly one line.
         for note in req.notes:
             print(note, file=sys.stderr)
-        print(plan.table("controller"), file=sys.stderr)
         _make_out(req)
         with ResultStore.open(req.db, defn.experiment, defn.to_json(), defn.hash,
                               __version__) as store:
+            # The plan only once the store is open: an unusable --db stays one line.
+            print(plan.table("controller"), file=sys.stderr)
             todo = missing(store.keys("runs"))
             size = req.batch or auto_batch(len(todo), req.workers)
             batches = chunks(todo, size) if req.batch else \
@@ -340,10 +341,10 @@ def _run_solves(req: ExperimentRequest) -> ExperimentOutcome:
     if req.dry_run:
         return _dry_run(req, plan, "backend")
     with make_engine(req.engine, req.workers) as engine:
-        print(plan.table("backend"), file=sys.stderr)
         _make_out(req)
         with ResultStore.open(req.db, defn.experiment, defn.to_json(), defn.hash,
                               __version__) as store:
+            print(plan.table("backend"), file=sys.stderr)
             stored = store.keys("solves")
             # A task is one model size's batch of states: the model and the session
             # are built once per task, as a controller would reuse them.
