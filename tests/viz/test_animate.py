@@ -143,7 +143,8 @@ def test_progress_bar_on_a_terminal_only(tmp_path):
     from cmommt.config import Scenario
     from cmommt.sim.simulator import simulate
 
-    simulate(Scenario(n_robots=2, n_targets=5, steps=150, seed=1), "random").save(run)
+    # Long enough to outlast the bar's 2 s delay (drawing plus GIF encoding).
+    simulate(Scenario(n_robots=2, n_targets=5, steps=90, seed=1), "random").save(run)
     argv = [sys.executable, "-m", "cmommt", "animate", str(run), "-o", str(tmp_path / "a.gif"),
             "--dpi", "60"]
     master, slave = pty.openpty()
@@ -161,5 +162,5 @@ def test_progress_bar_on_a_terminal_only(tmp_path):
     assert proc.wait(timeout=120) == 0
     os.close(master)
     assert b"animating" in b"".join(chunks)
-    piped = subprocess.run(argv, capture_output=True, timeout=120)
+    piped = subprocess.run(argv, capture_output=True, timeout=120)  # the same, on a pipe
     assert piped.returncode == 0 and piped.stderr == b""

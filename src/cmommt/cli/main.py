@@ -138,7 +138,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         # quietly; point stdout at /dev/null so the interpreter's final flush is silent.
         import os
 
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        try:
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        except (OSError, ValueError):  # stdout is not a file (captured, closed)
+            pass
         return 141
     finally:
         signal.signal(signal.SIGTERM, previous)

@@ -169,13 +169,14 @@ def duration(seconds: float) -> str:
 
 
 def _mean_by(rows: Iterable[Mapping[str, Any]], keys: Sequence[str],
-             value: str) -> dict[tuple[Any, ...], tuple[float, int]]:
+             value: str) -> dict[tuple[Any, ...], float]:
+    """Mean of ``value`` per combination of ``keys`` (NULL and NaN values left out)."""
     acc: dict[tuple[Any, ...], list[float]] = defaultdict(list)
     for r in rows:
         v = r.get(value)
-        if v is not None and v == v:  # not NULL, not NaN
+        if v is not None and v == v:
             acc[tuple(r[k] for k in keys)].append(float(v))
-    return {k: (sum(v) / len(v), len(v)) for k, v in acc.items()}
+    return {k: sum(v) / len(v) for k, v in acc.items()}
 
 
 def plan_sweep(experiment: str, specs: Sequence[Any], stored_keys: set[tuple[Any, ...]],
@@ -188,17 +189,17 @@ def plan_sweep(experiment: str, specs: Sequence[Any], stored_keys: set[tuple[Any
     by_ctrl: dict[str, dict[str, Any]] = {}
     for s in specs:
         acc = by_ctrl.setdefault(s.controller, {"total": 0, "stored": 0, "sec": 0.0,
-                                                "measured": 0, "n": 0})
+                                                "measured": 0})
         acc["total"] += 1
         if s.key() in stored_keys:
             acc["stored"] += 1
             continue
-        hit = exact.get((s.controller, s.n_robots, s.n_targets, float(s.work_radius))) \
-            or team.get((s.controller, s.n_robots, s.n_targets))
+        hit = exact.get((s.controller, s.n_robots, s.n_targets, float(s.work_radius)))
+        if hit is None:
+            hit = team.get((s.controller, s.n_robots, s.n_targets))
         if hit is not None:
-            cost = hit[0]
+            cost = hit
             acc["measured"] += 1
-            acc["n"] = max(acc["n"], hit[1])
         else:
             cost = prior_for(s.controller).run_seconds(s.n_robots, s.n_targets, s.steps,
                                                        s.work_radius)
@@ -237,7 +238,7 @@ def plan_solves(experiment: str, keys: Sequence[tuple[Any, ...]],
             continue
         hit = measured.get((backend, horizon, n_r, n_t))
         if hit is not None:
-            cost = hit[0]
+            cost = hit
             acc["measured"] += 1
         else:
             cost = SOLVE_PRIOR_S * n_r * n_t * (horizon + 1)
