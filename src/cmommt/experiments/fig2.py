@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from cmommt import __version__
+from cmommt._version import __version__
 from cmommt.config import Scenario
 from cmommt.errors import UsageError
 from cmommt.experiments.definitions import SolveSpec
