@@ -187,4 +187,8 @@ def run(args: argparse.Namespace) -> int:
     print(f"{args.name}: {p.inserted} new run(s) in {p.elapsed:.1f} s, {p.stored_before} "
           f"already stored, {p.total} in the grid; store {req.db}; report "
           f"{req.out / 'report.md'}", file=sys.stderr)
+    b = outcome.bounds
+    if b is not None:
+        print(f"{args.name}: bounds of {b.total} scenario(s): {b.inserted} computed in "
+              f"{b.elapsed:.1f} s, {b.stored_before} already stored", file=sys.stderr)
     return 0

@@ -28,6 +28,7 @@ COMMANDS: tuple[str, ...] = (
     "solve",
     "experiment",
     "results",
+    "bound",
     "animate",
     "replay",
 )

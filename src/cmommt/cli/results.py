@@ -10,7 +10,9 @@ from typing import Any
 
 def add_parser(sub: Any) -> None:
     p = sub.add_parser("results", help="summarise an experiment's results store",
-                       description="Print mean A-metric ± standard error per point (fig2: "
+                       description="Print mean A-metric ± standard error per point, the mean "
+                                   "static bound of its scenarios and the share of the "
+                                   "A-CMOMMT -> bound gap each controller closes (fig2: "
                                    "solve-time median/p90/max) of a results store.")
     p.add_argument("db", metavar="DB", type=Path, help="SQLite store of `cmommt experiment`")
     p.add_argument("--csv", metavar="FILE", type=Path,
@@ -19,11 +21,33 @@ def add_parser(sub: Any) -> None:
                    help="with --csv: write one line per run instead of per point")
     p.add_argument("--paired", metavar="BASELINE",
                    help="compare every controller with BASELINE on the seeds both ran")
+    p.add_argument("--bound", action="store_true",
+                   help="compute the bounds the store lacks (stores made before bounds "
+                        "were stored) and add them to it")
     p.set_defaults(func=run)
+
+
+def _add_missing_bounds(db: Path, runs: list[dict[str, Any]]) -> int:
+    """Compute and store the bounds of the runs' scenarios that ``db`` lacks."""
+    from cmommt.cli.common import DelayedProgress
+    from cmommt.experiments import bounds as bounds_mod
+    from cmommt.experiments.store import ResultStore
+
+    with ResultStore.attach(db) as store:
+        todo = bounds_mod.missing_specs((bounds_mod.run_scenario(r) for r in runs),
+                                        store.keys("bounds"))
+        with DelayedProgress("bounds") as bar:
+            for i, spec in enumerate(todo, 1):
+                row = bounds_mod.execute_bound(spec)
+                row["definition_hash"] = store.meta.get("definition_hash", "")
+                store.add("bounds", row)
+                bar(i, len(todo))
+    return len(todo)
 
 
 def run(args: argparse.Namespace) -> int:
     from cmommt.errors import UsageError
+    from cmommt.experiments import bounds as bounds_mod
     from cmommt.experiments import report
     from cmommt.experiments.store import ResultStore
 
@@ -32,6 +56,11 @@ def run(args: argparse.Namespace) -> int:
     with ResultStore.read(args.db) as store:
         runs, solves = store.rows("runs"), store.rows("solves")
         meta = store.meta
+    if args.bound and runs:
+        added = _add_missing_bounds(args.db, runs)
+        print(f"{args.db}: computed and stored {added} bound(s)", file=sys.stderr)
+    with ResultStore.read(args.db) as store:
+        bounds = bounds_mod.bounds_by_key(store.rows("bounds"))
     print(f"{args.db}: experiment {meta.get('experiment')}, definition "
           f"{meta.get('definition_hash')}, {len(runs)} run(s), {len(solves)} solve(s)",
           file=sys.stderr)
@@ -39,19 +68,27 @@ def run(args: argparse.Namespace) -> int:
     if len(versions) > 1:
         print(f"warning: rows from several package versions: {', '.join(versions)}",
               file=sys.stderr)
+    if runs:
+        lacking = {bounds_mod.run_key(r) for r in runs} - set(bounds)
+        if lacking:
+            print(f"note: {len(lacking)} scenario(s) have no stored bound (shown as —); "
+                  f"`cmommt results {args.db} --bound` computes and stores them",
+                  file=sys.stderr)
     if solves:
         stats = report.solve_stats(solves)
         report.print_table("solve time of one MILP", *report.solve_table_rows(stats))
     elif args.paired:
         if args.paired not in {r["controller"] for r in runs}:
             raise UsageError(f"paired: no runs of controller {args.paired!r} in {args.db}")
-        stats = report.paired_stats(runs, args.paired)
-        report.print_table(f"paired against {args.paired} (same seeds)",
-                           *report.paired_table_rows(stats))
+        stats = report.paired_stats(runs, args.paired, bounds)
+        head, body = report.paired_table_rows(stats)
+        report.print_table(f"paired against {args.paired} (same seeds)", head, body,
+                           legend=report.legend_for(head, args.paired))
     else:
-        stats = report.point_stats(runs)
-        report.print_table("mean A-metric ± standard error per point",
-                           *report.point_table_rows(stats))
+        stats = report.point_stats(runs, bounds)
+        head, body = report.point_table_rows(stats)
+        report.print_table("mean A-metric ± standard error per point", head, body,
+                           legend=report.legend_for(head))
     if args.csv:
         report.write_csv(args.csv, (solves or runs) if args.raw else stats)
         print(f"wrote {args.csv}", file=sys.stderr)

@@ -36,6 +36,9 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--out", metavar="FILE.npz", help="write the trajectory file")
     p.add_argument("--plot", metavar="FILE.png", help="write a Fig. 4-style plot")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.add_argument("--bound", action="store_true",
+                   help="also compute the static upper bound on the A-metric (a_bound, "
+                        "covered_bound per step) for the summary and the trajectory file")
     p.add_argument("--no-progress", action="store_true", help="never show a progress bar")
     p.set_defaults(func=run)
 
@@ -69,6 +72,12 @@ def format_summary(summary: dict[str, Any]) -> str:
     if "roles" in summary:
         lines.append("  roles (robot-steps): " +
                      ", ".join(f"{k} {v}" for k, v in sorted(summary["roles"].items())))
+    if "a_bound" in summary:
+        bound = summary["a_bound"]
+        share = f"; A-metric is {100 * summary['a_metric'] / bound:.1f} % of it" \
+            if bound > 0 else ""
+        lines.append(f"  static bound A <= {bound:.4f} (robots placed anew at every step"
+                     f"{share}; per-step counts covered_bound in --json and --out)")
     return "\n".join(lines)
 
 
@@ -82,6 +91,11 @@ def run(args: argparse.Namespace) -> int:
             check_writable(path, field)
     with DelayedProgress(f"{config.controller} run", enabled=not args.no_progress) as bar:
         result: RunResult = simulate(config, controller, progress=bar)
+    if args.bound:
+        from cmommt.cli.bound import bound_of_result
+
+        b = bound_of_result(result)
+        result = result.with_bound(b.a_bound, b.covered)
     if args.out is not None:
         result.save(args.out)
     if args.plot is not None:

@@ -6,7 +6,9 @@ Order of work, chosen so that bad input never touches an existing store:
 2. check an existing store read-only against the definition;
 3. start the engine (an unreachable ``RAY_ADDRESS`` fails here);
 4. open the store, skip stored runs, compute the rest, commit each run as it arrives;
-5. write the table, plots and ``report.md`` from the store.
+5. compute the static A-metric bounds of the grid's scenarios that the store lacks
+   (:mod:`.bounds`; one row per scenario, shared by all controllers);
+6. write the table, plots and ``report.md`` from the store.
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ from typing import Any
 from cmommt import __version__
 from cmommt.config import Scenario
 from cmommt.errors import ConfigError, UsageError
+from cmommt.experiments import bounds as bounds_mod
 from cmommt.experiments import fig2 as fig2_mod
 from cmommt.experiments import report
 from cmommt.experiments.definitions import (Definition, ExperimentInfo, Grid, RunSpec,
@@ -113,6 +116,8 @@ class ExperimentOutcome:
     progress: Progress
     stats: list[dict[str, Any]]
     files: list[Path]
+    bounds: Progress | None = None
+    """The bound computations (sweeps): scenarios computed now and found stored."""
 
 
 def validate_sweep(defn: Definition, grid: Grid) -> None:
@@ -174,13 +179,28 @@ def run_experiment(req: ExperimentRequest) -> ExperimentOutcome:
                                total=len(specs), stored_before=len(specs) - len(todo),
                                label=defn.experiment, show_progress=req.show_progress,
                                row_of=lambda item: item[0], on_item=save if keep else None)
+            bound_progress = _fill_bounds(req, store, engine, [bounds_mod.run_scenario(
+                {"n_robots": s.n_robots, "n_targets": s.n_targets, "seed": s.seed,
+                 "work_radius": s.work_radius, "steps": s.steps}) for s in specs])
             wanted = {s.key() for s in specs}
             rows = [r for r in store.rows("runs") if (
                 r["experiment"], r["controller"], r["n_robots"], r["n_targets"],
                 r["work_radius"], r["steps"], r["run_index"]) in wanted]
-    stats = report.point_stats(rows)
-    files = _sweep_outputs(req, info, stats, specs, rows)
-    return ExperimentOutcome(progress, stats, files)
+            bounds = bounds_mod.bounds_by_key(store.rows("bounds"))
+    stats = report.point_stats(rows, bounds)
+    files = _sweep_outputs(req, info, stats, specs, rows, bounds)
+    return ExperimentOutcome(progress, stats, files, bound_progress)
+
+
+def _fill_bounds(req: ExperimentRequest, store: ResultStore, engine: Any,
+                 scenarios: list[Scenario]) -> Progress:
+    """Compute and commit the bounds of ``scenarios`` that ``store`` lacks."""
+    todo = bounds_mod.missing_specs(scenarios, store.keys("bounds"))
+    total = len({bounds_mod.scenario_key(sc) for sc in scenarios})
+    batches = chunks(todo, req.batch or auto_batch(len(todo), req.workers, cap=64))
+    return execute(store, "bounds", req.definition.hash, engine, bounds_mod.execute_bounds,
+                   batches, total=total, stored_before=total - len(todo), label="bounds",
+                   show_progress=req.show_progress and bool(todo), unit="bounds")
 
 
 def _make_out(req: ExperimentRequest) -> None:
@@ -211,19 +231,30 @@ def _header(req: ExperimentRequest, info: ExperimentInfo) -> list[str]:
 
 
 #: Baseline of the paired section of sweep reports (the seed's comparison, section 4.2).
-PAIRED_BASELINE = "acmommt"
+PAIRED_BASELINE = report.BASELINE
+
+_BOUND_TEXT = (
+    "`bound` is the mean static upper bound on the A-metric of the point's scenarios: at "
+    "every step, the most targets n_R discs of radius R1 can cover, as if the robots could "
+    "be placed anew at every step (docs/bound.md); no controller can exceed it.  `gap "
+    "closed` is the share of the {base} -> bound gap a controller closes, "
+    "mean(A - A_{base}) / mean(bound - A_{base}) over the seeds both ran, ± the "
+    "delta-method standard error of the paired seeds; — where the mean gap is below 1e-9.")
 
 
 def _sweep_outputs(req: ExperimentRequest, info: ExperimentInfo,
                    stats: list[dict[str, Any]], specs: list[RunSpec],
-                   rows: list[dict[str, Any]]) -> list[Path]:
+                   rows: list[dict[str, Any]],
+                   bounds: dict[tuple[Any, ...], float] | None = None) -> list[Path]:
     files: list[Path] = []
     head, body = report.point_table_rows(stats)
-    report.print_table(f"{info.name}: mean A-metric ± standard error per point", head, body)
+    report.print_table(f"{info.name}: mean A-metric ± standard error per point", head, body,
+                       legend=report.legend_for(head))
     files.append(report.write_csv(req.out / f"{info.name}_points.csv", stats))
     md = _header(req, info)
-    md += ["## Mean A-metric per point", "", report.markdown_table(head, body), ""]
-    paired = report.paired_stats(rows, PAIRED_BASELINE)
+    md += ["## Mean A-metric per point", "", _BOUND_TEXT.format(base=PAIRED_BASELINE), "",
+           report.markdown_table(head, body), ""]
+    paired = report.paired_stats(rows, PAIRED_BASELINE, bounds)
     if paired:
         md += [f"## Paired against {PAIRED_BASELINE}", "",
                "Differences of per-seed A-metrics on the runs both controllers have (run i "

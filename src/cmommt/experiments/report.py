@@ -1,9 +1,14 @@
 """Aggregates, tables, CSV, plots and ``report.md`` from the rows of a store.
 
 Statistics per point: ``n`` runs, mean A-metric, sample standard deviation and the
-standard error ``sd / sqrt(n)`` (NaN for n < 2).  For ``fig2``: median, 90th percentile
-and maximum solve time per (backend, N, n_R, n_T), and the number of non-optimal
-statuses.
+standard error ``sd / sqrt(n)`` (NaN for n < 2); with the store's bounds, the mean
+static bound of the point's scenarios (:mod:`cmommt.analysis.bound`) and the share of the
+A-CMOMMT -> bound gap the controller closes (:func:`gap_share`).  For ``fig2``: median,
+90th percentile and maximum solve time per (backend, N, n_R, n_T), and the number of
+non-optimal statuses.
+
+Tables printed for a person (:func:`print_table`) never cut digits: a table wider than
+the terminal is split into several, each repeating the identifying columns.
 """
 
 from __future__ import annotations
@@ -12,7 +17,7 @@ import csv
 import io
 import math
 from collections import defaultdict
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -21,6 +26,10 @@ import numpy as np
 from cmommt.sim.result import atomic_write
 
 POINT_KEY = ("experiment", "controller", "n_robots", "n_targets", "work_radius", "steps")
+#: The controller whose gap to the bound the others' shares refer to (the seed's baseline).
+BASELINE = "acmommt"
+#: A mean gap to the bound below this is none (e.g. every run at 1.000): no share.
+GAP_MIN = 1e-9
 SOLVE_KEY = ("experiment", "backend", "horizon", "n_robots", "n_targets")
 
 #: What the seed reports in section 4.2 (approximate, read from the text).
@@ -33,14 +42,64 @@ SEED_CLAIMS = {
 PLATEAU_TOL = 0.02
 
 
-def point_stats(rows: Iterable[Mapping[str, Any]]) -> list[dict[str, Any]]:
-    """Mean A-metric and its standard error per point, sorted by point."""
+def gap_share(a: Sequence[float], base: Sequence[float],
+              bound: Sequence[float]) -> tuple[float, float]:
+    """Share of the baseline -> bound gap that ``a`` closes, on paired seeds.
+
+    ``share = mean(a - base) / mean(bound - base)``, a ratio of means over the seeds both
+    controllers ran; its standard error by the delta method on the per-seed pairs,
+    ``sqrt(sum((d_i - share g_i)^2) / (n (n - 1))) / mean(g)`` with ``d = a - base`` and
+    ``g = bound - base``.  Returns ``(nan, nan)`` when there is no seed or the mean gap is
+    below :data:`GAP_MIN`; the standard error is NaN for one seed.
+    """
+    d = np.asarray(a, dtype=float) - np.asarray(base, dtype=float)
+    g = np.asarray(bound, dtype=float) - np.asarray(base, dtype=float)
+    if d.size == 0 or not g.mean() >= GAP_MIN:
+        return math.nan, math.nan
+    share = float(d.mean() / g.mean())
+    if d.size < 2:
+        return share, math.nan
+    resid = d - share * g
+    return share, float(math.sqrt(float(resid @ resid) / (d.size * (d.size - 1))) / g.mean())
+
+
+def _bound_lookup(bounds: Mapping[tuple[Any, ...], float] | None
+                  ) -> Callable[[Mapping[str, Any]], float | None]:
+    if not bounds:
+        return lambda r: None
+    from cmommt.experiments.bounds import run_key
+
+    return lambda r: bounds.get(run_key(r))
+
+
+def point_stats(rows: Iterable[Mapping[str, Any]],
+                bounds: Mapping[tuple[Any, ...], float] | None = None,
+                baseline: str = BASELINE) -> list[dict[str, Any]]:
+    """Mean A-metric and its standard error per point, sorted by point.
+
+    With ``bounds`` (``{bounds key: a_bound}``, see :mod:`cmommt.experiments.bounds`):
+    ``bound_mean`` over the point's runs that have a bound (``bound_n`` of them) and, for
+    every controller but ``baseline``, ``gap_closed`` ± ``gap_closed_se``
+    (:func:`gap_share`) on the ``gap_n`` seeds it shares with ``baseline``.
+    """
+    rows = list(rows)
+    bound_of = _bound_lookup(bounds)
     groups: dict[tuple[Any, ...], list[Mapping[str, Any]]] = defaultdict(list)
     for r in rows:
         groups[tuple(r[k] for k in POINT_KEY)].append(r)
+    base_runs: dict[tuple[Any, ...], dict[int, float]] = defaultdict(dict)
+    for r in rows:
+        if r["controller"] == baseline:
+            base_runs[_point_no_ctrl(r)][int(r["run_index"])] = float(r["a_metric"])
     out = []
     for key in sorted(groups):
         g = groups[key]
+        b = [v for v in map(bound_of, g) if v is not None]
+        base = base_runs.get(_point_no_ctrl(g[0]), {})
+        pairs = [(float(r["a_metric"]), base[int(r["run_index"])], v) for r in g
+                 if int(r["run_index"]) in base and (v := bound_of(r)) is not None]
+        share, share_se = (gap_share(*zip(*pairs)) if pairs and g[0]["controller"] != baseline
+                           else (math.nan, math.nan))
         a = np.array([r["a_metric"] for r in g], dtype=float)
         sd = float(a.std(ddof=1)) if a.size > 1 else math.nan
         walls = [r["wall_time"] for r in g if r["wall_time"] is not None]
@@ -55,22 +114,37 @@ def point_stats(rows: Iterable[Mapping[str, Any]]) -> list[dict[str, Any]]:
             "solve_time_median": float(np.median(meds)) if meds else math.nan,
             "solve_time_max": float(np.max(maxs)) if maxs else math.nan,
             "time_limit_hits": sum(int(r["time_limit_hits"] or 0) for r in g),
+            "bound_mean": float(np.mean(b)) if b else math.nan, "bound_n": len(b),
+            "gap_closed": share, "gap_closed_se": share_se,
+            "gap_n": len(pairs) if g[0]["controller"] != baseline else 0,
         })
     return out
 
 
-def paired_stats(rows: Iterable[Mapping[str, Any]], baseline: str) -> list[dict[str, Any]]:
+def _point_no_ctrl(r: Mapping[str, Any]) -> tuple[Any, ...]:
+    return tuple(r[k] for k in POINT_KEY if k != "controller")
+
+
+def paired_stats(rows: Iterable[Mapping[str, Any]], baseline: str,
+                 bounds: Mapping[tuple[Any, ...], float] | None = None) -> list[dict[str, Any]]:
     """Each controller against ``baseline`` on the runs both have, point by point.
 
     Runs pair by ``run_index`` (the same seed for every controller at a point), so the
     difference is a mean of per-seed differences and its standard error is that of the
     paired sample -- the honest comparison when one controller has far fewer runs.
+    With ``bounds``: the mean bound of those seeds and the share of the ``baseline`` ->
+    bound gap closed (:func:`gap_share`), on the ``gap_n`` paired seeds with a bound.
     """
+    bound_of = _bound_lookup(bounds)
     by_point: dict[tuple[Any, ...], dict[str, dict[int, float]]] = defaultdict(dict)
+    seed_bound: dict[tuple[Any, ...], dict[int, float]] = defaultdict(dict)
     key_no_ctrl = tuple(k for k in POINT_KEY if k != "controller")
     for r in rows:
         point = tuple(r[k] for k in key_no_ctrl)
         by_point[point].setdefault(r["controller"], {})[int(r["run_index"])] = float(r["a_metric"])
+        v = bound_of(r)
+        if v is not None:
+            seed_bound[point][int(r["run_index"])] = v
     out = []
     for point in sorted(by_point):
         ctrls = by_point[point]
@@ -85,22 +159,57 @@ def paired_stats(rows: Iterable[Mapping[str, Any]], baseline: str) -> list[dict[
             b = np.array([base[i] for i in common])
             d = a - b
             se = float(d.std(ddof=1) / math.sqrt(d.size)) if d.size > 1 else math.nan
+            with_bound = [i for i in common if i in seed_bound[point]]
+            bnd = [seed_bound[point][i] for i in with_bound]
+            share, share_se = gap_share([ctrls[name][i] for i in with_bound],
+                                        [base[i] for i in with_bound], bnd)
             out.append({**dict(zip(key_no_ctrl, point)), "controller": name,
                         "baseline": baseline, "n": int(d.size), "a_mean": float(a.mean()),
                         "baseline_mean": float(b.mean()), "diff_mean": float(d.mean()),
                         "diff_se": se,
-                        "gain": float(a.mean() / b.mean() - 1.0) if b.mean() > 0 else math.nan})
+                        "gain": float(a.mean() / b.mean() - 1.0) if b.mean() > 0 else math.nan,
+                        "bound_mean": float(np.mean(bnd)) if bnd else math.nan,
+                        "gap_closed": share, "gap_closed_se": share_se,
+                        "gap_n": len(with_bound)})
     return out
+
+
+def _pct(x: Any, spec: str = "+.1f") -> str:
+    """A share as a percentage, or "—" where there is none."""
+    if x is None or not math.isfinite(x):
+        return "—"
+    return format(100 * x, spec) + "%"
 
 
 def paired_table_rows(stats: Sequence[Mapping[str, Any]]) -> tuple[list[str], list[list[str]]]:
     head = ["controller", "vs", "n_R", "n_T", "R_work", "paired runs", "mean A", "baseline A",
-            "difference", "± s.e.", "gain"]
+            "difference", "± s.e.", "gain", "bound", "gap closed", "± s.e."]
     body = [[s["controller"], s["baseline"], str(s["n_robots"]), str(s["n_targets"]),
              f"{s['work_radius']:g}", str(s["n"]), _fmt(s["a_mean"]), _fmt(s["baseline_mean"]),
-             _fmt(s["diff_mean"], "+.4f"), _fmt(s["diff_se"]), _fmt(100 * s["gain"], "+.1f") + "%"]
+             _fmt(s["diff_mean"], "+.4f"), _fmt(s["diff_se"]), _fmt(100 * s["gain"], "+.1f") + "%",
+             _bound_cell(s), _pct(s.get("gap_closed")), _pct(s.get("gap_closed_se"), ".1f")]
             for s in stats]
     return head, body
+
+
+def _bound_cell(s: Mapping[str, Any]) -> str:
+    b = s.get("bound_mean")
+    return "—" if b is None or not math.isfinite(b) else format(b, ".4f")
+
+
+#: Legend lines for the columns a table shows (printed under it).
+LEGEND = {
+    "bound": "bound: mean static upper bound on A (robots placed anew at every step to "
+             "cover the most targets; cmommt bound, docs/bound.md)",
+    "gap closed": "gap closed: share of the {base} -> bound gap closed, "
+                  "mean(A - A_{base}) / mean(bound - A_{base}) on the seeds both ran, "
+                  "± delta-method s.e.; — for {base} itself or no gap",
+}
+
+
+def legend_for(head: Sequence[str], baseline: str = BASELINE) -> list[str]:
+    """The legend lines of the columns in ``head``."""
+    return [text.format(base=baseline) for col, text in LEGEND.items() if col in head]
 
 
 #: Statuses whose solve time is a real solve time (a time-limit hit is capped, but real).
@@ -136,10 +245,12 @@ def _fmt(x: Any, spec: str = ".4f") -> str:
 
 def point_table_rows(stats: Sequence[Mapping[str, Any]]) -> tuple[list[str], list[list[str]]]:
     head = ["controller", "n_R", "n_T", "R_work", "T", "runs", "mean A",
-            "± s.e.", "wall [s]", "solve med [ms]", "solve max [ms]", "limit hits"]
+            "± s.e.", "bound", "gap closed", "± s.e.", "wall [s]", "solve med [ms]",
+            "solve max [ms]", "limit hits"]
     body = [[s["controller"], str(s["n_robots"]), str(s["n_targets"]),
              f"{s['work_radius']:g}", str(s["steps"]), str(s["n"]), _fmt(s["a_mean"]),
-             _fmt(s["a_se"]), _fmt(s["wall_time_mean"], ".3f"),
+             _fmt(s["a_se"]), _bound_cell(s), _pct(s.get("gap_closed")),
+             _pct(s.get("gap_closed_se"), ".1f"), _fmt(s["wall_time_mean"], ".3f"),
              _fmt(1e3 * s["solve_time_median"], ".1f"), _fmt(1e3 * s["solve_time_max"], ".1f"),
              str(s["time_limit_hits"])] for s in stats]
     return head, body
@@ -155,24 +266,118 @@ def solve_table_rows(stats: Sequence[Mapping[str, Any]]) -> tuple[list[str], lis
     return head, body
 
 
-def print_table(title: str, head: Sequence[str], body: Sequence[Sequence[str]]) -> None:
-    """A rich table on standard output."""
+#: Headers of the columns that identify a row; a split table repeats them in every part.
+KEY_HEADERS = ("experiment", "controller", "vs", "backend", "N", "n_R", "n_T", "R_work", "T")
+_TEXT_HEADERS = ("experiment", "controller", "vs", "backend")
+
+
+def _header_lines(header: str, width: int) -> str:
+    """``header`` on two lines (split at a space) when it is wider than ``width`` cells
+    and splitting narrows it, so that a column is as wide as its numbers need."""
+    if len(header) <= width or " " not in header:
+        return header
+    cuts = [i for i, ch in enumerate(header) if ch == " "]
+    best = min(cuts, key=lambda i: max(i, len(header) - i - 1))
+    return header[:best] + "\n" + header[best + 1:]
+
+
+def _rich_table(title: str, head: Sequence[str], body: Sequence[Sequence[str]],
+                cols: Sequence[int]) -> Any:
+    from rich import box
+    from rich.markup import escape
+    from rich.table import Table
+
+    # One space of padding plus the (blank) divider: two spaces between columns.
+    table = Table(title=escape(title), box=box.SIMPLE_HEAD, show_edge=False, pad_edge=False,
+                  padding=(0, 0, 0, 1))
+    for j in cols:
+        h = head[j]
+        cells = max((len(r[j]) for r in body), default=0)
+        # escape: "[ms]" would otherwise be read as rich markup and vanish.  Numbers never
+        # wrap or shrink; names fold onto a second line rather than lose characters.
+        text = h in _TEXT_HEADERS
+        label = _header_lines(h, cells)
+        table.add_column(escape(label), justify="left" if text else "right",
+                         no_wrap=not text, overflow="fold",
+                         min_width=None if text else max(cells, *map(len, label.split("\n"))))
+    for row in body:
+        table.add_row(*(escape(row[j]) for j in cols))
+    return table
+
+
+def _natural_width(table: Any) -> int:
+    import io
+
+    from rich.console import Console
+
+    probe = Console(width=100_000, file=io.StringIO(), record=True)
+    probe.print(table)
+    return max((len(line.rstrip()) for line in probe.export_text().splitlines()), default=0)
+
+
+def fit_tables(title: str, head: Sequence[str], body: Sequence[Sequence[str]],
+               width: int) -> list[Any]:
+    """Rich tables showing ``head``/``body`` within ``width`` columns, no cell cut.
+
+    One table if it fits.  Otherwise identifying columns (:data:`KEY_HEADERS`) with one
+    value in every row move into the title, and the other columns are spread over as few
+    tables as fit (a "± s.e." column with the column before it), each repeating the
+    identifying columns and titled "(part i/n)".
+    """
+    everything = list(range(len(head)))
+    whole = _rich_table(title, head, body, everything)
+    if _natural_width(whole) <= width:
+        return [whole]
+    n_key = 0
+    while n_key < len(head) and head[n_key] in KEY_HEADERS:
+        n_key += 1
+    keys, fixed = [], []
+    for j in range(n_key):
+        values = {r[j] for r in body}
+        if j > 0 and len(values) == 1:
+            fixed.append(f"{head[j]} = {values.pop()}")
+        else:
+            keys.append(j)
+    if fixed:
+        title = f"{title}; {', '.join(fixed)}"
+    rest = list(range(n_key, len(head)))
+    if _natural_width(_rich_table(title, head, body, keys + rest)) <= width or not rest:
+        return [_rich_table(title, head, body, keys + rest)]
+    # A "± s.e." column stays with the value it belongs to.
+    units: list[list[int]] = []
+    for j in rest:
+        if units and head[j].startswith("±"):
+            units[-1].append(j)
+        else:
+            units.append([j])
+    groups, current = [], []
+    for unit in units:
+        if current and _natural_width(_rich_table(title, head, body,
+                                                  keys + current + unit)) > width:
+            groups.append(current)
+            current = []
+        current += unit
+    groups.append(current)
+    return [_rich_table(f"{title} (part {i}/{len(groups)})", head, body, keys + g)
+            for i, g in enumerate(groups, 1)]
+
+
+def print_table(title: str, head: Sequence[str], body: Sequence[Sequence[str]],
+                legend: Sequence[str] = (), console: Any = None) -> None:
+    """Rich table(s) on standard output that fit the terminal (see :func:`fit_tables`),
+    then the ``legend`` lines."""
     import sys
 
     from rich.console import Console
-    from rich.table import Table
-
     from rich.markup import escape
 
-    table = Table(title=title)
-    for h in head:
-        # escape: "[ms]" would otherwise be read as rich markup and vanish.
-        table.add_column(escape(h), justify="left" if h in ("experiment", "controller",
-                                                            "backend") else "right")
-    for row in body:
-        table.add_row(*(escape(c) for c in row))
-    # Off a terminal rich assumes 80 columns and would truncate every cell.
-    Console(width=None if sys.stdout.isatty() else 200).print(table)
+    if console is None:
+        # Off a terminal rich assumes 80 columns; a file or pipe gets the whole table.
+        console = Console(width=None if sys.stdout.isatty() else 200)
+    for table in fit_tables(title, head, body, console.width):
+        console.print(table)
+    for line in legend:
+        console.print(escape(line), overflow="fold")
 
 
 def markdown_table(head: Sequence[str], body: Sequence[Sequence[str]]) -> str:
@@ -215,23 +420,46 @@ def _pyplot() -> Any:
     return plt
 
 
+def bound_curves(stats: Sequence[Mapping[str, Any]]) -> dict[tuple[int, int],
+                                                               tuple[np.ndarray, np.ndarray]]:
+    """Mean bound vs R_work per team ``(n_R, n_T)``: per radius, from the controller row
+    with the most seeds with a bound (every controller's scenarios share their bounds)."""
+    best: dict[tuple[int, int, float], Mapping[str, Any]] = {}
+    for s in stats:
+        if s.get("bound_n", 0) > 0:
+            key = (s["n_robots"], s["n_targets"], s["work_radius"])
+            if key not in best or s["bound_n"] > best[key]["bound_n"]:
+                best[key] = s
+    out = {}
+    for team in sorted({k[:2] for k in best}):
+        radii = sorted(k[2] for k in best if k[:2] == team)
+        out[team] = (np.array(radii), np.array([best[(*team, r)]["bound_mean"]
+                                                for r in radii]))
+    return out
+
+
 def plot_sweep(stats: Sequence[Mapping[str, Any]], out: Path, name: str) -> list[Path]:
     """A vs R_work with standard-error bands: one panel per controller (lines per team,
-    as the seed's Fig. 3), and one panel per team (lines per controller)."""
+    as the seed's Fig. 3), and one panel per team (lines per controller).  Where the
+    store has bounds, each panel also draws the static bound as a dashed curve (per team,
+    in the team's colour)."""
     plt = _pyplot()
+    curves = bound_curves(stats)
+    bound_label = "static bound (robots placed anew each step)"
     controllers = sorted({s["controller"] for s in stats})
     teams = sorted({(s["n_robots"], s["n_targets"]) for s in stats})
     by = {(s["controller"], s["n_robots"], s["n_targets"]): [] for s in stats}
     for s in stats:
         by[(s["controller"], s["n_robots"], s["n_targets"])].append(s)
 
-    def draw(ax: Any, series: list[Mapping[str, Any]], label: str) -> None:
+    def draw(ax: Any, series: list[Mapping[str, Any]], label: str) -> Any:
         series = sorted(series, key=lambda s: s["work_radius"])
         r = np.array([s["work_radius"] for s in series])
         m = np.array([s["a_mean"] for s in series])
         se = np.nan_to_num(np.array([s["a_se"] for s in series]))
         (line,) = ax.plot(r, m, marker="o", ms=3, label=label)
         ax.fill_between(r, m - se, m + se, color=line.get_color(), alpha=0.25, lw=0)
+        return line.get_color()
 
     paths = []
     layouts = (("", controllers, lambda c: [(c, t) for t in teams],
@@ -242,9 +470,19 @@ def plot_sweep(stats: Sequence[Mapping[str, Any]], out: Path, name: str) -> list
         fig, axes = plt.subplots(1, len(panels), figsize=(4.2 * len(panels), 3.6),
                                  sharey=True, squeeze=False)
         for ax, panel in zip(axes[0], panels):
+            drawn = False
             for c, t in members(panel):
                 if (c, *t) in by:
-                    draw(ax, by[(c, *t)], label(c, t))
+                    colour = draw(ax, by[(c, *t)], label(c, t))
+                    if suffix == "" and t in curves:
+                        # One dashed bound per team, in that team's colour.
+                        ax.plot(*curves[t], ls="--", lw=1, color=colour)
+                        drawn = True
+            if drawn:
+                ax.plot([], [], ls="--", lw=1, color="grey",
+                        label=f"{bound_label}, per team (its colour)")
+            if suffix == "_by_team" and panel in curves:
+                ax.plot(*curves[panel], ls="--", lw=1, color="black", label=bound_label)
             ax.set_title(title(panel))
             ax.set_xlabel("work radius $R_{work}$")
             ax.set_ylim(0, 1.02)

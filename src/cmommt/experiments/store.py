@@ -26,6 +26,14 @@ Tables
     one MILP solve of the ``fig2`` study: backend, horizon, n_robots, n_targets,
     sample_index, seed, status, objective, solve_time [s], package_version,
     definition_hash, finished_at.
+``bounds``
+    the static A-metric bound of one scenario (:mod:`cmommt.analysis.bound`), keyed by
+    the scenario fields that determine its target trajectory (seed, n_robots, n_targets,
+    work_radius, steps, dt, start_square, target_max_speed, turn_probability,
+    max_turn_angle_deg, observation_range): a_bound, compute_time [s], milp_calls,
+    package_version, definition_hash (of the sweep that computed it), finished_at.  Every
+    controller and rerun of a scenario shares its row.  Stores made before this table
+    existed get it, empty, the next time they are opened for writing.
 """
 
 from __future__ import annotations
@@ -61,11 +69,26 @@ TABLES: dict[str, tuple[tuple[str, str], ...]] = {
         ("solve_time", "REAL NOT NULL"), ("package_version", "TEXT NOT NULL"),
         ("definition_hash", "TEXT NOT NULL"), ("finished_at", "TEXT NOT NULL"),
     ),
+    "bounds": (
+        ("seed", "INTEGER NOT NULL"), ("n_robots", "INTEGER NOT NULL"),
+        ("n_targets", "INTEGER NOT NULL"), ("work_radius", "REAL NOT NULL"),
+        ("steps", "INTEGER NOT NULL"), ("dt", "REAL NOT NULL"),
+        ("start_square", "REAL NOT NULL"), ("target_max_speed", "REAL NOT NULL"),
+        ("turn_probability", "REAL NOT NULL"), ("max_turn_angle_deg", "REAL NOT NULL"),
+        ("observation_range", "REAL NOT NULL"), ("a_bound", "REAL NOT NULL"),
+        ("compute_time", "REAL"), ("milp_calls", "INTEGER"),
+        ("package_version", "TEXT NOT NULL"), ("definition_hash", "TEXT NOT NULL"),
+        ("finished_at", "TEXT NOT NULL"),
+    ),
 }
 KEYS: dict[str, tuple[str, ...]] = {
     "runs": ("experiment", "controller", "n_robots", "n_targets", "work_radius", "steps",
              "run_index"),
     "solves": ("experiment", "backend", "horizon", "n_robots", "n_targets", "sample_index"),
+    # The fields of cmommt.analysis.bound.TRAJECTORY_FIELDS, in that order.
+    "bounds": ("seed", "n_robots", "n_targets", "work_radius", "steps", "dt", "start_square",
+               "target_max_speed", "turn_probability", "max_turn_angle_deg",
+               "observation_range"),
 }
 
 
@@ -145,6 +168,23 @@ def stored_count(path: str | Path, table: str = "runs") -> int:
         return 0
 
 
+def _connect_rw(path: Path) -> sqlite3.Connection:
+    # isolation_level=None: autocommit, so each INSERT is its own transaction.
+    conn = sqlite3.connect(path, isolation_level=None, timeout=30.0)
+    conn.execute("PRAGMA journal_mode=WAL")
+    # NORMAL is durable against process death in WAL mode (only power loss can drop the
+    # last commits), and avoids an fsync per run.
+    conn.execute("PRAGMA synchronous=NORMAL")
+    return conn
+
+
+def _create_tables(conn: sqlite3.Connection) -> None:
+    for table, cols in TABLES.items():
+        body = ", ".join(f"{n} {t}" for n, t in cols)
+        conn.execute(f"CREATE TABLE IF NOT EXISTS {table} (id INTEGER PRIMARY KEY, "
+                     f"{body}, UNIQUE ({', '.join(KEYS[table])}))")
+
+
 class ResultStore:
     """An open results store; see the module docstring.
 
@@ -164,18 +204,10 @@ class ResultStore:
         path = Path(path)
         check_store(path, definition_json, definition_hash)
         try:
-            # isolation_level=None: autocommit, so each INSERT is its own transaction.
-            conn = sqlite3.connect(path, isolation_level=None, timeout=30.0)
-            conn.execute("PRAGMA journal_mode=WAL")
-            # NORMAL is durable against process death in WAL mode (only power loss can
-            # drop the last commits), and avoids an fsync per run.
-            conn.execute("PRAGMA synchronous=NORMAL")
+            conn = _connect_rw(path)
             conn.execute("BEGIN IMMEDIATE")
             conn.execute("CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT)")
-            for table, cols in TABLES.items():
-                body = ", ".join(f"{n} {t}" for n, t in cols)
-                conn.execute(f"CREATE TABLE IF NOT EXISTS {table} (id INTEGER PRIMARY KEY, "
-                             f"{body}, UNIQUE ({', '.join(KEYS[table])}))")
+            _create_tables(conn)
             meta = _read_meta(conn, path)
             if not meta:
                 meta = {"schema": SCHEMA_VERSION, "experiment": experiment,
@@ -190,6 +222,25 @@ class ResultStore:
             conn.execute("COMMIT")
         except sqlite3.Error as exc:
             raise UsageError(f"db: cannot use {path}: {exc}") from None
+        return cls(conn, path, meta)
+
+    @classmethod
+    def attach(cls, path: str | Path) -> ResultStore:
+        """Open an existing store for adding rows that need no definition (``bounds``).
+
+        The store's definition and runs are left as they are; missing tables (a store
+        older than the ``bounds`` table) are created.
+        """
+        path = Path(path)
+        with cls.read(path) as probe:
+            meta = probe.meta
+        try:
+            conn = _connect_rw(path)
+            conn.execute("BEGIN IMMEDIATE")
+            _create_tables(conn)
+            conn.execute("COMMIT")
+        except sqlite3.Error as exc:
+            raise UsageError(f"db: cannot write to {path}: {exc}") from None
         return cls(conn, path, meta)
 
     @classmethod
@@ -208,8 +259,15 @@ class ResultStore:
             raise UsageError(f"db: {path} is not a cmommt results store")
         return cls(conn, path, meta)
 
+    def has_table(self, table: str) -> bool:
+        """Whether ``table`` exists (stores made before a table was added lack it)."""
+        return self.conn.execute("SELECT 1 FROM sqlite_master WHERE type = 'table' AND "
+                                 "name = ?", (table,)).fetchone() is not None
+
     def keys(self, table: str) -> set[tuple[Any, ...]]:
-        """Unique keys of all stored rows of ``table``."""
+        """Unique keys of all stored rows of ``table`` (empty if the table is missing)."""
+        if not self.has_table(table):
+            return set()
         cols = ", ".join(KEYS[table])
         return {tuple(r) for r in self.conn.execute(f"SELECT {cols} FROM {table}")}
 
@@ -225,12 +283,16 @@ class ResultStore:
         return cur.rowcount == 1
 
     def rows(self, table: str, where: str = "", params: Iterable[Any] = ()) -> list[dict[str, Any]]:
-        """All rows of ``table`` as dicts, in insertion order."""
+        """All rows of ``table`` as dicts, in insertion order (none if the table is missing)."""
+        if not self.has_table(table):
+            return []
         cur = self.conn.execute(f"SELECT * FROM {table} {where} ORDER BY id", tuple(params))
         names = [d[0] for d in cur.description]
         return [dict(zip(names, r)) for r in cur.fetchall()]
 
     def count(self, table: str) -> int:
+        if not self.has_table(table):
+            return 0
         return int(self.conn.execute(f"SELECT COUNT(*) FROM {table}").fetchone()[0])
 
     def close(self) -> None:

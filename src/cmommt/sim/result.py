@@ -14,7 +14,10 @@ The file schema is an interface other tools read; it holds exactly these arrays
 plus these optional ones (written by :meth:`RunResult.save`):
 ``commanded_accelerations`` (T, nR, 2) as requested by the controller, ``roles`` (T, nR)
 str, ``solve_times`` (T, nR) float seconds (NaN where no solve ran), ``solver_status``
-(T, nR) str, ``deadline_missed`` (T, nR) bool.
+(T, nR) str, ``deadline_missed`` (T, nR) bool, and, when the static bound was computed
+(``cmommt run --bound``, :mod:`cmommt.analysis.bound`), ``a_bound`` float () and
+``covered_bound`` int (T+1,), the most targets nR discs of radius R1 cover at each step.
+Files without the optional arrays load as before.
 """
 
 from __future__ import annotations
@@ -33,7 +36,7 @@ from cmommt.errors import UsageError
 
 REQUIRED_ARRAYS = ("robots", "targets", "accelerations", "observed", "a_metric", "config")
 OPTIONAL_ARRAYS = ("commanded_accelerations", "roles", "solve_times", "solver_status",
-                   "deadline_missed")
+                   "deadline_missed", "a_bound", "covered_bound")
 
 
 def _folder_error(folder: Path, exc: OSError, field: str) -> UsageError:
@@ -128,6 +131,10 @@ class RunResult:
     solve_times: np.ndarray | None = None
     solver_status: np.ndarray | None = None
     deadline_missed: np.ndarray | None = None
+    a_bound: float | None = None
+    """Static upper bound on ``a_metric`` (see :mod:`cmommt.analysis.bound`), if computed."""
+    covered_bound: np.ndarray | None = None
+    """(T+1,) most targets nR discs of radius R1 cover at each step, if computed."""
     wall_time: float = float("nan")
     controller_time: float = float("nan")
     extra: dict[str, Any] = field(default_factory=dict)
@@ -191,7 +198,18 @@ class RunResult:
         roles = self.role_counts()
         if roles:
             out["roles"] = roles
+        if self.a_bound is not None:
+            out["a_bound"] = float(self.a_bound)
+        if self.covered_bound is not None:
+            out["covered_bound"] = [int(v) for v in self.covered_bound]
         return out
+
+    def with_bound(self, a_bound: float, covered_bound: np.ndarray) -> RunResult:
+        """A copy carrying the static bound (``cmommt run --bound``)."""
+        import dataclasses
+
+        return dataclasses.replace(self, a_bound=float(a_bound),
+                                   covered_bound=np.asarray(covered_bound, dtype=np.int64))
 
     def to_arrays(self) -> dict[str, np.ndarray]:
         arrays: dict[str, np.ndarray] = {
@@ -203,7 +221,7 @@ class RunResult:
         for name in OPTIONAL_ARRAYS:
             value = getattr(self, name)
             if value is not None:
-                arrays[name] = value
+                arrays[name] = np.asarray(value)
         return arrays
 
     def save(self, path: str | Path, compressed: bool = True) -> Path:
@@ -252,9 +270,19 @@ class RunResult:
             raise UsageError("config: not valid JSON") from None
         if not isinstance(config, dict):
             raise UsageError("config: must be a JSON object")
+        optional = {k: arrays[k] for k in OPTIONAL_ARRAYS if k in arrays}
+        if "a_bound" in optional:
+            ab = optional["a_bound"]
+            if ab.shape != () or not np.issubdtype(ab.dtype, np.floating):
+                raise UsageError(f"a_bound: expected a float scalar, got {ab.dtype} {ab.shape}")
+            optional["a_bound"] = float(ab)
+        cb = optional.get("covered_bound")
+        if cb is not None and (cb.shape != (steps + 1,) or not np.issubdtype(cb.dtype,
+                                                                           np.integer)):
+            raise UsageError(f"covered_bound: expected int shape ({steps + 1},), got "
+                             f"{cb.dtype} {cb.shape}")
         return cls(robots=r, targets=tg, accelerations=u, observed=ob,
-                   a_metric=float(arrays["a_metric"]), config=config,
-                   **{k: arrays[k] for k in OPTIONAL_ARRAYS if k in arrays})
+                   a_metric=float(arrays["a_metric"]), config=config, **optional)
 
     def plot(self, ax: Any = None, **kwargs: Any) -> Any:
         """Draw the run as the seed's Fig. 4 does (see :func:`cmommt.plotting.plot_run`)."""

@@ -1,0 +1,54 @@
+"""``cmommt bound FILE.npz``: the static upper bound on a run's A-metric."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from typing import Any
+
+from cmommt.errors import UsageError
+
+
+def add_parser(sub: Any) -> None:
+    p = sub.add_parser(
+        "bound", help="static upper bound on the A-metric of a trajectory file",
+        description="At every step, the most targets that n_R discs of radius R1 could "
+                    "cover if the robots were placed anew at every step (their dynamics "
+                    "ignored), averaged over steps 1..T as the A-metric is: no controller "
+                    "can exceed it on this scenario (docs/bound.md).")
+    p.add_argument("file", metavar="FILE.npz", help="trajectory file of `cmommt run --out`")
+    p.add_argument("--json", action="store_true",
+                   help='print {"a_bound": ..., "covered": [per step 0..T], "a_metric": ...}')
+    p.set_defaults(func=run)
+
+
+def bound_of_result(result: Any) -> Any:
+    """The :class:`~cmommt.analysis.bound.BoundResult` of a loaded run (one-line errors)."""
+    from cmommt.analysis.bound import static_bound
+
+    if result.n_targets == 0:
+        raise UsageError("targets: the run has no targets; the bound is a fraction of "
+                         "n_T >= 1 targets")
+    radius = result.config.get("observation_range")
+    if isinstance(radius, bool) or not isinstance(radius, (int, float)) \
+            or not math.isfinite(radius) or radius <= 0:
+        raise UsageError(f"config: observation_range must be a number > 0, got {radius!r}")
+    return static_bound(result.targets, result.n_robots, float(radius))
+
+
+def run(args: argparse.Namespace) -> int:
+    from cmommt.sim.result import RunResult
+
+    result = RunResult.load(args.file)
+    bound = bound_of_result(result)
+    if args.json:
+        print(json.dumps({"a_bound": bound.a_bound, "covered": bound.covered.tolist(),
+                          "a_metric": result.a_metric}))
+        return 0
+    share = (f"{100 * result.a_metric / bound.a_bound:.1f} % of the bound"
+             if bound.a_bound > 0 else "bound is 0")
+    print(f"A-bound:  {bound.a_bound:.4f}  ({result.n_robots} discs of radius "
+          f"{bound.radius:g} placed anew at every step, {bound.steps} steps)")
+    print(f"A-metric: {result.a_metric:.4f}  ({share})")
+    return 0
