@@ -17,13 +17,21 @@ Finitely many discs suffice
 Let a disc of radius R cover a set S of targets.  The centres whose disc covers S form
 ``I = ∩_{p ∈ S} D(p, R)``, a non-empty compact convex set.  If all points of S coincide,
 the disc centred on that point covers S.  Otherwise I is the intersection of at least two
-different discs, so its boundary is not one whole circle: it is made of arcs of circles
-``∂D(p, R)``, and where two arcs meet lies a point ``c ∈ I`` at distance exactly R from
-two different targets ``p, q ∈ S`` (so ``|p - q| <= 2R``), i.e. the centre of one of the
-(at most two) discs with p and q on the rim.  That disc covers S.  So the discs centred
-on a target, plus for every pair within 2R the two discs with both on the rim, contain
-for any disc one covering a superset of its targets, and an optimal placement of n_R
-discs can be taken among these candidates.
+different discs, so its boundary is not one whole circle: it is a closed chain of arcs of
+circles ``∂D(p, R)``, and where two arcs meet lies a point ``c ∈ I`` at distance exactly
+R from two different targets ``p, q ∈ S`` (so ``|p - q| <= 2R``), i.e. the centre of one
+of the (at most two) discs with p and q on the rim.  That disc covers S.  So the discs
+centred on a target, plus for every pair within 2R the two discs with both on the rim,
+contain for any disc one covering a superset of its targets, and an optimal placement of
+n_R discs can be taken among these candidates.
+
+One of the two rim discs per pair suffices.  Walk the boundary of I counter-clockwise:
+at each corner the arc of circle ``a`` hands over to that of circle ``b``, and the corner
+lies to the left of the line from target ``a`` to target ``b`` (as at the upper corner
+of a lens walked counter-clockwise).  The sequence of targets around the closed chain
+cannot decrease at every corner, so at some corner ``a < b`` (target indices), and that
+corner is the rim disc to the left of ``a -> b``.  Only that one is generated (in a
+single-point I both coincide).
 
 Numerical safety
 ----------------
@@ -202,10 +210,10 @@ def _candidate_masks(xy: np.ndarray, r_c: float, r_t: float) -> tuple[np.ndarray
     d = np.sqrt(d2[s_idx, p_idx])
     h = np.sqrt(np.maximum(r_c * r_c - 0.25 * d * d, 0.0))
     ratio = np.divide(h, d, out=np.zeros_like(d), where=d > 0)
-    mid = 0.5 * (a + b)
-    off = np.stack((a[:, 1] - b[:, 1], b[:, 0] - a[:, 0]), axis=1) * ratio[:, None]
-    centres = np.concatenate((xy.reshape(-1, 2), mid + off, mid - off))
-    steps = np.concatenate((np.repeat(np.arange(s_count), n), s_idx, s_idx))
+    # The rim disc to the left of (lower index -> higher index); see the module docstring.
+    left = np.stack((a[:, 1] - b[:, 1], b[:, 0] - a[:, 0]), axis=1) * ratio[:, None]
+    centres = np.concatenate((xy.reshape(-1, 2), 0.5 * (a + b) + left))
+    steps = np.concatenate((np.repeat(np.arange(s_count), n), s_idx))
     masks = np.empty((centres.shape[0], words), dtype=np.uint64)
     block = max(1, _BLOCK_CELLS // max(n, 1))
     px, py = np.ascontiguousarray(xy[:, :, 0]), np.ascontiguousarray(xy[:, :, 1])
@@ -532,21 +540,32 @@ class _Cluster:
     size: int
     lo: list[int]
     hi: list[int]
+    packed: bool = False
+    """Whether ``hi`` includes the packing bound (computed only when a gap needs it)."""
 
     @classmethod
     def of(cls, sets: list[int], k_max: int) -> _Cluster:
-        size = 0
+        union = 0
         for s in sets:
-            size |= s
-        m = size.bit_count()
+            union |= s
+        m = union.bit_count()
         lo = _greedy(sets, k_max)
         # Beyond the greedy cover's size every target is covered: f = m from there on.
         full = next((k for k, v in enumerate(lo) if v == m), k_max)
         lo = lo[:full + 1]
         sizes = sorted((s.bit_count() for s in sets), reverse=True)
-        pack = _packing(size, _neighbourhoods(sets))
-        hi = [min(m, sum(sizes[:k]), m - max(0, pack - k)) for k in range(len(lo))]
+        hi = [min(m, sum(sizes[:k])) for k in range(len(lo))]
         return cls(sets, m, lo, hi)
+
+    def tighten(self) -> None:
+        """Add the packing bound: of P targets no disc covers two of, k discs cover <= k."""
+        union = 0
+        for s in self.sets:
+            union |= s
+        pack = _packing(union, _neighbourhoods(self.sets))
+        self.hi = [max(lo, min(hi, self.size - max(0, pack - k)))
+                   for k, (lo, hi) in enumerate(zip(self.lo, self.hi))]
+        self.packed = True
 
     def settle(self, k: int, value: int) -> None:
         """Record the exact value at ``k`` and what monotonicity implies around it."""
@@ -628,6 +647,9 @@ def _step_cover(sets: Sequence[int], n_robots: int, cache: dict[tuple[int, ...],
             return ub
         _, i = min(gaps)
         cl, k = clusters[i], alloc[1 + i]
+        if not cl.packed:
+            cl.tighten()
+            continue
         cl.settle(k, max_coverage(cl.sets, k, lower=cl.lo[k], upper=cl.hi[k], stats=stats))
 
 
