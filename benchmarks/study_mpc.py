@@ -205,17 +205,22 @@ def _store_labels(con: Any) -> dict[str, str]:
 def store_table(dbs: list[Path]) -> str:
     """The study tables of ``cmommt experiment`` stores (docs/mpc.md, "The study").
 
-    1. mean A ± s.e. (runs) per point and controller; 2. paired differences on shared seeds
-    (every controller − ``acmommt``, every variant ``X[...]`` − ``X``, ``mpc`` − ``mpc-seed``)
-    with the relative gain; 3. cost: median wall time per run and time-limit hits per call.
+    1. mean A ± s.e. (runs) per point and controller, and the mean static bound of the
+    point's scenarios (the stores' ``bounds`` tables; ``cmommt results DB --bound`` fills
+    them); 2. paired differences on shared seeds (every controller − ``acmommt``, every
+    variant ``X[...]`` − ``X``, ``mpc`` − ``mpc-seed``) with the relative gain; 3. the share
+    of the ``acmommt`` -> bound gap each controller closes on its paired seeds
+    (docs/experiments.md); 4. cost: median wall time per run and time-limit hits per call.
     A controller run with parameters (``--param``) is its own column, ``name[k=v]``.
     """
     import sqlite3
     import statistics
 
     from cmommt.experiments import report
+    from cmommt.experiments.bounds import bounds_by_key, run_key
 
     rows: list[dict[str, Any]] = []
+    bounds: dict[tuple[Any, ...], float] = {}
     for db in dbs:
         with sqlite3.connect(f"{db.resolve().as_uri()}?mode=ro", uri=True) as con:
             labels = _store_labels(con)
@@ -226,6 +231,10 @@ def store_table(dbs: list[Path]) -> str:
                 r["base"] = r["controller"]
                 r["controller"] = labels.get(r["controller"], r["controller"])
                 rows.append(r)
+            if con.execute("select 1 from sqlite_master where name = 'bounds'").fetchone():
+                cur = con.execute("select * from bounds")
+                names = [d[0] for d in cur.description]
+                bounds.update(bounds_by_key(dict(zip(names, v)) for v in cur))
     base_order = ("mpc", "mpc-seed", "mpc-central", "acmommt")
     found = {r["controller"] for r in rows}
 
@@ -237,12 +246,29 @@ def store_table(dbs: list[Path]) -> str:
     points = sorted({(r["n_robots"], r["n_targets"], r["work_radius"]) for r in rows})
     means = {(s["n_robots"], s["n_targets"], s["work_radius"], s["controller"]): s
              for s in report.point_stats(rows)}
-    out = ["| n_R/n_T | R_work | " + " | ".join(f"{c} (runs)" for c in ctrls) + " |",
-           "|---|---|" + "---|" * len(ctrls)]
+    point_bound: dict[tuple[Any, ...], list[float]] = defaultdict(list)
+    seen: set[tuple[Any, ...]] = set()
+    for r in rows:
+        key = run_key(r)
+        if key in bounds and key not in seen:
+            seen.add(key)
+            point_bound[(r["n_robots"], r["n_targets"], r["work_radius"])].append(bounds[key])
+
+    def bound_cell(point: tuple[Any, ...]) -> str:
+        b = point_bound.get(point)
+        if not b:
+            return "–"
+        se = statistics.stdev(b) / math.sqrt(len(b)) if len(b) > 1 else math.nan
+        return f"{statistics.fmean(b):.3f} ± {se:.3f} ({len(b)})"
+
+    out = ["| n_R/n_T | R_work | bound (seeds) | "
+           + " | ".join(f"{c} (runs)" for c in ctrls) + " |",
+           "|---|---|---|" + "---|" * len(ctrls)]
     for (nr, nt, rw) in points:
         cells = [f"{m['a_mean']:.3f} ± {m['a_se']:.3f} ({m['n']})"
                  if (m := means.get((nr, nt, rw, c))) else "not run" for c in ctrls]
-        out.append(f"| {nr}/{nt} | {rw:g} | " + " | ".join(cells) + " |")
+        out.append(f"| {nr}/{nt} | {rw:g} | {bound_cell((nr, nt, rw))} | "
+                   + " | ".join(cells) + " |")
 
     pairs = [(c, "acmommt") for c in ctrls if c != "acmommt" and "acmommt" in found]
     pairs += [(c, c.split("[")[0]) for c in ctrls if "[" in c and c.split("[")[0] in found]
@@ -263,6 +289,31 @@ def store_table(dbs: list[Path]) -> str:
     for (nr, nt, rw) in points:
         out.append(f"| {nr}/{nt} | {rw:g} | " + " | ".join(
             paired((nr, nt, rw, a, b)) for a, b in pairs) + " |")
+
+    shares = {(s["n_robots"], s["n_targets"], s["work_radius"], s["controller"]): s
+              for s in report.paired_stats(rows, "acmommt", bounds)}
+    others = [c for c in ctrls if c != "acmommt"]
+
+    def share_cell(key: tuple[Any, ...]) -> str:
+        s = shares.get(key)
+        if s is None or not s["gap_n"]:
+            return "–"
+        if not math.isfinite(s["gap_closed"]):
+            return f"— (n={s['gap_n']}, no gap)"
+        se = s["gap_closed_se"]
+        se_text = f" ± {100 * se:.1f}" if math.isfinite(se) else ""
+        return f"{100 * s['gap_closed']:+.1f}{se_text} % (n={s['gap_n']})"
+
+    if bounds and "acmommt" in found:
+        out += ["", "| n_R/n_T | R_work | acmommt → bound | "
+                + " | ".join(f"{c}: gap closed" for c in others) + " |",
+                "|---|---|---|" + "---|" * len(others)]
+        for (nr, nt, rw) in points:
+            base = means.get((nr, nt, rw, "acmommt"))
+            gap = (f"{statistics.fmean(point_bound[(nr, nt, rw)]) - base['a_mean']:.3f}"
+                   if base and point_bound.get((nr, nt, rw)) else "–")
+            out.append(f"| {nr}/{nt} | {rw:g} | {gap} | " + " | ".join(
+                share_cell((nr, nt, rw, c)) for c in others) + " |")
 
     cost: dict[tuple[Any, ...], list[dict[str, Any]]] = defaultdict(list)
     for r in rows:

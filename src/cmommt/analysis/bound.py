@@ -230,15 +230,6 @@ def _candidate_masks(xy: np.ndarray, r_c: float, r_t: float) -> tuple[np.ndarray
     return steps, masks
 
 
-def _dominated(masks: np.ndarray, pop: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """For index pairs (a, b): is mask a a proper subset of mask b."""
-    sub = pop[b] > pop[a]
-    for w in range(masks.shape[1]):
-        ma = masks[a, w]
-        sub &= (ma & masks[b, w]) == ma
-    return sub
-
-
 def _to_ints(masks: np.ndarray) -> list[int]:
     cols = [masks[:, w].tolist() for w in range(masks.shape[1])]
     if len(cols) == 1:
@@ -262,15 +253,18 @@ def _maximal_per_step(steps: np.ndarray, masks: np.ndarray, s_count: int) -> lis
     pop = np.bitwise_count(masks).sum(axis=1).astype(np.int64)
     by_size = np.lexsort((steps, -pop))
     bounds = np.flatnonzero(np.diff(pop[by_size])) + 1
+    words = masks.shape[1]
     kept = np.empty(0, dtype=np.int64)           # indices, sorted by step
     for level in np.split(by_size, bounds):      # each level sorted by step
         if kept.size:
             counts = np.bincount(steps[kept], minlength=s_count)
             starts = np.cumsum(counts) - counts
             reps = counts[steps[level]]
-            total = int(reps.sum())
-            if total:
-                # Pairs (mask of this level, kept mask of the same step) in chunks.
+            if reps.any():
+                # Pairs (mask of this level, larger kept mask of the same step), in chunks,
+                # gathered from compact per-word copies.
+                kcols = [np.ascontiguousarray(masks[kept, w]) for w in range(words)]
+                lcols = [np.ascontiguousarray(masks[level, w]) for w in range(words)]
                 dom = np.zeros(level.size, dtype=bool)
                 ends = np.cumsum(reps)
                 lo = 0
@@ -280,10 +274,13 @@ def _maximal_per_step(steps: np.ndarray, masks: np.ndarray, s_count: int) -> lis
                     hi = max(hi, lo + 1)
                     r = reps[lo:hi]
                     a = np.repeat(np.arange(lo, hi), r)
-                    off = np.arange(a.size) - np.repeat(np.cumsum(r) - r, r)
-                    b = kept[np.repeat(starts[steps[level[lo:hi]]], r) + off]
-                    hit = _dominated(masks, pop, level[a], b)
-                    dom[a[hit]] = True
+                    b = np.repeat(starts[steps[level[lo:hi]]] - (np.cumsum(r) - r), r)
+                    b += np.arange(a.size)
+                    sub = np.ones(a.size, dtype=bool)
+                    for w in range(words):
+                        ma = lcols[w][a]
+                        sub &= (ma & kcols[w][b]) == ma
+                    dom[a[sub]] = True
                     lo = hi
                 level = level[~dom]
         kept = np.concatenate((kept, level))

@@ -1,0 +1,77 @@
+"""The static A-metric bound of every scenario of an experiment's grid, without any run.
+
+The bound depends only on the scenario (docs/bound.md), so the bound curves of a sweep
+can be computed for stores that are not at hand (docs/results/fig3 keeps only its CSVs).
+Run ``i`` of every point uses the seed ``run_seed(base, i)``, as ``cmommt experiment``.
+
+Usage::
+
+    python benchmarks/bound_points.py fig3 --runs 250 --out docs/results/fig3/fig3_bound.csv \\
+        [--per-seed docs/results/fig3/fig3_bound_seeds.csv] [--workers 2]
+
+Writes one CSV line per point (n_robots, n_targets, work_radius, steps, n, bound_mean,
+bound_se) and, with ``--per-seed``, one per scenario (run_index, seed, a_bound).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+import statistics
+import sys
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+from cmommt.analysis.bound import scenario_bound
+from cmommt.config import Scenario
+from cmommt.experiments.api import teams_for
+from cmommt.experiments.definitions import get_experiment
+from cmommt.experiments.seeding import run_seed
+
+
+def one(task: tuple[int, int, float, int, int, int]) -> tuple[int, int, float, int, int, float]:
+    n_r, n_t, radius, steps, index, seed = task
+    sc = Scenario(n_robots=n_r, n_targets=n_t, work_radius=radius, steps=steps, seed=seed)
+    return n_r, n_t, radius, index, seed, scenario_bound(sc).a_bound
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("experiment")
+    ap.add_argument("--runs", type=int, help="runs per point (default: the experiment's)")
+    ap.add_argument("--steps", type=int, default=200)
+    ap.add_argument("--seed", type=int, default=0, help="base seed")
+    ap.add_argument("--workers", type=int, default=1)
+    ap.add_argument("--out", type=Path, required=True)
+    ap.add_argument("--per-seed", type=Path)
+    args = ap.parse_args()
+
+    info = get_experiment(args.experiment)
+    runs = args.runs or info.runs
+    tasks = [(n_r, n_t, float(r), args.steps, i, run_seed(args.seed, i))
+             for n_r, n_t in teams_for(info, None) for r in info.radii for i in range(runs)]
+    with ProcessPoolExecutor(max_workers=args.workers) as pool:
+        results = list(pool.map(one, tasks, chunksize=50))
+    by_point: dict[tuple[int, int, float], list[float]] = {}
+    for n_r, n_t, radius, _, _, b in results:
+        by_point.setdefault((n_r, n_t, radius), []).append(b)
+    with args.out.open("w", newline="") as fh:
+        w = csv.writer(fh, lineterminator="\n")
+        w.writerow(["n_robots", "n_targets", "work_radius", "steps", "n", "bound_mean",
+                    "bound_se"])
+        for (n_r, n_t, radius), b in sorted(by_point.items()):
+            se = statistics.stdev(b) / math.sqrt(len(b)) if len(b) > 1 else float("nan")
+            w.writerow([n_r, n_t, radius, args.steps, len(b), statistics.fmean(b), se])
+    if args.per_seed:
+        with args.per_seed.open("w", newline="") as fh:
+            w = csv.writer(fh, lineterminator="\n")
+            w.writerow(["n_robots", "n_targets", "work_radius", "steps", "run_index", "seed",
+                        "a_bound"])
+            for n_r, n_t, radius, index, seed, b in sorted(results):
+                w.writerow([n_r, n_t, radius, args.steps, index, seed, b])
+    print(f"{len(tasks)} scenario(s) -> {args.out}", file=sys.stderr)
+
+
+if __name__ == "__main__":
+    main()
