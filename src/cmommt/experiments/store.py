@@ -44,9 +44,11 @@ from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
+from cmommt.analysis.bound import TRAJECTORY_FIELDS
 from cmommt.errors import UsageError
 
 SCHEMA_VERSION = "1"
+_INTEGER_FIELDS = ("seed", "n_robots", "n_targets", "steps")
 
 #: Columns of each data table, in order, and the subset forming its unique key.
 TABLES: dict[str, tuple[tuple[str, str], ...]] = {
@@ -69,14 +71,10 @@ TABLES: dict[str, tuple[tuple[str, str], ...]] = {
         ("solve_time", "REAL NOT NULL"), ("package_version", "TEXT NOT NULL"),
         ("definition_hash", "TEXT NOT NULL"), ("finished_at", "TEXT NOT NULL"),
     ),
-    "bounds": (
-        ("seed", "INTEGER NOT NULL"), ("n_robots", "INTEGER NOT NULL"),
-        ("n_targets", "INTEGER NOT NULL"), ("work_radius", "REAL NOT NULL"),
-        ("steps", "INTEGER NOT NULL"), ("dt", "REAL NOT NULL"),
-        ("start_square", "REAL NOT NULL"), ("target_max_speed", "REAL NOT NULL"),
-        ("turn_probability", "REAL NOT NULL"), ("max_turn_angle_deg", "REAL NOT NULL"),
-        ("observation_range", "REAL NOT NULL"), ("a_bound", "REAL NOT NULL"),
-        ("compute_time", "REAL"), ("milp_calls", "INTEGER"),
+    # Keyed by the scenario fields that determine a bound, defined once in the bound module.
+    "bounds": tuple((f, "INTEGER NOT NULL" if f in _INTEGER_FIELDS else "REAL NOT NULL")
+                    for f in TRAJECTORY_FIELDS) + (
+        ("a_bound", "REAL NOT NULL"), ("compute_time", "REAL"), ("milp_calls", "INTEGER"),
         ("package_version", "TEXT NOT NULL"), ("definition_hash", "TEXT NOT NULL"),
         ("finished_at", "TEXT NOT NULL"),
     ),
@@ -85,10 +83,7 @@ KEYS: dict[str, tuple[str, ...]] = {
     "runs": ("experiment", "controller", "n_robots", "n_targets", "work_radius", "steps",
              "run_index"),
     "solves": ("experiment", "backend", "horizon", "n_robots", "n_targets", "sample_index"),
-    # The fields of cmommt.analysis.bound.TRAJECTORY_FIELDS, in that order.
-    "bounds": ("seed", "n_robots", "n_targets", "work_radius", "steps", "dt", "start_square",
-               "target_max_speed", "turn_probability", "max_turn_angle_deg",
-               "observation_range"),
+    "bounds": TRAJECTORY_FIELDS,
 }
 
 
