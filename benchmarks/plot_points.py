@@ -30,7 +30,11 @@ BOUND_LABEL = "static bound (robots placed anew each step)"
 
 def _bounds(rows: list[dict[str, str]], path: str | None) -> dict[tuple[int, int], list]:
     """``{(n_R, n_T): [(R_work, bound), ...]}`` from BOUND.csv or the points' own columns."""
-    source = list(csv.DictReader(open(path))) if path else rows
+    if path:
+        with open(path, newline="") as fh:
+            source = list(csv.DictReader(fh))
+    else:
+        source = rows
     out: dict[tuple[int, int], dict[float, float]] = defaultdict(dict)
     for r in source:
         value = r.get("bound_mean", "")
@@ -69,13 +73,14 @@ def main() -> None:
     ap.add_argument("--controller", help="one panel for this controller, a curve per team")
     args = ap.parse_args()
 
-    rows = list(csv.DictReader(open(args.points)))
+    with open(args.points, newline="") as fh:
+        rows = list(csv.DictReader(fh))
     bounds = _bounds(rows, args.bound)
     teams = sorted({(int(r["n_robots"]), int(r["n_targets"])) for r in rows})
     if args.controller:
         fig, ax = plt.subplots(figsize=(4.6, 4.0))
         for team in teams:
-            for _, pts in _series(rows, team, args.controller).items():
+            for pts in _series(rows, team, args.controller).values():
                 colour = _draw(ax, pts, f"$n_R$={team[0]}, $n_T$={team[1]}")
                 if team in bounds:
                     ax.plot(*zip(*bounds[team]), ls="--", lw=1, color=colour)

@@ -10,8 +10,14 @@ import operator
 import numpy as np
 import pytest
 
-from cmommt.analysis.bound import (BoundResult, max_coverage, maximal_sets, scenario_bound,
-                                   scenario_target_trajectory, static_bound)
+from cmommt.analysis.bound import (
+    BoundResult,
+    max_coverage,
+    maximal_sets,
+    scenario_bound,
+    scenario_target_trajectory,
+    static_bound,
+)
 from cmommt.config import Scenario
 from cmommt.controllers.base import available_controllers
 from cmommt.errors import UsageError
@@ -151,7 +157,7 @@ def test_max_coverage_matches_brute_force_on_both_exact_methods() -> None:
         n_el, n_sets = int(rng.integers(3, 13)), int(rng.integers(1, 12))
         sets = [int(rng.integers(1, 2 ** n_el)) & int(rng.integers(1, 2 ** n_el))
                 for _ in range(n_sets)]
-        for k in range(0, 5):
+        for k in range(5):
             want = _best_of({s for s in sets if s}, k) if k else 0
             assert max_coverage(sets, k, stats=stats) == want
             assert max_coverage(sets, k, node_limit=0) == want        # the MILP fallback

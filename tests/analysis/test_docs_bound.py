@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 DOC = Path(__file__).resolve().parents[2] / "docs" / "bound.md"
-BLOCK = re.compile(r"^```(\w+)\n(.*?)^```", re.S | re.M)
+BLOCK = re.compile(r"^```(\w+)\n(.*?)^```", re.DOTALL | re.MULTILINE)
 
 
 def _blocks(lang: str) -> list[str]:
@@ -28,7 +28,7 @@ def test_shell_blocks_run(tmp_path: Path) -> None:
             args = shlex.split(line)
             assert args[0] == "cmommt", line
             p = subprocess.run([sys.executable, "-m", "cmommt", *args[1:]], cwd=tmp_path,
-                               capture_output=True, text=True, timeout=300)
+                               capture_output=True, text=True, timeout=300, check=False)
             assert p.returncode == 0, (line, p.stderr)
 
 

@@ -15,7 +15,7 @@ from cmommt.sim.simulator import simulate
 
 def cli(*args, cwd=None):
     return subprocess.run([sys.executable, "-m", "cmommt", *args], capture_output=True,
-                          text=True, cwd=cwd, timeout=120)
+                          text=True, cwd=cwd, timeout=120, check=False)
 
 
 SCENARIO = Scenario(n_robots=2, n_targets=6, work_radius=4000.0, steps=25, seed=5)

@@ -8,7 +8,11 @@ This package may import :mod:`cmommt.sim`, :mod:`cmommt.config` and
 :mod:`cmommt.solvers`; nothing in those (or in the controllers) imports it.
 """
 
-from cmommt.analysis.bound import (BoundResult, scenario_bound, scenario_target_trajectory,
-                                   static_bound)
+from cmommt.analysis.bound import (
+    BoundResult,
+    scenario_bound,
+    scenario_target_trajectory,
+    static_bound,
+)
 
 __all__ = ["BoundResult", "scenario_bound", "scenario_target_trajectory", "static_bound"]

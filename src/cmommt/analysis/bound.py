@@ -81,8 +81,15 @@ import numpy as np
 from cmommt.config import Scenario
 from cmommt.errors import UsageError
 
-__all__ = ["BoundResult", "TRAJECTORY_FIELDS", "max_coverage", "maximal_sets",
-           "scenario_bound", "scenario_target_trajectory", "static_bound"]
+__all__ = [
+    "TRAJECTORY_FIELDS",
+    "BoundResult",
+    "max_coverage",
+    "maximal_sets",
+    "scenario_bound",
+    "scenario_target_trajectory",
+    "static_bound",
+]
 
 #: Scenario fields that determine the target trajectory and hence the bound of a scenario
 #: (with ``observation_range``, the disc radius).  ``n_robots`` is among them because the

@@ -76,7 +76,7 @@ def execute_bound(spec: BoundSpec) -> dict[str, Any]:
     row: dict[str, Any] = dict(zip(TRAJECTORY_FIELDS, spec.key()))
     row.update(a_bound=res.a_bound, compute_time=time.perf_counter() - t0,
                milp_calls=res.milp_calls, package_version=__version__, definition_hash="",
-               finished_at=_dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"))
+               finished_at=_dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"))
     return row
 
 

@@ -480,7 +480,7 @@ def plot_sweep(stats: Sequence[Mapping[str, Any]], out: Path, name: str) -> list
                         drawn = True
             if drawn:
                 ax.plot([], [], ls="--", lw=1, color="grey",
-                        label=f"{bound_label}, per team (its colour)")
+                        label="static bound (dashed, team's colour)")
             if suffix == "_by_team" and panel in curves:
                 ax.plot(*curves[panel], ls="--", lw=1, color="black", label=bound_label)
             ax.set_title(title(panel))
