@@ -29,6 +29,7 @@ COMMANDS: tuple[str, ...] = (
     "solve",
     "experiment",
     "results",
+    "bound",
     "animate",
     "replay",
 )
