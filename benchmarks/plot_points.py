@@ -1,49 +1,53 @@
-"""Plot mean A-metric vs work radius, one panel per team size, every controller of a store.
+"""Redraw an experiment's plots from its CSV, without the store.
 
-Usage: ``python benchmarks/plot_points.py POINTS.csv OUT.png`` where POINTS.csv is written by
-``cmommt results DB --csv POINTS.csv``.  Bands are +/- one standard error; the legend gives
-the number of runs per point, since reduced MPC sweeps have far fewer than the baseline.
+Usage: ``python benchmarks/plot_points.py CSV OUTDIR [--dpi D]``.  ``CSV`` is a
+``*_points.csv`` of a sweep (``cmommt experiment`` or ``cmommt results DB --csv``): the
+plots of :func:`cmommt.experiments.report.plot_sweep` (``NAME.png``, one panel per
+controller, and ``NAME_by_team.png``, one panel per team) are written to ``OUTDIR``; or a
+``fig2_solves.csv``: ``fig2.png`` of :func:`~cmommt.experiments.report.plot_solve_stats`.
+The same code draws them as ``cmommt experiment`` does, so the figures match.
 """
 
-import csv
+from __future__ import annotations
+
+import argparse
 import sys
-from collections import defaultdict
-
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+from pathlib import Path
 
 
-def main(src: str, out: str) -> None:
-    rows = list(csv.DictReader(open(src)))
-    teams = sorted({(int(r["n_robots"]), int(r["n_targets"])) for r in rows})
-    fig, axes = plt.subplots(1, len(teams), figsize=(3.2 * len(teams), 3.2), sharey=True,
-                             squeeze=False)
-    for ax, (nr, nt) in zip(axes[0], teams):
-        series = defaultdict(list)
-        for r in rows:
-            if (int(r["n_robots"]), int(r["n_targets"])) == (nr, nt):
-                series[r["controller"]].append((float(r["work_radius"]), float(r["a_mean"]),
-                                                float(r["a_se"] or "nan"), int(r["n"])))
-        for name, pts in sorted(series.items()):
-            pts.sort()
-            x = [p[0] for p in pts]
-            y = [p[1] for p in pts]
-            se = [p[2] if p[2] == p[2] else 0.0 for p in pts]
-            runs = f"{min(p[3] for p in pts)}-{max(p[3] for p in pts)}"
-            ax.plot(x, y, "o-", ms=3, label=f"{name} ({runs} runs)")
-            ax.fill_between(x, [a - s for a, s in zip(y, se)], [a + s for a, s in zip(y, se)],
-                            alpha=0.2)
-        ax.set_title(f"$n_R$={nr}, $n_T$={nt}", fontsize=9)
-        ax.set_xlabel("$R_{work}$")
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=6)
-    axes[0][0].set_ylabel("mean A-metric (± s.e.)")
-    axes[0][0].set_ylim(0, 1.02)
-    fig.tight_layout()
-    fig.savefig(out, dpi=130)
+def main() -> int:
+    p = argparse.ArgumentParser(description="Redraw an experiment's plots from its CSV.")
+    p.add_argument("csv", type=Path, help="NAME_points.csv or fig2_solves.csv")
+    p.add_argument("outdir", type=Path, help="folder for the PNG files (must exist)")
+    p.add_argument("--dpi", type=int, default=120, help="resolution [dots per inch] (120)")
+    args = p.parse_args()
+    if not args.outdir.is_dir():
+        p.error(f"outdir: {args.outdir} is not a folder")
+    if not 10 <= args.dpi <= 1200:
+        p.error(f"dpi: must be in [10, 1200], got {args.dpi}")
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from cmommt.experiments import report
+
+    try:
+        stats = report.read_csv(args.csv)
+    except OSError as exc:
+        p.error(f"csv: cannot read {args.csv}: {exc.strerror}")
+    if not stats:
+        p.error(f"csv: {args.csv} has no rows")
+    with matplotlib.rc_context({"savefig.dpi": args.dpi}):
+        if "backend" in stats[0]:
+            paths = [report.plot_solve_stats(stats, args.outdir / "fig2.png")]
+        elif "a_mean" in stats[0]:
+            paths = report.plot_sweep(stats, args.outdir, str(stats[0]["experiment"]))
+        else:
+            p.error(f"csv: {args.csv} is neither a points nor a solves CSV")
+    for path in paths:
+        print(path)
+    return 0
 
 
 if __name__ == "__main__":
-    main(sys.argv[1], sys.argv[2])
+    sys.exit(main())

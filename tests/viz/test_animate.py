@@ -39,7 +39,7 @@ def test_gif_has_one_frame_per_drawn_step(cli, run_file, tmp_path, every, frames
     assert stdout.strip() == str(out)
     with Image.open(out) as im:
         assert im.format == "GIF" and im.n_frames == frames
-        assert im.size == (240, 240)
+        assert im.size == (320, 240)  # FRAME_SIZE, 8 x 6 inches, at 40 dpi
         assert im.info["duration"] == 50
     # Written through a temporary name: nothing else is left in the folder.
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run.gif"]
@@ -60,7 +60,7 @@ def test_png_frame(cli, run_file, tmp_path):
     status, _, err = cli("animate", run_file, "-o", out, "--frame", 4, "--dpi", 50)
     assert status == 0, err
     with Image.open(out) as im:
-        assert im.size == (300, 300)
+        assert im.size == (400, 300)
 
 
 @pytest.mark.skipif(not ffmpeg_available(), reason="ffmpeg not on PATH")

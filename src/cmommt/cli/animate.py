@@ -49,8 +49,11 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--frame", type=int_arg(0), default=None, metavar="STEP",
                    help="for .png output: the step to draw (default: the last)")
     p.add_argument("--dpi", type=int_arg(10), default=80,
-                   help="resolution of the 6 x 6 inch frame (default: 80)")
-    p.add_argument("--full-area", action="store_true", help="show the whole work area")
+                   help="resolution of the 8 x 6 inch frame (default: 80, 640 x 480 px)")
+    p.add_argument("--full-area", action="store_true",
+                   help="always show the whole work area (default: the whole area unless "
+                        "the run covers less than half of its width; a cropped view says "
+                        "so)")
     p.add_argument("--no-ranges", action="store_true", help="omit the R1/R2/R3 circles")
     p.set_defaults(func=run)
 
@@ -66,7 +69,7 @@ def run(args: argparse.Namespace) -> int:
     result = RunResult.load(args.file)
     check_writable(args.output, "output")
     options = AnimationOptions(fps=args.fps, every=args.every, trail=args.trail,
-                               full_area=args.full_area, show_ranges=not args.no_ranges,
+                               full_area=True if args.full_area else None, show_ranges=not args.no_ranges,
                                dpi=args.dpi)
     if suffix == ".png":
         save_frame(result, args.output, step=args.frame, options=options)

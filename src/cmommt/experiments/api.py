@@ -281,7 +281,7 @@ def _sweep_outputs(req: ExperimentRequest, info: ExperimentInfo,
 
 def _plot_fig4(req: ExperimentRequest, specs: list[RunSpec]) -> list[Path]:
     from cmommt.sim.result import RunResult
-    from cmommt.viz.plot import plot_run
+    from cmommt.viz.plot import plot_runs
 
     plt = report._pyplot()
     files = []
@@ -289,12 +289,8 @@ def _plot_fig4(req: ExperimentRequest, specs: list[RunSpec]) -> list[Path]:
         for radius in req.grid.radii:
             mine = [s for s in specs if s.controller == ctrl and s.work_radius == radius
                     and s.run_index == 0]
-            fig, axes = plt.subplots(1, len(mine), figsize=(6 * len(mine), 6), squeeze=False)
-            for ax, spec, tag in zip(axes[0], mine, "abcdefgh"):
-                result = RunResult.load(_trajectory_path(req.out, spec))
-                plot_run(result, ax=ax)
-                ax.set_title(f"({tag}) {ctrl}: {spec.n_robots} robots, {spec.n_targets} "
-                             f"targets, A = {result.a_metric:.3f}")
+            # Panels (a), (b), ... with one legend of every mark under them.
+            fig = plot_runs([RunResult.load(_trajectory_path(req.out, s)) for s in mine])
             files.append(report.save_figure(fig, req.out / f"fig4_{ctrl}_r{radius:g}.png"))
             plt.close(fig)
     return files

@@ -20,6 +20,7 @@ import numpy as np
 
 from cmommt.experiments.store import KEYS
 from cmommt.fileio import atomic_write
+from cmommt.viz.view import LENGTH_UNIT
 
 #: A point of a sweep (or a model size of ``fig2``): the store's key without the index
 #: of the run (or sample) within the point.
@@ -201,6 +202,24 @@ def write_csv(path: str | Path, rows: Sequence[Mapping[str, Any]]) -> Path:
     return write_text(path, buf.getvalue(), ".csv")
 
 
+def _csv_cell(text: str) -> Any:
+    if text == "":
+        return math.nan
+    for kind in (int, float):
+        try:
+            return kind(text)
+        except ValueError:
+            pass
+    return text
+
+
+def read_csv(path: str | Path) -> list[dict[str, Any]]:
+    """Rows written by :func:`write_csv`, typed again: integers, floats (empty: NaN) and
+    strings -- e.g. a committed ``*_points.csv`` to redraw its plots without the store."""
+    with open(path, newline="", encoding="utf-8") as f:
+        return [{k: _csv_cell(v) for k, v in row.items()} for row in csv.DictReader(f)]
+
+
 def write_text(path: str | Path, text: str, suffix: str = ".tmp") -> Path:
     def write(tmp: str) -> None:
         Path(tmp).write_text(text, encoding="utf-8")
@@ -208,10 +227,21 @@ def write_text(path: str | Path, text: str, suffix: str = ".tmp") -> Path:
     return atomic_write(path, write, suffix=suffix)
 
 
-def save_figure(fig: Any, path: str | Path) -> Path:
-    """``fig.savefig`` through a temporary name, then rename."""
+#: Resolution of the written plots [dots per inch], unless matplotlib's ``savefig.dpi``
+#: is set to a number (``matplotlib.rc_context({"savefig.dpi": 80})`` for smaller files).
+FIGURE_DPI = 120
+
+
+def save_figure(fig: Any, path: str | Path, dpi: float | None = None) -> Path:
+    """``fig.savefig`` through a temporary name, then rename (see :data:`FIGURE_DPI`)."""
+    import matplotlib
+
+    if dpi is None:
+        rc = matplotlib.rcParams["savefig.dpi"]
+        dpi = FIGURE_DPI if rc == "figure" else float(rc)
+
     def write(tmp: str) -> None:
-        fig.savefig(tmp, format="png", dpi=120, bbox_inches="tight")
+        fig.savefig(tmp, format="png", dpi=dpi, bbox_inches="tight")
 
     return atomic_write(path, write, suffix=".png")
 
@@ -223,6 +253,44 @@ def _pyplot() -> Any:
     import matplotlib.pyplot as plt
 
     return plt
+
+
+def _series_colour(k: int) -> Any:
+    import matplotlib
+
+    return matplotlib.colormaps["tab10"](k % 10)
+
+
+def _runs_per_point(stats: Sequence[Mapping[str, Any]], controller: str,
+                    team: tuple[int, int] | None = None) -> str:
+    """``"250"`` or ``"3-4"``: the runs per point of a controller (at one team)."""
+    n = [s["n"] for s in stats if s["controller"] == controller
+         and (team is None or (s["n_robots"], s["n_targets"]) == team)]
+    return f"{min(n)}" if min(n) == max(n) else f"{min(n)}-{max(n)}"
+
+
+def _style_panel(ax: Any) -> None:
+    """Radii in thousands (five-digit tick labels side by side collide), at most six
+    ticks, and a title font that lets two-line titles fit their panel."""
+    from matplotlib.ticker import FuncFormatter, MaxNLocator
+
+    ax.xaxis.set_major_locator(MaxNLocator(nbins=6, steps=[1, 2, 2.5, 5, 10]))
+    ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v / 1000:g}"))
+    ax.title.set_fontsize(9)
+
+
+def _legend_below(fig: Any, axes: Sequence[Any]) -> None:
+    """One legend for all panels, under them (never over the data), with the band
+    explained: every labelled artist once, then the meaning of the shading."""
+    from matplotlib.patches import Patch
+
+    handles: dict[str, Any] = {}
+    for ax in axes:
+        for h, lab in zip(*ax.get_legend_handles_labels()):
+            handles.setdefault(lab, h)
+    handles["± 1 standard error of the mean (shaded)"] = Patch(color="0.5", alpha=0.25, lw=0)
+    fig.legend(list(handles.values()), list(handles), loc="upper center", fontsize=8,
+               bbox_to_anchor=(0.5, 0.0), ncol=min(len(handles), 4), frameon=False)
 
 
 def plot_sweep(stats: Sequence[Mapping[str, Any]], out: Path, name: str) -> list[Path]:
@@ -246,48 +314,102 @@ def plot_sweep(stats: Sequence[Mapping[str, Any]], out: Path, name: str) -> list
 
     paths = []
     layouts = (("", controllers, lambda c: [(c, t) for t in teams],
-                lambda c, t: f"$n_R$={t[0]}, $n_T$={t[1]}", lambda c: c),
+                lambda c, t: f"$n_R$={t[0]}, $n_T$={t[1]}",
+                lambda c: f"{c}\n{_runs_per_point(stats, controller=c)} runs per point"),
                ("_by_team", teams, lambda t: [(c, t) for c in controllers],
-                lambda c, t: c, lambda t: f"$n_R$={t[0]}, $n_T$={t[1]}"))
+                lambda c, t: c, lambda t: f"$n_R$={t[0]}, $n_T$={t[1]}\nruns per point: "
+                + ", ".join(f"{c} {_runs_per_point(stats, c, t)}" for c in controllers
+                            if (c, *t) in by)))
     for suffix, panels, members, label, title in layouts:
         fig, axes = plt.subplots(1, len(panels), figsize=(4.2 * len(panels), 3.6),
                                  sharey=True, squeeze=False)
+        for ax, panel in zip(axes[0], panels):
+            # One colour per team (or controller) in every panel, so one legend serves all.
+            ax.set_prop_cycle(color=[_series_colour(teams.index(t) if suffix == ""
+                                                    else controllers.index(c))
+                                     for c, t in members(panel) if (c, *t) in by])
         for ax, panel in zip(axes[0], panels):
             for c, t in members(panel):
                 if (c, *t) in by:
                     draw(ax, by[(c, *t)], label(c, t))
             ax.set_title(title(panel))
-            ax.set_xlabel("work radius $R_{work}$")
+            ax.set_xlabel(f"work radius $R_{{work}}$ [$10^3$ {LENGTH_UNIT}]")
             ax.set_ylim(0, 1.02)
             ax.grid(alpha=0.3)
-            ax.legend(fontsize=7)
-        axes[0][0].set_ylabel("mean A-metric (± s.e.)")
+            _style_panel(ax)
+        axes[0][0].set_ylabel("mean A-metric [fraction observed]")
+        _legend_below(fig, axes[0])
         paths.append(save_figure(fig, out / f"{name}{suffix}.png"))
         plt.close(fig)
     return paths
 
 
 def plot_solves(rows: Sequence[Mapping[str, Any]], out: Path) -> list[Path]:
-    """Boxplots of solve time per n_R, one panel per (backend, N), as the seed's Fig. 2."""
+    """Solve time per model size and backend, as the seed's Fig. 2 (see
+    :func:`plot_solve_stats`); written to ``out / "fig2.png"``."""
+    return [plot_solve_stats(solve_stats(rows), out / "fig2.png")]
+
+
+def plot_solve_stats(stats: Sequence[Mapping[str, Any]], path: str | Path) -> Path:
+    """One panel per horizon N, every backend on one shared log axis: the median solve
+    time per model size (line) with a bar up to the 90th percentile.  Sizes at which
+    every solve of a backend failed (e.g. over a size-limited licence) have no mark and
+    are named under the panel's title.  Draws from :func:`solve_stats` rows, so a
+    ``fig2_solves.csv`` redraws the figure without the store."""
+    from matplotlib.lines import Line2D
+    from matplotlib.ticker import FuncFormatter
+
     plt = _pyplot()
-    cells = sorted({(r["backend"], r["horizon"]) for r in rows})
-    fig, axes = plt.subplots(1, len(cells), figsize=(4.2 * len(cells), 3.6), squeeze=False)
-    for ax, (backend, horizon) in zip(axes[0], cells):
-        sizes = sorted({r["n_robots"] for r in rows if (r["backend"], r["horizon"]) ==
-                        (backend, horizon)})
-        data = [[r["solve_time"] for r in rows if (r["backend"], r["horizon"], r["n_robots"])
-                 == (backend, horizon, n) and r["status"] in TIMED_STATUSES] for n in sizes]
-        # Tick labels set apart: boxplot's own keyword was renamed in matplotlib 3.9.
-        ax.boxplot(data)
-        ax.set_xticks(range(1, len(sizes) + 1), [str(n) for n in sizes])
+    horizons = sorted({int(s["horizon"]) for s in stats})
+    backends = sorted({s["backend"] for s in stats})
+    markers = "osD^v<>p*h"
+    fig, axes = plt.subplots(1, len(horizons), figsize=(4.6 * len(horizons), 3.8),
+                             sharey=True, squeeze=False)
+    for ax, horizon in zip(axes[0], horizons):
+        failed = []
+        for k, backend in enumerate(backends):
+            mine = sorted((s for s in stats if s["backend"] == backend
+                           and int(s["horizon"]) == horizon), key=lambda s: s["n_robots"])
+            ok = [s for s in mine if np.isfinite(s["median_s"])]
+            lost = [int(s["n_robots"]) for s in mine if not np.isfinite(s["median_s"])]
+            if lost:
+                failed.append(f"{backend} $\\tilde n_R$ = {', '.join(map(str, lost))}")
+            if not ok:
+                continue
+            # Dodged sideways so that the backends' bars do not hide each other.
+            x = np.array([s["n_robots"] for s in ok]) + 0.08 * (k - (len(backends) - 1) / 2)
+            med = 1e3 * np.array([s["median_s"] for s in ok])
+            p90 = 1e3 * np.array([s["p90_s"] for s in ok])
+            ax.errorbar(x, med, yerr=[np.zeros_like(med), p90 - med], color=_series_colour(k),
+                        marker=markers[k % len(markers)], ms=4, lw=1.2, capsize=2,
+                        elinewidth=0.8, label=backend)
+        sizes = sorted({int(s["n_robots"]) for s in stats if int(s["horizon"]) == horizon})
+        states = max(int(s["n"]) for s in stats if int(s["horizon"]) == horizon)
+        ax.set_xticks(sizes)
         ax.set_yscale("log")
-        ax.set_title(f"{backend}, N = {horizon}")
-        ax.set_xlabel(r"$\tilde n_R$ ($\tilde n_T = 2 \tilde n_R$)")
-        ax.grid(alpha=0.3)
-    axes[0][0].set_ylabel("solve time [s]")
-    path = save_figure(fig, out / "fig2.png")
-    plt.close(fig)
-    return [path]
+        ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+        ax.set_title(f"N = {horizon}, {states} states per size"
+                     + ("\nevery solve failed: " + "; ".join(failed) if failed else ""),
+                     fontsize=9)
+        ax.set_xlabel(r"robots in the model $\tilde n_R$ (targets $\tilde n_T = 2 \tilde n_R$)")
+        ax.grid(alpha=0.3, which="both")
+    axes[0][0].set_ylabel("solve time of one MILP [ms]")
+    handles, labels = axes[0][0].get_legend_handles_labels()
+    for ax in axes[0][1:]:
+        for h, lab in zip(*ax.get_legend_handles_labels()):
+            if lab not in labels:
+                handles.append(h)
+                labels.append(lab)
+    handles.append(Line2D([], [], color="0.3", marker="o", ms=4, lw=1.2))
+    labels.append("median over the states (line)")
+    handles.append(Line2D([], [], color="0.3", marker="_", ms=6, ls="", mew=0.8))
+    labels.append("bar: up to the 90th percentile")
+    fig.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, 0.0), fontsize=8,
+               ncol=min(len(labels), 3), frameon=False)
+    try:
+        return save_figure(fig, path)
+    finally:
+        plt.close(fig)
 
 
 def curve_summary(stats: Sequence[Mapping[str, Any]], controller: str,
@@ -320,13 +442,39 @@ SEED_TEXT = {
 }
 
 
+#: Runs per point behind the seed's Fig. 3 and its 1:1 figures (section 4.2).
+SEED_RUNS = 250
+#: The run length the seed comparison was made for (the seed does not state its T).
+SEED_STEPS = 200
+
+
+def sweep_size_note(stats: Sequence[Mapping[str, Any]]) -> str:
+    """What the comparison with the seed rests on: runs per point and T, with a caveat
+    when the sweep is smaller than the seed's (levels from 2 runs are no test of it)."""
+    controllers = sorted({s["controller"] for s in stats})
+    steps = sorted({int(s["steps"]) for s in stats})
+    size = (", ".join(f"{c} {_runs_per_point(stats, c)}" for c in controllers)
+            + f" run(s) per point, T = {'/'.join(map(str, steps))} steps")
+    small = min(s["n"] for s in stats) < SEED_RUNS or steps != [SEED_STEPS]
+    if not small:
+        return f"This sweep: {size}, as the seed's {SEED_RUNS} runs per point."
+    return (f"**Caveat: a small sweep.** This sweep: {size}; the seed averaged "
+            f"{SEED_RUNS} runs per point (its T is not stated; {SEED_STEPS} steps is "
+            "cmommt's default).  With fewer runs the levels, plateaus and gains below "
+            "have larger sampling errors (the ± s.e. of the table above), and another T "
+            "changes the A-metric itself: read them as a smoke test, not as a check of "
+            "the seed's figures.")
+
+
 def seed_comparison(name: str, stats: Sequence[Mapping[str, Any]]) -> str:
-    """Markdown lines putting our levels, plateaus and gains next to the seed's."""
+    """Markdown lines putting our levels, plateaus and gains next to the seed's, after a
+    line on the sweep's size (:func:`sweep_size_note`)."""
     claims = SEED_CLAIMS.get(name)
     if not claims:
         return ""
     controllers = sorted({s["controller"] for s in stats})
-    lines = [SEED_TEXT[name], "", "| quantity | controller | ours | seed |", "|---|---|---|---|"]
+    lines = [SEED_TEXT[name], "", sweep_size_note(stats), "",
+             "| quantity | controller | ours | seed |", "|---|---|---|---|"]
     summ = {c: curve_summary(stats, c, claims["level_from"]) for c in controllers}
     gain_from = claims["gain_from"]
     base = curve_summary(stats, "acmommt", gain_from)["level"] if "acmommt" in controllers \

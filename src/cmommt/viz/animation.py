@@ -3,8 +3,10 @@
 Each frame shows one step: the robots (diamonds, one colour each) with their
 observation (R1, solid), sensing (R2, dashed) and communication (R3, dotted) circles,
 the targets (filled when observed at that step, hollow otherwise), the trails of the
-last N steps, the work-area boundary where it is in view, and the step, time and running
-A-metric.  Colours and markers follow the static figure of :mod:`cmommt.viz.plot`.
+last N steps and the work-area boundary; to the right of the scene a legend of every mark
+and the step's status: time, targets observed now and the A-metric of steps 1..t (never
+the run's final A-metric, which a frame cannot know).  Colours, marks and the choice of
+view follow the static figure of :mod:`cmommt.viz.plot`.
 
 Frames are drawn with matplotlib's ``MovieWriter`` API on a backend-less
 :class:`~matplotlib.figure.Figure`, so nothing needs a display, and written to a
@@ -24,12 +26,15 @@ import numpy as np
 from cmommt.errors import UsageError
 from cmommt.fileio import atomic_write
 from cmommt.sim.result import RunResult
+from cmommt.viz.plot import (OBSERVED, RANGE_STYLES, UNOBSERVED, range_handles, robot_colors,
+                             style_axes)
+from cmommt.viz.view import Ranges, choose_view, config_number, crop_note
 
 #: Output formats by file suffix.
 FORMATS = (".gif", ".mp4", ".png")
 
-_OBSERVED = "0.15"
-_UNOBSERVED = "white"
+#: Frame size [inches]: a square scene on the left, legend and status on the right.
+FRAME_SIZE = (8.0, 6.0)
 
 
 @dataclass(frozen=True)
@@ -44,18 +49,20 @@ class AnimationOptions:
         Frame stride K: draw steps 0, K, 2K, ... and always the last step (>= 1).
     trail : int
         Trail length N [steps] behind every robot and target (0: no trails).
-    full_area : bool
-        Show the whole work area instead of fitting the view to the trajectories.
+    full_area : bool or None
+        ``True``: the whole work area; ``False``: the view fitted to the trajectories;
+        ``None``: the whole area unless the run covers only a small part of it (as the
+        static figure, :func:`~cmommt.viz.view.choose_view`).
     show_ranges : bool
         Draw the R1/R2/R3 circles around the robots.
     dpi : int
-        Resolution; the figure is 6 x 6 inches.
+        Resolution; the frame is :data:`FRAME_SIZE` (8 x 6 inches).
     """
 
     fps: float = 10.0
     every: int = 1
     trail: int = 30
-    full_area: bool = False
+    full_area: bool | None = None
     show_ranges: bool = True
     dpi: int = 80
 
@@ -63,6 +70,8 @@ class AnimationOptions:
         if isinstance(self.fps, bool) or not isinstance(self.fps, (int, float)) \
                 or not np.isfinite(self.fps) or not 0 < self.fps <= 240:
             raise UsageError(f"fps: must be a number in (0, 240], got {self.fps!r}")
+        if self.full_area is not None and not isinstance(self.full_area, bool):
+            raise UsageError(f"full_area: must be true, false or None, got {self.full_area!r}")
         for name, lo in (("every", 1), ("trail", 0), ("dpi", 10)):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < lo:
@@ -88,41 +97,16 @@ def running_a_metric(observed: np.ndarray) -> np.ndarray:
     return out
 
 
-def config_number(cfg: dict[str, Any], key: str, default: float) -> float:
-    """A number from a run's config JSON; a wrong type is the file's fault (UsageError)."""
-    value = cfg.get(key, default)
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise UsageError(f"config: {key} must be a number, got {value!r}")
-    return float(value)
-
-
-def _ranges(cfg: dict[str, Any]) -> tuple[float, float, float, float]:
-    """R1, R2, R3 and R_work from a run's config (Scenario's defaults where absent)."""
-    return (config_number(cfg, "observation_range", 2600.0),
-            config_number(cfg, "sensing_range", 3000.0),
-            config_number(cfg, "communication_range", 5000.0),
-            config_number(cfg, "work_radius", float("nan")))
-
-
-def view_limits(result: RunResult, full_area: bool, pad: float) -> tuple[np.ndarray, float]:
-    """Centre and half-width of a square view: the work area, or fitted to the run."""
-    Rw = _ranges(result.config)[3]
-    if full_area and np.isfinite(Rw):
-        return np.zeros(2), 1.05 * Rw
-    pts = np.concatenate([result.robots[..., :2].reshape(-1, 2),
-                          result.targets[..., :2].reshape(-1, 2)])
-    lo, hi = pts.min(axis=0) - pad, pts.max(axis=0) + pad
-    if np.isfinite(Rw):
-        lo, hi = np.maximum(lo, -1.05 * Rw), np.minimum(hi, 1.05 * Rw)
-    half = 0.5 * float(np.max(hi - lo))
-    return 0.5 * (lo + hi), max(half, 1.0)
-
-
 class Scene:
-    """A figure with one artist per drawn thing, updated in place for every step."""
+    """A figure with one artist per drawn thing, updated in place for every step.
+
+    The scene is square, on the left; the legend and the status of the step (time,
+    targets observed now, A-metric over the steps so far) stand to its right, off the
+    data.  Nothing in a frame describes a later step: the run's final A-metric is not
+    shown, only the running one.
+    """
 
     def __init__(self, result: RunResult, options: AnimationOptions) -> None:
-        import matplotlib
         from matplotlib.backends.backend_agg import FigureCanvasAgg
         from matplotlib.figure import Figure
         from matplotlib.lines import Line2D
@@ -130,51 +114,65 @@ class Scene:
 
         self.result, self.opt = result, options
         cfg = result.config
-        R1, R2, R3, Rw = _ranges(cfg)
+        rng = Ranges.of(result)
         self.a_run = running_a_metric(result.observed)
         self.dt = config_number(cfg, "dt", 1.0)
         nR, nT = result.n_robots, result.n_targets
 
-        self.fig = Figure(figsize=(6, 6), dpi=options.dpi)
-        ax = self.ax = self.fig.add_axes((0.1, 0.08, 0.86, 0.84))
-        centre, half = view_limits(result, options.full_area,
-                                   pad=R3 if options.show_ranges else 500.0)
-        ax.set_xlim(centre[0] - half, centre[0] + half)
-        ax.set_ylim(centre[1] - half, centre[1] + half)
-        ax.set_aspect("equal")
+        self.fig = Figure(figsize=FRAME_SIZE, dpi=options.dpi)
+        w, h = FRAME_SIZE
+        side, x0, y0 = 0.78 * h, 0.7, 0.65  # the scene's side and lower left corner [in]
+        ax = self.ax = self.fig.add_axes((x0 / w, y0 / h, side / w, side / h))
+        view = choose_view(result, options.full_area,
+                           pad=None if options.show_ranges else 500.0)
+        style_axes(ax, view)
         ax.tick_params(labelsize=7)
-        ax.set_title(f"{cfg.get('controller', '?')}: {nR} robots, {nT} targets, "
-                     f"R_work = {Rw:g}, A = {result.a_metric:.3f}", fontsize=9)
-        if np.isfinite(Rw):
-            ax.add_patch(Circle((0.0, 0.0), Rw, fill=False, lw=1.2, color="k", zorder=1))
+        ax.xaxis.label.set_size(8)
+        ax.yaxis.label.set_size(8)
+        title = (f"{cfg.get('controller', '?')}: {nR} robots, {nT} targets, "
+                 f"R_work = {rng.work:g}")
+        ax.set_title(title + (f"\n{crop_note(rng)}" if view.cropped else ""), fontsize=9)
+        if np.isfinite(rng.work):
+            ax.add_patch(Circle((0.0, 0.0), rng.work, fill=False, lw=1.2, color="k", zorder=1))
 
-        cmap = matplotlib.colormaps["tab10"]
-        colors = [cmap(i % 10) for i in range(nR)]
+        colors = robot_colors(nR)
         self.target_trails = [ax.add_line(Line2D([], [], ls="--", color="0.55", lw=0.6, zorder=2))
                               for _ in range(nT)]
         self.robot_trails = [ax.add_line(Line2D([], [], color=c, lw=1.3, zorder=3))
                              for c in colors]
         self.circles: list[list[Any]] = []
+        radii = (rng.observation, rng.sensing, rng.communication)
         if options.show_ranges:
             for c in colors:
                 self.circles.append([ax.add_patch(Circle((0, 0), r, fill=False, ls=ls, lw=0.7,
                                                          color=c, zorder=1))
-                                     for r, ls in ((R1, "-"), (R2, "--"), (R3, ":"))])
+                                     for r, (ls, _, _) in zip(radii, RANGE_STYLES)])
         self.targets = ax.scatter(np.zeros(nT), np.zeros(nT), s=16, zorder=4,
-                                  edgecolors=_OBSERVED, linewidths=0.8)
+                                  edgecolors=OBSERVED, linewidths=0.8)
         self.robots = ax.scatter(np.zeros(nR), np.zeros(nR), marker="D", s=36, c=colors,
                                  edgecolors="k", linewidths=0.6, zorder=5)
         # Proxy handles: the scatters' own colours change every frame.
-        ax.legend(handles=[
-            Line2D([], [], ls="", marker="D", ms=6, mfc=colors[0], mec="k", label="robot"),
-            Line2D([], [], ls="", marker="o", ms=4.5, mfc=_OBSERVED, mec=_OBSERVED,
-                   label="target, observed"),
-            Line2D([], [], ls="", marker="o", ms=4.5, mfc=_UNOBSERVED, mec=_OBSERVED,
-                   label="target, not observed"),
-        ], loc="upper right", fontsize=7, framealpha=0.85)
-        self.label = ax.text(0.02, 0.98, "", transform=ax.transAxes, va="top", ha="left",
-                             fontsize=8, family="monospace", zorder=6,
-                             bbox={"boxstyle": "round", "fc": "white", "ec": "0.7", "alpha": 0.85})
+        trail = f"last {options.trail} steps" if options.trail else "off"
+        handles = [
+            Line2D([], [], ls="", marker="D", ms=6, mfc=colors[0], mec="k",
+                   label="robot (one colour per robot)"),
+            Line2D([], [], color=colors[0], lw=1.3, label=f"robot trail ({trail})"),
+            *(range_handles(rng, colors[0]) if options.show_ranges else []),
+            Line2D([], [], ls="", marker="o", ms=4.5, mfc=OBSERVED, mec=OBSERVED,
+                   label="target, observed now"),
+            Line2D([], [], ls="", marker="o", ms=4.5, mfc=UNOBSERVED, mec=OBSERVED,
+                   label="target, not observed now"),
+            Line2D([], [], ls="--", color="0.55", lw=0.6, label=f"target trail ({trail})"),
+        ]
+        if np.isfinite(rng.work):
+            handles.append(Line2D([], [], color="k", lw=1.2,
+                                  label=f"work area, R_work = {rng.work:g}"))
+        left = (x0 + side + 0.15) / w
+        self.fig.legend(handles=handles, loc="upper left", bbox_to_anchor=(left, 0.93),
+                        fontsize=7, frameon=False, borderaxespad=0.0)
+        self.label = self.fig.text(left + 0.01, y0 / h, "", va="bottom", ha="left",
+                                   fontsize=8, family="monospace", zorder=6,
+                                   bbox={"boxstyle": "round", "fc": "white", "ec": "0.7"})
         # Everything that changes between frames is "animated": left out of the cached
         # background and drawn on top of it by render(), in this order.
         self._animated = [*self.target_trails, *self.robot_trails,
@@ -193,7 +191,17 @@ class Scene:
         self.draw(t)
         self.canvas.restore_region(self._background)
         for artist in self._animated:
-            self.ax.draw_artist(artist)
+            self.fig.draw_artist(artist)
+
+    def status(self, t: int) -> str:
+        """The status box of step ``t``: only what is known at that step."""
+        a = self.a_run[t]
+        n_obs = int(self.result.observed[t].sum())
+        width = len(str(self.result.steps))
+        return (f"step {t:>{width}d} of {self.result.steps}\n"
+                f"t = {t * self.dt:g} s\n"
+                f"observed now: {n_obs}/{self.result.n_targets}\n"
+                + ("A: - (no step yet)" if np.isnan(a) else f"A over steps 1..{t}: {a:.3f}"))
 
     def draw(self, t: int) -> None:
         """Update every artist to step ``t`` (without rendering; see :meth:`render`)."""
@@ -208,14 +216,9 @@ class Scene:
                 c.set_center((r[t, i, 0], r[t, i, 1]))
         self.robots.set_offsets(r[t, :, :2])
         self.targets.set_offsets(tg[t, :, :2])
-        colors = np.where(self.result.observed[t], _OBSERVED, _UNOBSERVED)
+        colors = np.where(self.result.observed[t], OBSERVED, UNOBSERVED)
         self.targets.set_facecolors(colors)  # type: ignore[attr-defined]
-        a = self.a_run[t]
-        n_obs = int(self.result.observed[t].sum())
-        self.label.set_text(f"step {t:>{len(str(self.result.steps))}d}/{self.result.steps}"
-                            f"  t = {t * self.dt:g} s\n"
-                            f"observed {n_obs}/{self.result.n_targets}"
-                            f"  A = {'  -  ' if np.isnan(a) else f'{a:.3f}'}")
+        self.label.set_text(self.status(t))
 
 
 def _writer(suffix: str, fps: float,
@@ -356,6 +359,6 @@ def ffmpeg_available() -> bool:
     return shutil.which(rcParams["animation.ffmpeg_path"]) is not None
 
 
-__all__ = ["AnimationOptions", "FORMATS", "Scene", "animate_run", "config_number",
-           "ffmpeg_available", "frame_steps", "output_format", "running_a_metric",
-           "save_frame", "view_limits"]
+__all__ = ["AnimationOptions", "FORMATS", "FRAME_SIZE", "Scene", "animate_run",
+           "config_number", "ffmpeg_available", "frame_steps", "output_format",
+           "running_a_metric", "save_frame"]

@@ -70,6 +70,27 @@
   }
 
   // ---------------------------------------------------------------- drawing
+  // A view that leaves part of the work area outside says so on the canvas.
+  function cropped() {
+    if (ui.full.checked) return false;
+    const v = VIEWS.fit, R = D.work_radius;
+    return Math.abs(v.cx) + R > v.half || Math.abs(v.cy) + R > v.half;
+  }
+
+  // Scale bar: a round length (1, 2 or 5 x 10^k) near a fifth of the view's width.
+  function drawScaleBar(g, m) {
+    const target = scene.width / m.s / 5, k = Math.pow(10, Math.floor(Math.log10(target)));
+    const len = [5, 2, 1].map((f) => f * k).find((l) => l <= target) || k;
+    const x0 = 12 * dpr, y0 = scene.height - 14 * dpr, x1 = x0 + len * m.s;
+    g.strokeStyle = "#000"; g.lineWidth = 2 * dpr; g.setLineDash([]);
+    g.beginPath();
+    g.moveTo(x0, y0 - 4 * dpr); g.lineTo(x0, y0); g.lineTo(x1, y0); g.lineTo(x1, y0 - 4 * dpr);
+    g.stroke();
+    g.fillStyle = "#000";
+    g.font = (11 * dpr) + "px system-ui, sans-serif";
+    g.fillText(len + " " + D.length_unit, x0, y0 - 6 * dpr);
+  }
+
   function drawScene(t) {
     const g = scene.getContext("2d"), m = transform();
     g.setTransform(1, 0, 0, 1, 0, 0);
@@ -142,6 +163,14 @@
       g.strokeStyle = "#000";
       g.lineWidth = 1 * dpr;
       g.stroke();
+    }
+
+    drawScaleBar(g, m);
+    if (cropped()) {
+      g.fillStyle = "#666";
+      g.font = (11 * dpr) + "px system-ui, sans-serif";
+      g.fillText("view cropped to the run; the work area extends beyond it " +
+                 "(tick \u201cwhole work area\u201d)", 8 * dpr, 16 * dpr);
     }
   }
 
@@ -264,6 +293,7 @@
   $("steps").textContent = String(T);
   $("n-targets").textContent = String(nT);
   $("ametric-final").textContent = D.a_metric.toFixed(3);
+  ui.full.checked = D.full_area !== false;
   ui.slider.max = String(T);
   document.body.dataset.steps = String(T);
   dpr = setupCanvas(scene);

@@ -24,7 +24,8 @@ import numpy as np
 from cmommt.errors import UsageError
 from cmommt.fileio import atomic_write
 from cmommt.sim.result import RunResult
-from cmommt.viz.animation import config_number, running_a_metric
+from cmommt.viz.animation import running_a_metric
+from cmommt.viz.view import LENGTH_UNIT, choose_view, config_number
 
 _PLACEHOLDER = re.compile(r"__REPLAY_(TITLE|DATA|JS)__")
 
@@ -41,6 +42,8 @@ def replay_data(result: RunResult, decimals: int = 1) -> dict[str, Any]:
     """The JSON-ready data the page draws from.
 
     Keys: ``steps``, ``n_robots``, ``n_targets``, ``dt``, the ranges and ``work_radius``,
+    ``full_area`` (whether the page opens on the whole work area, as the static figure
+    would: :func:`~cmommt.viz.view.choose_view`), ``length_unit``,
     ``robots``/``targets`` (flat ``x, y`` lists, step-major), ``observed`` (one string
     of ``0``/``1`` per step, a character per target), ``fraction_observed`` and
     ``running_a_metric`` per step (the latter 0 at step 0, where it is undefined),
@@ -58,6 +61,8 @@ def replay_data(result: RunResult, decimals: int = 1) -> dict[str, Any]:
                                                  result.targets[..., :2].ravel()])))) or 1.0
     running = running_a_metric(result.observed)
     running[0] = 0.0
+    # The page opens on the view the static figure would choose; the checkbox toggles it.
+    full_area = not choose_view(result).cropped
     roles = None
     if result.roles is not None and result.roles.size and (result.roles != "").any():
         roles = [[str(s) for s in row] for row in result.roles]
@@ -66,7 +71,7 @@ def replay_data(result: RunResult, decimals: int = 1) -> dict[str, Any]:
         "steps": result.steps, "n_robots": result.n_robots, "n_targets": result.n_targets,
         "dt": config_number(cfg, "dt", 1.0),
         "observation_range": R1, "sensing_range": R2, "communication_range": R3,
-        "work_radius": Rw,
+        "work_radius": Rw, "full_area": bool(full_area), "length_unit": LENGTH_UNIT,
         "robots": _flat(result.robots, decimals),
         "targets": _flat(result.targets, decimals),
         "observed": ["".join("1" if o else "0" for o in row) for row in result.observed],
@@ -76,8 +81,9 @@ def replay_data(result: RunResult, decimals: int = 1) -> dict[str, Any]:
         "roles": roles,
         "title": f"{controller}: {result.n_robots} robots, {result.n_targets} targets, "
                  f"{result.steps} steps",
-        "subtitle": f"R_work = {Rw:g}, R1/R2/R3 = {R1:g}/{R2:g}/{R3:g}, "
-                    f"seed {cfg.get('seed', '?')}, A-metric {result.a_metric:.3f}",
+        "subtitle": f"R_work = {Rw:g}, R1/R2/R3 = {R1:g}/{R2:g}/{R3:g} [{LENGTH_UNIT}], "
+                    f"dt = {config_number(cfg, 'dt', 1.0):g} s, seed {cfg.get('seed', '?')}, "
+                    f"A-metric of the whole run {result.a_metric:.3f}",
         "config": cfg,
     }
 
