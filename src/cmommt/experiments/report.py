@@ -324,7 +324,10 @@ def plot_sweep(stats: Sequence[Mapping[str, Any]], out: Path, name: str) -> list
         fig, axes = plt.subplots(1, len(panels), figsize=(4.2 * len(panels), 3.6),
                                  sharey=True, squeeze=False)
         for ax, panel in zip(axes[0], panels):
-            # One colour per team (or controller) in every panel, so one legend serves all.
+            # One radius scale and one colour per team (or controller) in every panel, so
+            # that panels compare at a glance and one legend serves all.
+            if ax is not axes[0][0]:
+                ax.sharex(axes[0][0])
             ax.set_prop_cycle(color=[_series_colour(teams.index(t) if suffix == ""
                                                     else controllers.index(c))
                                      for c, t in members(panel) if (c, *t) in by])

@@ -6,7 +6,7 @@ with :func:`plot_run` (or written with :func:`save_run_plot`), not by a method o
 """
 
 from cmommt.viz.animation import AnimationOptions, animate_run, frame_steps, save_frame
-from cmommt.viz.plot import plot_run, save_run_plot
+from cmommt.viz.plot import plot_run, plot_runs, save_run_plot
 
-__all__ = ["AnimationOptions", "animate_run", "frame_steps", "plot_run", "save_frame",
-           "save_run_plot"]
+__all__ = ["AnimationOptions", "animate_run", "frame_steps", "plot_run", "plot_runs",
+           "save_frame", "save_run_plot"]

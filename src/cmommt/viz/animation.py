@@ -127,8 +127,8 @@ class Scene:
                            pad=None if options.show_ranges else 500.0)
         style_axes(ax, view)
         ax.tick_params(labelsize=7)
-        ax.xaxis.label.set_size(8)
-        ax.yaxis.label.set_size(8)
+        ax.xaxis.label.set_fontsize(8)
+        ax.yaxis.label.set_fontsize(8)
         title = (f"{cfg.get('controller', '?')}: {nR} robots, {nT} targets, "
                  f"R_work = {rng.work:g}")
         ax.set_title(title + (f"\n{crop_note(rng)}" if view.cropped else ""), fontsize=9)
