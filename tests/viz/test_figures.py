@@ -181,12 +181,13 @@ def test_cli_plot_draws_several_files_side_by_side(tmp_path, wide_run, small_run
     a, b = tmp_path / "a.npz", tmp_path / "b.npz"
     wide_run.save(a)
     small_run.save(b)
-    one, two = tmp_path / "one.png", tmp_path / "two.png"
+    one, two, fine = tmp_path / "one.png", tmp_path / "two.png", tmp_path / "fine.png"
     assert main(["plot", str(a), "-o", str(one), "--dpi", "40"]) == 0
     assert main(["plot", str(a), str(b), "-o", str(two), "--dpi", "40"]) == 0
-    with Image.open(one) as im1, Image.open(two) as im2:
-        assert im2.size[0] > 1.5 * im1.size[0] * 0.8  # two panels
-        assert max(im1.size + im2.size) < 1000  # --dpi is honoured
+    assert main(["plot", str(a), str(b), "-o", str(fine), "--dpi", "80"]) == 0
+    with Image.open(one) as im1, Image.open(two) as im2, Image.open(fine) as im3:
+        assert im2.size[0] > 1.3 * im1.size[0]  # two panels side by side
+        assert im3.size[0] / im2.size[0] == pytest.approx(2.0, rel=0.05)  # --dpi
 
 
 def test_view_is_validated():
