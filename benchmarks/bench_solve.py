@@ -1,29 +1,37 @@
-"""Per-call update + solve time of the CMOMMT MILP, per backend and formulation (issue 6).
+"""Per-call time of the CMOMMT MILP per backend and formulation, against one LP relaxation.
 
-Run as a script::
+Run as a script (the command of docs/results/bench_solve.md)::
 
-    python benchmarks/bench_solve.py --states 200 --sizes 3x3x5 5x10x5
+    python benchmarks/bench_solve.py --states 100 --models 3x3x5 mpc:3x5x5 \\
+        --variants plain exact4 tight tight+tuned tight+tuned+start
 
-or import :func:`random_states`, :func:`run_benchmark`, :func:`format_table`.
+or import :func:`random_states`, :func:`run_benchmark`, :func:`format_tables`.
+
+Models are ``NRxNTxN`` (the seed's parameters, as ``mpc-seed`` and Fig. 2 use them) or
+``mpc:NRxNTxN`` (the model parameters of the ``mpc`` controller in the default scenario).
+Each variant is a formulation (a set of exact options of :class:`CmommtModelParams` on top
+of the model's own parameters), the solver's measured settings (``SolverOptions.tuned``)
+on or off, and a warm start on or off.  ``plain`` is the model with every exact option off:
+for the seed's parameters that is the seed's formulation to the letter.
 
 States (seeded, :func:`random_states`), meant to look like mid-run CMOMMT situations:
 
 * robots uniform in a disc of radius 5000 around the work-area centre, velocities uniform
   in the disc of radius ``v_max`` (so also within the box of eq. (6));
 * each target next to a robot picked uniformly: offset uniform in a disc of radius
-  ``2 R1`` around it (about a quarter of them inside ``R1``), heading uniform, speed uniform
-  in [0, 150];
+  ``2 R1`` around it, heading uniform, speed uniform in [0, 150];
 * the timed state is that state advanced by one control period: robots by the first input
-  of their optimal plan (HiGHS, untimed), targets along their velocity.  The plan shifted by
-  one step is what the ``+start`` rows hand to the solver as a MIP start, so every row times
-  the same states.
+  of their optimal plan (HiGHS, untimed), targets along their velocity.  That plan is the
+  previous plan the ``+start`` variants shift by one step into a MIP start.
 
-Every (backend, formulation) is timed on every state, interleaved state by state so that
-load from other processes hits all rows alike.  The time of a call is
-``model.write_state`` + ``session.solve`` (plus :meth:`known_optimum` / the MIP-start
-construction where used), wall clock.  Each row's objective on each state is compared with
-the reference (HiGHS, plain formulation) and each decoded plan is checked against the plain
-model's equations; the table reports the worst discrepancy.
+Every (backend, variant) is timed on every state, interleaved state by state so that load
+from other processes hits all rows alike, through :meth:`cmommt.planning.Planner.plan`
+(writing the state, building the warm start where used, solving), which is the call every
+controller makes.  Right after each call the LP relaxation of the same model and state is
+solved in its own session (``floor=True``): the ratio of the two times says how far a call
+is from one LP solve, the floor a branch-and-bound call builds on.  Each objective is
+compared with the reference (HiGHS, ``plain``) on the same state, and each decoded plan is
+checked against the plain model's equations.
 """
 
 from __future__ import annotations
@@ -37,50 +45,106 @@ from typing import Any
 
 import numpy as np
 
+from cmommt.config import Scenario
+from cmommt.controllers.mpc import ImprovedMPCParams
 from cmommt.mld.cmommt_model import CmommtMILPModel, CmommtModelParams
+from cmommt.planning import Planner
 from cmommt.solvers import SolverOptions, Status, get_backend, installed_backends
 
-#: Exact options of :class:`CmommtModelParams`, one row each, then all together.
-EXACT_FLAGS = ("fixed_targets", "reach_bounds", "continuous_s", "drop_nonbinding_rows")
-ALL_EXACT = {f: True for f in EXACT_FLAGS}
+#: Every exact option of CmommtModelParams (all off: the plain formulation).
+EXACT_FLAGS = ("fixed_targets", "reach_bounds", "continuous_s", "drop_nonbinding_rows",
+               "call_big_m", "envelope_cuts", "one_observer")
+#: The four options ``mpc`` has used so far.
+EXACT4 = dict.fromkeys(("fixed_targets", "reach_bounds", "continuous_s",
+                        "drop_nonbinding_rows"), True)
+ALL_EXACT = dict.fromkeys(EXACT_FLAGS, True)
+#: The tightened formulation: the four, with per-call big-M constants and envelope cuts.
+TIGHT = {**EXACT4, "call_big_m": True, "envelope_cuts": True}
+#: HiGHS settings screened for SolverOptions.tuned (rows "exact4+h:NAME").
+HIGHS_SETTINGS: dict[str, dict[str, Any]] = {
+    "fj0": {"mip_heuristic_run_feasibility_jump": False},
+    "fj0+noheur": {"mip_heuristic_run_feasibility_jump": False, "mip_heuristic_effort": 0.0},
+    "fj0+nosym": {"mip_heuristic_run_feasibility_jump": False, "mip_detect_symmetry": False},
+    "fj0+norestart": {"mip_heuristic_run_feasibility_jump": False, "mip_allow_restart": False},
+    "fj0+nosubmip": {"mip_heuristic_run_feasibility_jump": False,
+                     "mip_heuristic_run_rins": False, "mip_heuristic_run_rens": False},
+    "fj0+pscost0": {"mip_heuristic_run_feasibility_jump": False, "mip_pscost_minreliable": 0},
+}
 
 
 @dataclass(frozen=True)
 class Variant:
-    """One formulation/option row of the table."""
+    """One formulation/solver-setting row of the tables."""
 
     name: str
     params: dict[str, Any] = field(default_factory=dict)
+    tuned: bool = False
+    warm: bool = False
     extra: dict[str, dict[str, Any]] = field(default_factory=dict)
     """Raw solver options per backend name (``SolverOptions.extra``)."""
-    mip_start: bool = False
-    skip_known: bool = False
 
 
-VARIANTS: dict[str, Variant] = {v.name: v for v in [
-    Variant("plain"),
-    *[Variant(f, {f: True}) for f in EXACT_FLAGS],
-    Variant("exact", dict(ALL_EXACT)),
-    Variant("exact+start", dict(ALL_EXACT), mip_start=True),
-    Variant("exact+skip", dict(ALL_EXACT), skip_known=True),
-    Variant("exact+nosym", dict(ALL_EXACT), extra={"highs": {"mip_detect_symmetry": False}}),
-    Variant("exact+noheur", dict(ALL_EXACT), extra={"highs": {"mip_heuristic_effort": 0.0}}),
-    Variant("exact+start+skip", dict(ALL_EXACT), mip_start=True, skip_known=True),
-]}
+def _variants() -> dict[str, Variant]:
+    vs = [Variant("plain"),
+          Variant("plain-fit", {"drop_nonbinding_rows": True}),
+          Variant("plain+tuned", tuned=True),
+          Variant("exact4", dict(EXACT4)),
+          Variant("exact4+tuned", dict(EXACT4), tuned=True),
+          *[Variant(f"exact4+{f}", {**EXACT4, f: True}, tuned=True)
+            for f in ("call_big_m", "envelope_cuts", "one_observer")],
+          Variant("all", dict(ALL_EXACT), tuned=True),
+          Variant("tight", dict(TIGHT)),
+          Variant("tight+tuned", dict(TIGHT), tuned=True),
+          Variant("tight+start", dict(TIGHT), warm=True),
+          Variant("tight+tuned+start", dict(TIGHT), tuned=True, warm=True),
+          Variant("exact4+tuned+start", dict(EXACT4), tuned=True, warm=True),
+          *[Variant(f"exact4+h:{k}", dict(EXACT4), extra={"highs": v})
+            for k, v in HIGHS_SETTINGS.items()],
+          *[Variant(f"tight+h:{k}", dict(TIGHT), extra={"highs": v})
+            for k, v in HIGHS_SETTINGS.items()]]
+    return {v.name: v for v in vs}
 
-DEFAULT_SIZES = ("1x2x3", "2x4x3", "3x6x3", "4x8x3", "5x10x3",
-                 "1x2x5", "2x4x5", "3x6x5", "4x8x5", "5x10x5", "3x3x5")
-DEFAULT_VARIANTS = ("plain", *EXACT_FLAGS, "exact", "exact+start", "exact+skip", "exact+nosym")
-#: Rows run on every installed backend; the others on HiGHS only (the default backend).
-ALL_BACKEND_VARIANTS = ("plain", "exact")
+
+VARIANTS = _variants()
+#: Variants run on every installed backend; the others on HiGHS only (the default backend).
+ALL_BACKEND_VARIANTS = ("plain", "plain-fit", "tight")
 REFERENCE = ("highs", "plain")
+FIG2_MODELS = tuple(f"{n}x{2 * n}x{h}" for h in (3, 5) for n in range(1, 6))
+DEFAULT_MODELS = ("3x3x5", "mpc:3x5x5", "mpc:3x3x5", *FIG2_MODELS)
+DEFAULT_VARIANTS = ("plain", "plain-fit", "exact4", "tight", "tight+tuned",
+                    "tight+tuned+start")
 
 
-def parse_size(text: str) -> tuple[int, int, int]:
-    parts = text.lower().split("x")
-    if len(parts) != 3 or not all(p.isdigit() and int(p) > 0 for p in parts):
-        raise argparse.ArgumentTypeError(f"size must be NRxNTxN, e.g. 3x3x5, got {text!r}")
-    return int(parts[0]), int(parts[1]), int(parts[2])
+@dataclass(frozen=True)
+class ModelSpec:
+    """A model size and the parameter family it is solved with."""
+
+    family: str
+    size: tuple[int, int, int]
+
+    @property
+    def label(self) -> str:
+        text = "/".join(map(str, self.size))
+        return text if self.family == "seed" else f"{self.family} {text}"
+
+
+def parse_model(text: str) -> ModelSpec:
+    family, _, size = text.rpartition(":")
+    family = family or "seed"
+    parts = size.lower().split("x")
+    if family not in ("seed", "mpc") or len(parts) != 3 \
+            or not all(p.isdigit() and int(p) > 0 for p in parts):
+        raise argparse.ArgumentTypeError(
+            f"model must be NRxNTxN or mpc:NRxNTxN, e.g. 3x3x5, got {text!r}")
+    return ModelSpec(family, (int(parts[0]), int(parts[1]), int(parts[2])))
+
+
+def family_params(family: str) -> CmommtModelParams:
+    """The model's own parameters with every exact option off."""
+    if family == "seed":
+        return CmommtModelParams()
+    params = ImprovedMPCParams().model_params(Scenario())
+    return dataclasses.replace(params, **dict.fromkeys(EXACT_FLAGS, False))
 
 
 def _disc(rng: np.random.Generator, n: int, radius: float) -> np.ndarray:
@@ -112,7 +176,7 @@ class BenchState:
     robots: np.ndarray
     targets: np.ndarray
     previous_inputs: np.ndarray | None
-    """(n_R, N, 2) plan of the state one period earlier (for the MIP-start rows)."""
+    """(n_R, N, 2) plan of the state one period earlier (for the warm-start rows)."""
 
 
 def random_states(n_robots: int, n_targets: int, horizon: int, count: int, seed: int = 0,
@@ -121,8 +185,7 @@ def random_states(n_robots: int, n_targets: int, horizon: int, count: int, seed:
     """Timed states: generated states advanced one step under their optimal plan."""
     params = CmommtModelParams() if params is None else params
     options = SolverOptions(mip_rel_gap=1e-4, threads=1) if options is None else options
-    model = CmommtMILPModel(n_robots, n_targets, horizon,
-                            dataclasses.replace(params, **ALL_EXACT))
+    model = CmommtMILPModel(n_robots, n_targets, horizon, dataclasses.replace(params, **EXACT4))
     session = get_backend("highs")(model.milp, options)
     states = []
     for robots, targets in generate_states(n_robots, n_targets, count, seed, params):
@@ -140,180 +203,203 @@ def random_states(n_robots: int, n_targets: int, horizon: int, count: int, seed:
 
 @dataclass
 class Row:
-    """Timings and checks of one (size, backend, variant)."""
+    """Timings and checks of one (model, backend, variant)."""
 
-    size: tuple[int, int, int]
+    model: ModelSpec
     backend: str
     variant: str
     times: list[float] = field(default_factory=list)
+    lp_times: list[float] = field(default_factory=list)
     objectives: list[float] = field(default_factory=list)
+    lp_bounds: list[float] = field(default_factory=list)
     statuses: list[str] = field(default_factory=list)
     infeasible_plans: int = 0
-    skipped: int = 0
     starts: int = 0
     error: str = ""
 
-    def stats(self) -> tuple[float, float, float]:
+    def stats(self) -> tuple[float, float, float, float]:
+        """median, p90, p99, max [s]."""
         t = np.asarray(self.times)
-        return float(np.median(t)), float(np.percentile(t, 90)), float(t.max())
+        return (float(np.median(t)), float(np.percentile(t, 90)), float(np.percentile(t, 99)),
+                float(t.max()))
+
+    def floor_ratio(self) -> float:
+        """Median over states of call time / LP-relaxation time."""
+        return float(np.median(np.asarray(self.times) / np.asarray(self.lp_times)))
+
+    def lp_gaps(self) -> np.ndarray:
+        """Per state ``(optimum - LP bound) / max(1, |optimum|)``."""
+        obj, lp = np.asarray(self.objectives), np.asarray(self.lp_bounds)
+        return (obj - lp) / np.maximum(1.0, np.abs(obj))
 
 
 class _Runner:
-    """One live (model, session) of a (backend, variant), with the per-call logic."""
+    """One planner of a (backend, variant), with the per-call bookkeeping."""
 
-    def __init__(self, size: tuple[int, int, int], backend: str, variant: Variant,
-                 base: CmommtModelParams, options: SolverOptions, plain: CmommtMILPModel):
-        nr, nt, N = size
+    def __init__(self, spec: ModelSpec, backend: str, variant: Variant,
+                 options: SolverOptions, plain: CmommtMILPModel):
         self.variant = variant
-        self.model = CmommtMILPModel(nr, nt, N, dataclasses.replace(base, **variant.params))
-        self.options = dataclasses.replace(options, extra=variant.extra.get(backend, {}))
-        self.session = get_backend(backend)(self.model.milp, self.options)
+        self.params = dataclasses.replace(family_params(spec.family), **variant.params)
+        self.options = dataclasses.replace(options, tuned=variant.tuned,
+                                           extra=variant.extra.get(backend, {}))
+        self.planner = Planner(backend, self.options)
+        self.horizon = spec.size[2]
         self.plain = plain
-        self.row = Row(size, backend, variant.name)
+        self.row = Row(spec, backend, variant.name)
 
-    def call(self, st: BenchState) -> tuple[float, Any]:
-        """One controller call; returns (seconds, objective or None)."""
-        m, v = self.model, self.variant
-        t0 = time.perf_counter()
-        x = m.known_optimum(st.robots, st.targets) if v.skip_known else None
-        if x is not None:
-            dt = time.perf_counter() - t0
-            self.row.skipped += 1
-            status = "skipped"
-        else:
-            start = None
-            if v.mip_start and st.previous_inputs is not None:
-                start = m.shifted_start(st.robots, st.targets, st.previous_inputs)
-            m.write_state(self.session, st.robots, st.targets)
-            res = self.session.solve(mip_start=start)
-            dt = time.perf_counter() - t0
-            self.row.starts += start is not None
-            status = res.status.value
-            x = res.x if res.status is Status.OPTIMAL else None
-        self.row.times.append(dt)
-        self.row.statuses.append(status)
-        if x is None:
-            self.row.objectives.append(np.nan)
-            return dt, None
-        plan = m.decode(x)
-        self.row.objectives.append(plan.objective)
-        if not self.plain.check_feasible(plan, robots=st.robots, targets=st.targets):
-            self.row.infeasible_plans += 1
-        return dt, plan.objective
+    def call(self, st: BenchState, record: bool = True) -> None:
+        out = self.planner.plan(st.robots, st.targets, self.horizon, self.params,
+                                warm_start=self.variant.warm,
+                                previous_inputs=st.previous_inputs, floor=True)
+        if out.status is Status.ERROR:
+            self.row.error = out.message.split(".")[0][:60]
+            return
+        if not record:
+            return
+        row = self.row
+        row.times.append(out.solve_time)
+        row.lp_times.append(out.lp_time if out.lp_time is not None else np.nan)
+        row.lp_bounds.append(out.lp_bound if out.lp_bound is not None else np.nan)
+        row.statuses.append(out.status.value)
+        row.starts += out.start_used
+        ok = out.status is Status.OPTIMAL and out.plan is not None
+        row.objectives.append(out.plan.objective if ok else np.nan)
+        if ok and not self.plain.check_feasible(out.plan, robots=st.robots, targets=st.targets):
+            row.infeasible_plans += 1
 
 
-def run_benchmark(sizes: list[tuple[int, int, int]], n_states: int, backends: list[str],
+def run_benchmark(models: list[ModelSpec], n_states: int, backends: list[str],
                   variants: list[str], seed: int = 0, gap: float = 1e-4,
                   progress: Any = None) -> list[Row]:
-    """Time every (backend, variant) on the same states of every size (see module doc)."""
-    base = CmommtModelParams()
+    """Time every (backend, variant) on the same states of every model (see module doc)."""
     options = SolverOptions(mip_rel_gap=gap, threads=1)
     rows: list[Row] = []
-    for size in sizes:
-        states = random_states(*size, count=n_states + 1, seed=seed, params=base,
+    for spec in models:
+        base = family_params(spec.family)
+        states = random_states(*spec.size, count=n_states + 1, seed=seed, params=base,
                                options=options)
         warm, states = states[0], states[1:]
-        plain = CmommtMILPModel(*size, base)
+        plain = CmommtMILPModel(*spec.size, base)
         runners = []
-        for variant in variants:
+        for name in variants:
             for backend in backends:
-                if backend != "highs" and variant not in ALL_BACKEND_VARIANTS:
+                if backend != "highs" and name not in ALL_BACKEND_VARIANTS:
                     continue
-                r = _Runner(size, backend, VARIANTS[variant], base, options, plain)
-                r.call(warm)  # first solve of a session: native set-up, not timed
-                r.row.times.clear(); r.row.objectives.clear(); r.row.statuses.clear()
-                r.row.infeasible_plans = r.row.skipped = r.row.starts = 0
-                if r.session.solve().status is Status.ERROR:
-                    r.row.error = r.session.solve().message.split(".")[0][:60]
+                r = _Runner(spec, backend, VARIANTS[name], options, plain)
+                r.call(warm, record=False)  # first solve of a session: native set-up
                 runners.append(r)
         live = [r for r in runners if not r.row.error]
         for i, st in enumerate(states):
             for r in live:
                 r.call(st)
             if progress is not None:
-                progress(size, i + 1, len(states))
+                progress(spec, i + 1, len(states))
+        for r in runners:
+            r.planner.close()
         rows += [r.row for r in runners]
     return rows
 
 
-def _fmt_ms(x: float) -> str:
-    return f"{1e3 * x:.1f}" if x < 10 else f"{1e3 * x:.0f}"
+def _ms(x: float) -> str:
+    return f"{1e3 * x:.1f}" if x < 0.1 else f"{1e3 * x:.0f}"
 
 
-def format_table(rows: list[Row]) -> str:
-    """One markdown table: median/p90/max per call [ms], ratios against CPLEX plain."""
-    out = ["| size nR/nT/N | backend | formulation | median ms | p90 ms | max ms | "
-           "median / CPLEX plain | median / HiGHS plain | max |obj - ref| | rel | "
-           "plain-infeasible plans | skipped | MIP starts |",
-           "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
-    by_size: dict[tuple[int, int, int], list[Row]] = {}
+def format_tables(rows: list[Row]) -> str:
+    """Two markdown tables (times; checks), each within 80 columns."""
+    times = ["| model | backend | variant | med ms | p90 | p99 | max | p99/med | x LP |",
+             "|---|---|---|---:|---:|---:|---:|---:|---:|"]
+    checks = ["| model | backend | variant | LP gap med | LP gap max | obj diff | bad | starts |",
+              "|---|---|---|---:|---:|---:|---:|---:|"]
+    by_model: dict[ModelSpec, list[Row]] = {}
     for r in rows:
-        by_size.setdefault(r.size, []).append(r)
-    for size, group in by_size.items():
+        by_model.setdefault(r.model, []).append(r)
+    for spec, group in by_model.items():
         look = {(r.backend, r.variant): r for r in group}
         ref = look.get(REFERENCE)
-        cpx = look.get(("cplex", "plain"))
-        cpx_med = cpx.stats()[0] if cpx is not None and not cpx.error else None
-        hs_med = ref.stats()[0] if ref is not None and not ref.error else None
-        ref_obj = np.asarray(ref.objectives) if hs_med is not None else None
-        label = "/".join(map(str, size))
+        ref_obj = np.asarray(ref.objectives) if ref is not None and not ref.error else None
         for r in group:
-            if r.error:
-                out.append(f"| {label} | {r.backend} | {r.variant} | {r.error} |"
-                           + " |" * 12)
+            head = f"| {spec.label} | {r.backend} | {r.variant} |"
+            if r.error or not r.times:
+                why = "licence limit" if ("limit" in r.error or "1016" in r.error) else r.error
+                times.append(f"{head} {why or 'no calls'} | | | | | |")
                 continue
-            med, p90, mx = r.stats()
+            med, p90, p99, mx = r.stats()
+            times.append(f"{head} {_ms(med)} | {_ms(p90)} | {_ms(p99)} | {_ms(mx)} "
+                         f"| {p99 / med:.1f} | {r.floor_ratio():.1f} |")
+            gaps = r.lp_gaps()
             obj = np.asarray(r.objectives)
             if ref_obj is not None:
-                diff = np.abs(obj - ref_obj)
-                rel = diff / np.maximum(1.0, np.abs(ref_obj))
-                dmax = f"{np.nanmax(diff):.2g}" if np.isfinite(diff).any() else "-"
-                rmax = f"{np.nanmax(rel):.1e}" if np.isfinite(rel).any() else "-"
+                rel = np.abs(obj - ref_obj) / np.maximum(1.0, np.abs(ref_obj))
+                diff = f"{np.nanmax(rel):.0e}" if np.isfinite(rel).any() else "-"
                 missing = int(np.isnan(obj).sum())
                 if missing:
-                    dmax += f" ({missing} w/o optimum)"
+                    diff += f" ({missing} w/o opt.)"
             else:
-                dmax = rmax = "-"
-            rc = f"{med / cpx_med:.2f}" if cpx_med else "n/a"
-            rh = f"{med / hs_med:.2f}" if hs_med else "n/a"
-            out.append(f"| {label} | {r.backend} | {r.variant} | {_fmt_ms(med)} | {_fmt_ms(p90)} "
-                       f"| {_fmt_ms(mx)} | {rc} | {rh} | {dmax} | {rmax} | {r.infeasible_plans} "
-                       f"| {r.skipped} | {r.starts} |")
+                diff = "-"
+            checks.append(f"{head} {np.nanmedian(gaps):.1e} | {np.nanmax(gaps):.1e} | {diff} "
+                          f"| {r.infeasible_plans} | {r.starts} |")
+    return "\n".join(times) + "\n\n" + "\n".join(checks)
+
+
+def format_goals(rows: list[Row], default: str = "tight+tuned") -> str:
+    """Per model: the default configuration against CPLEX and HiGHS on the plain model."""
+    out = ["| model | default med ms | CPLEX plain ms | ratio | HiGHS plain ms | ratio "
+           "| p99/med |", "|---|---:|---:|---:|---:|---:|---:|"]
+    by_model: dict[ModelSpec, dict[tuple[str, str], Row]] = {}
+    for r in rows:
+        by_model.setdefault(r.model, {})[(r.backend, r.variant)] = r
+    for spec, look in by_model.items():
+        d = look.get(("highs", default))
+        if d is None or d.error or not d.times:
+            continue
+        med, _, p99, _ = d.stats()
+        cpx = look.get(("cplex", "plain"))
+        label = "plain"
+        if cpx is None or cpx.error or not cpx.times:
+            cpx, label = look.get(("cplex", "plain-fit")), "fit"
+        hs = look.get(("highs", "plain"))
+        cells = []
+        for ref, name in ((cpx, label), (hs, "")):
+            if ref is None or ref.error or not ref.times:
+                cells += ["-", "-"]
+            else:
+                m = ref.stats()[0]
+                cells += [f"{_ms(m)}{' (' + name + ')' if name == 'fit' else ''}",
+                          f"{med / m:.2f}"]
+        out.append(f"| {spec.label} | {_ms(med)} | {' | '.join(cells)} | {p99 / med:.1f} |")
     return "\n".join(out)
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--states", type=int, default=200, help="random states per size")
-    ap.add_argument("--sizes", nargs="+", type=parse_size,
-                    default=[parse_size(s) for s in DEFAULT_SIZES], help="NRxNTxN ...")
+    ap.add_argument("--states", type=int, default=100, help="random states per model")
+    ap.add_argument("--models", nargs="+", type=parse_model,
+                    default=[parse_model(s) for s in DEFAULT_MODELS],
+                    help="NRxNTxN (seed parameters) or mpc:NRxNTxN ...")
     ap.add_argument("--backends", nargs="+", default=None,
                     help="backends (default: every installed one)")
     ap.add_argument("--variants", nargs="+", default=list(DEFAULT_VARIANTS),
-                    choices=sorted(VARIANTS), help="formulation rows (HiGHS only except "
-                    f"{', '.join(ALL_BACKEND_VARIANTS)})")
-    ap.add_argument("--scan-sizes", nargs="*", type=parse_size, default=[],
-                    help="further sizes (e.g. the rest of Fig. 2) run with --scan-variants only")
-    ap.add_argument("--scan-variants", nargs="+", default=list(ALL_BACKEND_VARIANTS),
-                    choices=sorted(VARIANTS))
-    ap.add_argument("--scan-states", type=int, default=None,
-                    help="states per scan size (default: --states)")
+                    choices=list(VARIANTS), metavar="VARIANT",
+                    help=f"rows (HiGHS only except {', '.join(ALL_BACKEND_VARIANTS)}); "
+                    f"choices: {', '.join(VARIANTS)}")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--gap", type=float, default=1e-4, help="relative MIP gap")
+    ap.add_argument("--goals", default="tight+tuned", metavar="VARIANT",
+                    help="variant compared with CPLEX in the goals table")
     args = ap.parse_args(argv)
     backends = args.backends or installed_backends()
 
-    def progress(size, i, n):
-        if i % 20 == 0 or i == n:
-            print(f"  {'x'.join(map(str, size))}: {i}/{n}", file=sys.stderr, flush=True)
+    def progress(spec: ModelSpec, i: int, n: int) -> None:
+        if i % 25 == 0 or i == n:
+            print(f"  {spec.label}: {i}/{n}", file=sys.stderr, flush=True)
 
     t0 = time.perf_counter()
-    rows = run_benchmark(args.sizes, args.states, backends, args.variants, args.seed,
+    rows = run_benchmark(args.models, args.states, backends, args.variants, args.seed,
                          args.gap, progress)
-    if args.scan_sizes:
-        rows += run_benchmark(args.scan_sizes, args.scan_states or args.states, backends,
-                              args.scan_variants, args.seed, args.gap, progress)
-    print(format_table(rows))
+    print(format_tables(rows))
+    if args.goals in args.variants:
+        print()
+        print(format_goals(rows, args.goals))
     print(f"\n({time.perf_counter() - t0:.0f} s wall)", file=sys.stderr)
     return 0
 

@@ -268,6 +268,63 @@ def test_updates_match_fresh_model(name: str) -> None:
 
 
 @pytest.mark.parametrize("name", BACKENDS)
+def test_coefficient_changes_match_fresh_model(name: str) -> None:
+    cls = get_backend(name)
+    rng = np.random.default_rng(11)
+    for seed in (3, 5, 8, 13, 21):
+        p = random_milp(seed)
+        live = cls(p, EXACT)
+        live.solve()
+        for _ in range(3):
+            coo = p.A.tocoo()
+            pick = rng.choice(coo.nnz, min(3, coo.nnz), replace=False)
+            rows, cols = coo.row[pick], coo.col[pick]
+            vals = rng.integers(-5, 6, pick.size).astype(float)  # zeros included: entries stay
+            live.set_coefficients(rows, cols, vals)
+            A = p.A.tolil()
+            A[rows, cols] = vals
+            p = replace(p, A=sp.csr_matrix(A))
+            got = live.solve()
+            status, ref = scipy_reference(p)
+            assert got.status is status, (seed, got.message)
+            if status is Status.OPTIMAL:
+                check_solution(p, got, ref)
+        assert (abs(live.matrix - p.A) > 0).nnz == 0
+
+
+@pytest.mark.parametrize("name", BACKENDS)
+def test_coefficient_change_on_a_ranged_row(name: str) -> None:
+    # min -x - y, 1 <= x + a y <= 4 with x, y in [0, 10]: a = 1 gives -4, a = 0.5 gives -8
+    # at (0, 8); then minimizing y with x = 0 puts the lower side to work (y >= 2).
+    p = milp([-1, -1], [[1, 1]], [1], [4], [0, 0], [10, 10], [1, 0])
+    b = get_backend(name)(p, EXACT)
+    check_solution(p, b.solve(), -4)
+    b.set_coefficients(np.array([0]), np.array([1]), np.array([0.5]))
+    q = replace(p, A=sp.csr_matrix([[1.0, 0.5]]))
+    check_solution(q, b.solve(), -8)
+    b.set_objective(np.array([0, 1]), np.array([0.0, 1.0]))
+    b.set_col_bounds(np.array([0]), np.array([0.0]), np.array([0.0]))
+    q = replace(q, c=np.array([0.0, 1.0]), col_upper=np.array([0.0, 10.0]))
+    check_solution(q, b.solve(), 2)  # 0.5 y >= 1
+
+
+@pytest.mark.parametrize("name", BACKENDS)
+def test_coefficient_argument_errors(name: str) -> None:
+    b = get_backend(name)(EQUALITY)
+    with pytest.raises(ValueError, match="sparsity pattern"):
+        b.set_coefficients(np.array([1]), np.array([2]), np.array([1.0]))  # A[1, 2] = 0
+    with pytest.raises(ValueError, match="repeat"):
+        b.set_coefficients(np.array([0, 0]), np.array([1, 1]), np.array([1.0, 2.0]))
+    with pytest.raises(ValueError):
+        b.set_coefficients(np.array([0]), np.array([0, 1]), np.array([1.0]))
+    with pytest.raises(ValueError):
+        b.set_coefficients(np.array([0]), np.array([0]), np.array([np.nan]))
+    with pytest.raises(IndexError):
+        b.set_coefficients(np.array([2]), np.array([0]), np.array([1.0]))
+    check_solution(EQUALITY, b.solve(), 14.0)  # the failed calls changed nothing
+
+
+@pytest.mark.parametrize("name", BACKENDS)
 def test_row_changes_through_every_row_kind(name: str) -> None:
     # min -x - y with x + y in [lo, up], x, y in [0, 10], continuous and integer mixed.
     p = milp([-1, -1], [[1, 1]], [-INF], [4], [0, 0], [10, 10], [1, 0])
@@ -421,7 +478,8 @@ def test_time_limit_property(value: float | None) -> None:
 
 def test_options_defaults_and_frozen_extra() -> None:
     o = SolverOptions()
-    assert (o.time_limit, o.mip_rel_gap, o.threads, o.verbose, o.presolve) == (None, 1e-4, 1, False, True)
+    assert (o.time_limit, o.mip_rel_gap, o.threads, o.verbose, o.presolve, o.tuned) == \
+        (None, 1e-4, 1, False, True, False)
     raw = {"a": 1}
     o = SolverOptions(extra=raw)
     raw["a"] = 2
@@ -450,6 +508,21 @@ def test_options_reach_solver_and_do_not_leak(name: str) -> None:
     b.set_objective(np.arange(p.num_cols), np.zeros(p.num_cols))  # make the default solve trivial
     assert b.solve().status is Status.OPTIMAL
     assert {k: b._native_get_param(k) for k in keys} == before
+
+
+@pytest.mark.parametrize("name", BACKENDS)
+def test_tuned_settings_apply_and_reset(name: str) -> None:
+    b = get_backend(name)(KNAPSACK)
+    tuned = dict(b.tuned_params())
+    before = {k: b._native_get_param(k) for k in tuned}
+    b.solve(options=SolverOptions(tuned=True))
+    assert {k: b._native_get_param(k) for k in tuned} == tuned
+    b.solve()
+    assert {k: b._native_get_param(k) for k in tuned} == before
+    if tuned:  # extra overrides a tuned setting
+        key, value = next(iter(before.items()))
+        b.solve(options=SolverOptions(tuned=True, extra={key: value}))
+        assert b._native_get_param(key) == value
 
 
 @pytest.mark.parametrize("name", BACKENDS)

@@ -62,6 +62,7 @@ def format_summary(summary: dict[str, Any]) -> str:
             f"  solver: {summary['calls']} calls ({summary['calls_per_s']:.1f}/s), "
             f"solve time median {1e3 * summary['solve_time_median_s']:.1f} ms, "
             f"p90 {1e3 * summary['solve_time_p90_s']:.1f} ms, "
+            f"p99 {1e3 * summary['solve_time_p99_s']:.1f} ms, "
             f"max {1e3 * summary['solve_time_max_s']:.1f} ms, "
             f"{100 * summary['solver_share']:.0f}% of wall time in the solver; "
             f"time-limit hits {summary['time_limit_hits']}, fallbacks {summary['fallbacks']}, "

@@ -108,6 +108,13 @@ class MPCParams:
     """Per-call time budget [s]; ``None`` = the control period ``dt``."""
     mip_rel_gap: float = 1e-4
     """Relative MIP gap counted as optimal."""
+    warm_start: bool = False
+    """Hand every solve a MIP start: this robot's previous plan for the same robots shifted
+    by one step, braking at its end (robots it did not plan for brake throughout).  Changes
+    only the search.  Seed: off."""
+    solver_tuning: bool = False
+    """Solve with the backend's settings measured best for the model's size
+    (:attr:`~cmommt.solvers.SolverOptions.tuned`).  Changes only the search.  Seed: off."""
 
     legacy_names: ClassVar[Mapping[str, tuple[str, ...]]] = LEGACY_NAMES
 
@@ -191,13 +198,32 @@ def _brake(state: np.ndarray, dt: float, a_max: float) -> np.ndarray:
 
 
 class _FallbackMemory:
-    """Each robot's last own plan, to fall back on when a solve returns no plan."""
+    """Each robot's last plan: its own inputs to fall back on when a solve returns no plan,
+    and the inputs it planned for its whole subsystem, for the next call's warm start."""
 
     def __init__(self) -> None:
         self._plans: dict[int, tuple[int, np.ndarray]] = {}
+        self._teams: dict[int, tuple[int, np.ndarray, np.ndarray]] = {}
 
-    def store(self, robot: int, step: int, inputs: np.ndarray) -> None:
+    def store(self, robot: int, step: int, inputs: np.ndarray,
+              team_ids: np.ndarray | None = None, team_inputs: np.ndarray | None = None) -> None:
         self._plans[robot] = (step, inputs)
+        if team_ids is not None and team_inputs is not None:
+            self._teams[robot] = (step, np.asarray(team_ids), team_inputs)
+
+    def previous_inputs(self, robot: int, step: int, team_ids: np.ndarray) -> np.ndarray | None:
+        """``(n, N, 2)``: what the robot's plan of ``step - 1`` gave the robots ``team_ids``
+        (NaN rows for robots it did not plan for), or None without such a plan."""
+        entry = self._teams.get(robot)
+        if entry is None or entry[0] != step - 1:
+            return None
+        _, ids, inputs = entry
+        out = np.full((len(team_ids),) + inputs.shape[1:], np.nan)
+        row_of = {int(i): k for k, i in enumerate(ids.tolist())}
+        for row, i in enumerate(np.asarray(team_ids).tolist()):
+            if int(i) in row_of:
+                out[row] = inputs[row_of[int(i)]]
+        return out
 
     def shifted(self, robot: int, step: int) -> np.ndarray | None:
         """The input planned for ``step`` by the last plan, if it covers ``step``."""
@@ -209,6 +235,7 @@ class _FallbackMemory:
 
     def clear(self) -> None:
         self._plans.clear()
+        self._teams.clear()
 
 
 @dataclass
@@ -277,6 +304,7 @@ class Subsystem:
     targets: np.ndarray         # (n_T, 4)
     target_ids: np.ndarray      # (n_T,) global target indices
     remembered: np.ndarray      # (n_T,) bool: a dead-reckoned target from memory
+    robot_ids: np.ndarray | None = None   # (n_R,) global robot indices
 
     @property
     def n_targets(self) -> int:
@@ -293,12 +321,17 @@ class _MPCBase:
         p, sc = self.params, self.scenario
         self.budget = p.time_limit if p.time_limit is not None else sc.dt
         self.planner = Planner(p.backend, SolverOptions(time_limit=self.budget,
-                                                        mip_rel_gap=p.mip_rel_gap, threads=1))
+                                                        mip_rel_gap=p.mip_rel_gap, threads=1,
+                                                        tuned=p.solver_tuning))
         self.model_params = p.model_params(sc)
         self.memory = _FallbackMemory()
 
-    def _plan(self, robots: np.ndarray, targets: np.ndarray) -> PlanOutcome:
-        return self.planner.plan(robots, targets, self.params.horizon, self.model_params)
+    def _plan(self, robots: np.ndarray, targets: np.ndarray, robot: int, step: int,
+              team_ids: np.ndarray) -> PlanOutcome:
+        warm = self.params.warm_start
+        prev = self.memory.previous_inputs(robot, step, team_ids) if warm else None
+        return self.planner.plan(robots, targets, self.params.horizon, self.model_params,
+                                 warm_start=warm, previous_inputs=prev)
 
     def close(self) -> None:
         planner = getattr(self, "planner", None)
@@ -306,12 +339,12 @@ class _MPCBase:
             planner.close()
 
     def _command_from(self, robot: int, step: int, state: np.ndarray, outcome: PlanOutcome,
-                      row: int) -> RobotCommand:
+                      row: int, team_ids: np.ndarray | None = None) -> RobotCommand:
         sc = self.scenario
         missed = outcome.solve_time > self.budget
         if outcome.inputs is not None:
             own = outcome.inputs[row]
-            self.memory.store(robot, step, own)
+            self.memory.store(robot, step, own, team_ids, outcome.inputs)
             return RobotCommand(accel=own[0], role="mpc", solve_time=outcome.solve_time,
                                 status=outcome.status.value, deadline_missed=missed)
         u = self.memory.shifted(robot, step)
@@ -363,6 +396,7 @@ class DecentralizedMPC(_MPCBase, DecentralizedController):
         p, sc = self.params, self.scenario
         mates, tsel = self.select(view)
         robots = np.vstack([view.state[None, :], view.teammates[mates]])
+        robot_ids = np.concatenate([[view.robot], view.teammate_ids[mates]]).astype(int)
         targets, ids = view.targets[tsel], view.target_ids[tsel]
         remembered = np.zeros(tsel.size, dtype=bool)
         if p.memory_steps > 0:
@@ -380,7 +414,7 @@ class DecentralizedMPC(_MPCBase, DecentralizedController):
                 targets = np.vstack([targets, lost[order]])
                 ids = np.concatenate([ids, lost_ids[order]])
                 remembered = np.concatenate([remembered, np.ones(order.size, dtype=bool)])
-        return Subsystem(robots, targets, ids, remembered)
+        return Subsystem(robots, targets, ids, remembered, robot_ids)
 
     def _no_target(self, view: LocalView, rng: np.random.Generator) -> RobotCommand:
         sc, p = self.scenario, self.params
@@ -403,8 +437,10 @@ class DecentralizedMPC(_MPCBase, DecentralizedController):
         sub = self.subsystem(view)
         if sub.n_targets == 0:
             return self._no_target(view, rng)
-        outcome = self._plan(sub.robots, sub.targets)
-        return self._command_from(view.robot, view.step, view.state, outcome, row=0)
+        team = sub.robot_ids if sub.robot_ids is not None else np.array([view.robot])
+        outcome = self._plan(sub.robots, sub.targets, view.robot, view.step, team)
+        return self._command_from(view.robot, view.step, view.state, outcome, row=0,
+                                  team_ids=team)
 
 
 @register_controller
@@ -444,8 +480,11 @@ class CentralMPC(_MPCBase, Controller):
         world = obs.world
         if world is None:
             raise ValueError("mpc-central needs the global state")
-        outcome = self._plan(world.robots, world.targets)
-        cmds = [self._command_from(i, obs.step, world.robots[i], outcome, row=i)
+        team = np.arange(world.robots.shape[0])
+        outcome = self._plan(world.robots, world.targets, 0, obs.step, team)
+        # The team plan is kept once, with robot 0, for the next call's warm start.
+        cmds = [self._command_from(i, obs.step, world.robots[i], outcome, row=i,
+                                   team_ids=team if i == 0 else None)
                 for i in range(world.robots.shape[0])]
         # One solve serves the whole team: record its time once, on robot 0.
         cmds = [cmds[0]] + [RobotCommand(c.accel, c.role, float("nan"), c.status, c.deadline_missed)

@@ -106,6 +106,9 @@ class CFTOCProblem:
         Columns of the epigraph variables of the 1-norm cost terms.
     terminal_stage : bool
         Whether ``delta(N)``, ``z(N)`` and the input-free rows of (1c) at ``k = N`` exist.
+    ineq_idx : (N or N+1, q) int array
+        ``ineq_idx[k, i]`` is the MILP row of row ``i`` of (1c) at stage ``k``, or -1 where
+        that row is not transcribed (dropped at ``k = 0`` or ``k = N``).
     """
 
     system: MLDSystem
@@ -117,6 +120,7 @@ class CFTOCProblem:
     z_idx: np.ndarray
     epigraph_idx: np.ndarray
     terminal_stage: bool
+    ineq_idx: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((0, 0), np.int64))
 
     @property
     def initial_state_columns(self) -> np.ndarray:
@@ -321,6 +325,7 @@ def build_cftoc(
 
     uses_u = row_nnz(s.E1)
     uses_aux = uses_u | row_nnz(s.E2) | row_nnz(s.E3)
+    ineq_idx = np.full((n_aux_stages, s.q), -1, dtype=np.int64)
     for k in range(n_aux_stages):
         if k == N:
             keep = ~uses_u
@@ -337,6 +342,7 @@ def build_cftoc(
         else:
             block = ineq[rows]
             cmap = np.concatenate([d_idx[k], z_idx[k], u_idx[k], x_idx[k]])
+        ineq_idx[k, rows] = b.m + np.arange(rows.size)
         b.add(block, cmap, np.full(rows.size, -np.inf), s.E5[rows], f"mld1c_{k}")
 
     # ---- cost (19a)
@@ -427,4 +433,5 @@ def build_cftoc(
     return CFTOCProblem(
         system=system, horizon=N, milp=milp, x_idx=x_idx, u_idx=u_idx, delta_idx=d_idx,
         z_idx=z_idx, epigraph_idx=epigraph_idx, terminal_stage=bool(terminal_stage),
+        ineq_idx=ineq_idx,
     )

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass
 from enum import Enum
@@ -52,7 +53,7 @@ class ModelBank:
         self.build_count = 0
         self.session_count = 0
         self._models: dict[BankKey, CmommtMILPModel] = {}
-        self._sessions: dict[BankKey, Backend] = {}
+        self._sessions: dict[tuple[BankKey, bool], Backend] = {}
 
     @staticmethod
     def _key(n_robots: int, n_targets: int, horizon: int,
@@ -72,14 +73,22 @@ class ModelBank:
         return model
 
     def session(self, n_robots: int, n_targets: int, horizon: int,
-                params: CmommtModelParams | None = None) -> tuple[CmommtMILPModel, Backend]:
-        """``(model, live backend session)``, both created on first request."""
+                params: CmommtModelParams | None = None, *,
+                relaxed: bool = False) -> tuple[CmommtMILPModel, Backend]:
+        """``(model, live backend session)``, both created on first request.
+
+        With ``relaxed`` the session holds the model's LP relaxation (every integrality
+        dropped), a session of its own next to the MILP's.
+        """
         key = self._key(n_robots, n_targets, horizon, params)
         model = self.model(*key)
-        session = self._sessions.get(key)
+        session = self._sessions.get((key, relaxed))
         if session is None:
-            session = self.backend_cls(model.milp, self.options)
-            self._sessions[key] = session
+            milp = model.milp
+            if relaxed:
+                milp = dataclasses.replace(milp, integrality=np.zeros(milp.num_cols, np.int8))
+            session = self.backend_cls(milp, self.options)
+            self._sessions[(key, relaxed)] = session
             self.session_count += 1
         return model, session
 
@@ -131,6 +140,13 @@ class PlanOutcome:
         The solver's message, or the error's.
     failed_stage : PlanStage or None
     error : Exception or None
+    start_used : bool
+        Whether a warm start was handed to the solver.
+    lp_time : float or None
+        [s] With ``floor=True``: writing the state plus solving the LP relaxation of the same
+        model and state (the floor a branch-and-bound call builds on); else None.
+    lp_bound : float or None
+        With ``floor=True``: the optimum of that LP relaxation, a lower bound of the MILP's.
     """
 
     status: Status
@@ -141,6 +157,9 @@ class PlanOutcome:
     message: str = ""
     failed_stage: PlanStage | None = None
     error: Exception | None = None
+    start_used: bool = False
+    lp_time: float | None = None
+    lp_bound: float | None = None
 
     @property
     def inputs(self) -> np.ndarray | None:
@@ -165,7 +184,8 @@ class Planner:
 
     def plan(self, robots: np.ndarray, targets: np.ndarray, horizon: int,
              params: CmommtModelParams | None = None, *, options: SolverOptions | None = None,
-             mip_start: np.ndarray | None = None) -> PlanOutcome:
+             mip_start: np.ndarray | None = None, warm_start: bool = False,
+             previous_inputs: np.ndarray | None = None, floor: bool = False) -> PlanOutcome:
         """Write the measured states, solve and decode; never raises.
 
         Parameters
@@ -180,11 +200,24 @@ class Planner:
             Options of this solve; the planner's by default.
         mip_start : array, optional
             A full MILP vector handed to the solver as a starting incumbent.
+        warm_start : bool
+            Hand the solver a start built without a solve
+            (:meth:`~cmommt.mld.cmommt_model.CmommtMILPModel.warm_start`): the previous plan
+            shifted by one step with a braking step at its end, else every robot braking.
+            Building it counts in ``solve_time``; ignored with ``mip_start`` or a backend
+            without MIP starts.
+        previous_inputs : (n_R, N, 2) array, optional
+            For ``warm_start``: the inputs the call one step earlier planned for these robots,
+            row by row (a row of NaN for a robot it did not plan for).
+        floor : bool
+            Also solve the LP relaxation of the same model and state (untimed in
+            ``solve_time``) and report its time and bound (``lp_time``, ``lp_bound``).
         """
         stage = PlanStage.BUILD
         t_build = time.perf_counter()
         t0 = t_build
         build_time = 0.0
+        opts = self.options if options is None else options
         try:
             builds, sessions = self.bank.build_count, self.bank.session_count
             model, session = self.bank.session(len(robots), len(targets), horizon, params)
@@ -192,17 +225,29 @@ class Planner:
             if self.bank.build_count > builds or self.bank.session_count > sessions:
                 build_time = t0 - t_build
             stage = PlanStage.STATE
-            model.write_state(session, robots, targets)
+            update = model.state_update(robots, targets)
+            update.write(session)
+            if mip_start is None and warm_start and session.supports_mip_start:
+                mip_start = model.warm_start(robots, targets, previous_inputs)
             stage = PlanStage.SOLVE
-            result = session.solve(mip_start=mip_start,
-                                   options=self.options if options is None else options)
+            result = session.solve(mip_start=mip_start, options=opts)
             elapsed = time.perf_counter() - t0
             plan = model.decode(result.x) if result.x is not None else None
+            lp_time = lp_bound = None
+            if floor:
+                _, relaxed = self.bank.session(len(robots), len(targets), horizon, params,
+                                               relaxed=True)
+                t1 = time.perf_counter()
+                model.state_update(robots, targets).write(relaxed)
+                lp = relaxed.solve(options=opts)
+                lp_time = time.perf_counter() - t1
+                lp_bound = lp.objective
         except Exception as exc:  # noqa: BLE001 - a planning fault is an outcome, not a crash
             return PlanOutcome(Status.ERROR, None, time.perf_counter() - t0, build_time,
                                message=f"{type(exc).__name__}: {exc}", failed_stage=stage,
                                error=exc)
-        return PlanOutcome(result.status, plan, elapsed, build_time, result, result.message)
+        return PlanOutcome(result.status, plan, elapsed, build_time, result, result.message,
+                           start_used=mip_start is not None, lp_time=lp_time, lp_bound=lp_bound)
 
     def close(self) -> None:
         """Close every solver session of the bank."""

@@ -160,6 +160,7 @@ class RunResult:
             "calls": int(st.size),
             "solve_time_median_s": float(np.median(st)),
             "solve_time_p90_s": float(np.percentile(st, 90)),
+            "solve_time_p99_s": float(np.percentile(st, 99)),
             "solve_time_max_s": float(st.max()),
             "solve_time_total_s": float(st.sum()),
             "time_limit_hits": int(np.count_nonzero(status == "time_limit")),

@@ -79,6 +79,11 @@ class SolverOptions:
     """Show the solver log, on standard error (standard output is reserved for JSON)."""
     presolve: bool = True
     """Run the solver's presolve."""
+    tuned: bool = False
+    """Apply the backend's settings chosen by measurement on the CMOMMT models for the
+    model's size (:meth:`Backend.tuned_params`; see ``docs/results/bench_solve.md``).  They
+    change only how the solver searches, so an optimum stays one within the gap, but
+    where several plans tie the solver may return another one."""
     extra: Mapping[str, Any] = field(default_factory=dict)
     """Raw backend options passed verbatim, applied after (and so overriding) the
     fields above: HiGHS option names, SCIP parameter paths (``"limits/nodes"``),
@@ -98,7 +103,7 @@ class SolverOptions:
         if isinstance(th, bool) or not isinstance(th, (int, np.integer)) or th < 1:
             raise ConfigError("threads", f"must be an integer >= 1, got {th!r}")
         object.__setattr__(self, "threads", int(th))
-        for name in ("verbose", "presolve"):
+        for name in ("verbose", "presolve", "tuned"):
             if not isinstance(getattr(self, name), bool):
                 raise ConfigError(name, f"must be true or false, got {getattr(self, name)!r}")
         if not isinstance(self.extra, Mapping):
@@ -219,7 +224,7 @@ def stdout_to_stderr(active: bool = True) -> Iterator[None]:
 
 # ----------------------------------------------------------------------------- backend
 
-def _index_array(idx: np.ndarray, size: int, what: str) -> np.ndarray:
+def _index_array(idx: np.ndarray, size: int, what: str, unique: bool = True) -> np.ndarray:
     arr = np.asarray(idx)
     if arr.ndim == 0:
         arr = arr.reshape(1)
@@ -228,7 +233,7 @@ def _index_array(idx: np.ndarray, size: int, what: str) -> np.ndarray:
     arr = arr.astype(np.int64, copy=False)
     if arr.size and (arr.min() < 0 or arr.max() >= size):
         raise IndexError(f"{what} indices must lie in [0, {size}), got range [{arr.min()}, {arr.max()}]")
-    if np.unique(arr).size != arr.size:
+    if unique and np.unique(arr).size != arr.size:
         raise ValueError(f"{what} indices must not repeat")
     return arr
 
@@ -299,6 +304,9 @@ class Backend(ABC):
         self._col_upper = milp.col_upper.copy()
         self._row_lower = milp.row_lower.copy()
         self._row_upper = milp.row_upper.copy()
+        self._A = milp.A.tocsr(copy=True)
+        self._A.sort_indices()
+        self._A_keys: np.ndarray | None = None  # row * n + col of each stored entry, on demand
         self._broken: str = ""
         self._param_defaults: dict[str, Any] = {}
         self._param_current: dict[str, Any] = {}
@@ -367,6 +375,52 @@ class Backend(ABC):
         self._c[idx] = coeffs
         if idx.size:
             self._guarded(self._native_set_objective, idx, coeffs)
+
+    def set_coefficients(self, rows: np.ndarray, cols: np.ndarray, values: np.ndarray) -> None:
+        """Change entries ``A[rows[i], cols[i]] = values[i]`` of the constraint matrix in place.
+
+        Only entries of the matrix's sparsity pattern can change (the structure of a session
+        is fixed when it is built); a value of 0 is allowed and keeps the entry.
+
+        Raises
+        ------
+        ValueError
+            On an entry outside the pattern, a repeated entry, or non-finite values.
+        """
+        rows = _index_array(rows, self.num_rows, "row", unique=False)
+        cols = _index_array(cols, self.num_cols, "column", unique=False)
+        if rows.size != cols.size:
+            raise ValueError(f"rows and cols must have the same length, got {rows.size} and {cols.size}")
+        values = _value_array(values, rows.size, "values", allow_inf=False)
+        if not rows.size:
+            return
+        A = self._A
+        if self._A_keys is None:
+            entry_rows = np.repeat(np.arange(A.shape[0], dtype=np.int64), np.diff(A.indptr))
+            self._A_keys = entry_rows * A.shape[1] + A.indices
+        keys = rows * A.shape[1] + cols
+        pos = np.minimum(np.searchsorted(self._A_keys, keys), self._A_keys.size - 1)
+        missing = self._A_keys[pos] != keys
+        if missing.any():
+            k = int(np.flatnonzero(missing)[0])
+            raise ValueError(f"entry ({rows[k]}, {cols[k]}) is not in the matrix's sparsity pattern")
+        if np.unique(keys).size != keys.size:
+            raise ValueError("coefficient entries must not repeat")
+        A.data[pos] = values
+        self._guarded(self._native_set_coefficients, rows, cols, values)
+
+    @property
+    def matrix(self) -> Any:
+        """The current constraint matrix (CSR, after :meth:`set_coefficients`); read-only."""
+        return self._A
+
+    def tuned_params(self) -> Mapping[str, Any]:
+        """Native settings that :attr:`SolverOptions.tuned` applies for this model (default: none).
+
+        Backends override this with the settings their benchmark measurement chose, as a
+        function of the model's size; ``extra`` still overrides them.
+        """
+        return {}
 
     def _guarded(self, fn: Any, *args: Any) -> None:
         # Native failures while updating leave the model in an unknown state; solve()
@@ -484,6 +538,8 @@ class Backend(ABC):
     def _apply_options(self, opts: SolverOptions) -> None:
         """Set every native parameter ``opts`` implies and reset ones it no longer sets."""
         wanted = dict(self._native_params(opts))
+        if opts.tuned:
+            wanted.update(self.tuned_params())
         standard = set(wanted)
         wanted.update(opts.extra)
         for key in [k for k in self._param_current if k not in wanted]:
@@ -536,6 +592,10 @@ class Backend(ABC):
 
     @abstractmethod
     def _native_set_objective(self, idx: np.ndarray, coeffs: np.ndarray) -> None: ...
+
+    @abstractmethod
+    def _native_set_coefficients(self, rows: np.ndarray, cols: np.ndarray, values: np.ndarray) -> None:
+        """Change existing matrix entries (arguments checked; entries in the pattern)."""
 
     @abstractmethod
     def _native_params(self, opts: SolverOptions) -> Mapping[str, Any]:

@@ -98,6 +98,10 @@ class CplexBackend(Backend):
     def _native_set_objective(self, idx: np.ndarray, coeffs: np.ndarray) -> None:
         self._c_obj.objective.set_linear(list(zip(idx.tolist(), coeffs.tolist())))
 
+    def _native_set_coefficients(self, rows: np.ndarray, cols: np.ndarray, values: np.ndarray) -> None:
+        self._c_obj.linear_constraints.set_coefficients(
+            list(zip(rows.tolist(), cols.tolist(), values.tolist())))
+
     def _native_params(self, opts: SolverOptions) -> Mapping[str, Any]:
         return {
             "timelimit": 1e75 if opts.time_limit is None else opts.time_limit,  # 1e75 is CPLEX's default

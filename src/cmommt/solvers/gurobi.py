@@ -93,7 +93,7 @@ class GurobiBackend(Backend):
         """Add ``A[rows] x >= lower`` (one value per row) as the rows' second constraints."""
         if rows.size == 0:
             return
-        new = self._m.addMConstr(self.milp.A[rows], self._x, ">", lower).tolist()
+        new = self._m.addMConstr(self.matrix[rows], self._x, ">", lower).tolist()
         self._second.update(zip(rows.tolist(), new))
 
     def _native_set_col_bounds(self, idx: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> None:
@@ -119,6 +119,13 @@ class GurobiBackend(Backend):
 
     def _native_set_objective(self, idx: np.ndarray, coeffs: np.ndarray) -> None:
         self._m.setAttr("Obj", [self._vars[j] for j in idx.tolist()], coeffs.tolist())
+
+    def _native_set_coefficients(self, rows: np.ndarray, cols: np.ndarray, values: np.ndarray) -> None:
+        m, cons, vars_, second = self._m, self._cons, self._vars, self._second
+        for i, j, v in zip(rows.tolist(), cols.tolist(), values.tolist()):
+            m.chgCoeff(cons[i], vars_[j], v)
+            if i in second:  # the >= half of a ranged row carries the same coefficients
+                m.chgCoeff(second[i], vars_[j], v)
 
     def _native_params(self, opts: SolverOptions) -> Mapping[str, Any]:
         return {

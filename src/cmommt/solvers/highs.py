@@ -104,6 +104,13 @@ class HighsBackend(Backend):
     def _native_set_objective(self, idx: np.ndarray, coeffs: np.ndarray) -> None:
         self._check(self._h.changeColsCost(idx.size, idx.astype(np.int32), coeffs), "changeColsCost")
 
+    def _native_set_coefficients(self, rows: np.ndarray, cols: np.ndarray, values: np.ndarray) -> None:
+        change = self._h.changeCoeff  # one entry per call: highspy has no batch form
+        failed = [st for st in map(change, rows.tolist(), cols.tolist(), values.tolist())
+                  if st == self._hs.HighsStatus.kError]
+        if failed:
+            raise RuntimeError(f"HiGHS changeCoeff returned an error ({len(failed)} entries)")
+
     def _native_params(self, opts: SolverOptions) -> Mapping[str, Any]:
         return {
             # Logging goes to the console only when verbose, and solve() then has fd 1 on stderr.
@@ -114,6 +121,14 @@ class HighsBackend(Backend):
             "threads": opts.threads,
             "presolve": "on" if opts.presolve else "off",
         }
+
+    def tuned_params(self) -> Mapping[str, Any]:
+        """Settings measured best on the CMOMMT models (``docs/results/bench_solve.md``).
+
+        The feasibility-jump heuristic that HiGHS runs before the root LP costs about as much
+        as the rest of a call on these models and finds nothing the root does not.
+        """
+        return {"mip_heuristic_run_feasibility_jump": False}
 
     def _native_get_param(self, key: str) -> Any:
         got = self._h.getOptionValue(key)

@@ -102,6 +102,12 @@ class ScipBackend(Backend):
         self._m.setObjective(self._Expr({Term(vars_[j]): c for j, c in zip(idx.tolist(), coeffs.tolist())}),
                              "minimize", clear=False)
 
+    def _native_set_coefficients(self, rows: np.ndarray, cols: np.ndarray, values: np.ndarray) -> None:
+        self._to_problem_stage()
+        m, conss, vars_ = self._m, self._conss, self._vars
+        for i, j, v in zip(rows.tolist(), cols.tolist(), values.tolist()):
+            m.chgCoefLinear(conss[i], vars_[j], v)
+
     def _native_params(self, opts: SolverOptions) -> Mapping[str, Any]:
         rounds = -1 if opts.presolve else 0
         return {

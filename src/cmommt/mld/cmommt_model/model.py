@@ -10,7 +10,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from cmommt.errors import ConfigError
-from cmommt.mld.cftoc import CFTOCProblem, ColBoundSession, build_cftoc
+from cmommt.mld.cftoc import CFTOCProblem, build_cftoc
 from cmommt.mld.cmommt_model.params import (
     BigM,
     CmommtModelParams,
@@ -18,7 +18,8 @@ from cmommt.mld.cmommt_model.params import (
 )
 from cmommt.mld.cmommt_model.plan import CmommtPlan
 from cmommt.mld.cmommt_model.starts import ModelStarts
-from cmommt.mld.cmommt_model.system import cmommt_mld_system
+from cmommt.mld.cmommt_model.system import cmommt_mld_system, row_blocks
+from cmommt.mld.cmommt_model.update import StateSession, StateUpdate
 from cmommt.mld.cmommt_model.verify import ModelChecks
 from cmommt.sim.dynamics import double_integrator, target_prediction
 from cmommt.solvers.milp import MILP
@@ -114,7 +115,35 @@ class CmommtMILPModel(ModelStarts, ModelChecks):
             cols += [self._robot_cols[1:].ravel(), self._d_cols.ravel(), self._h_cols.ravel(),
                      self._b_cols.ravel()]
         self._write_cols = np.concatenate(cols)
+        self._coef_rows, self._coef_cols = self._per_call_entries()
         self.build_time = time.perf_counter() - t0
+
+    def _stage_rows(self, block: str, per: int = 1, offset: int = 0) -> np.ndarray:
+        """``(N+1, count)`` MILP rows of one block of :func:`row_blocks`, every ``per``-th
+        row from ``offset`` within it (all stages carry these rows)."""
+        first, n = row_blocks(self.n_robots, self.n_targets, self.params)[block]
+        return self.cftoc.ineq_idx[:, first + offset:first + n:per]
+
+    def _per_call_entries(self) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+        """Rows and columns, each ``(N+1, n_R n_T)``, of the coefficients written per call."""
+        p = self.params
+        rows: dict[str, np.ndarray] = {}
+        cols: dict[str, np.ndarray] = {}
+        s_pair = np.tile(self._s_cols, (1, self.n_robots))   # s_t for pair r nT + t
+        if p.call_big_m:
+            rows["obs"], cols["obs"] = self._stage_rows("obs"), self._b_cols
+            keep_h = not p.drop_nonbinding_rows
+            rows["h_lower"] = self._stage_rows("h14", 3, 2) if keep_h else self._stage_rows("h14")
+            cols["h_lower"] = s_pair
+            if keep_h:
+                rows["h_upper"], cols["h_upper"] = self._stage_rows("h14", 3, 0), s_pair
+            if p.centring:
+                rows["centring"], cols["centring"] = self._stage_rows("centring"), self._b_cols
+        if p.envelope_cuts:
+            rows["env_h"], cols["env_h"] = self._stage_rows("env_h"), s_pair
+            if p.centring:
+                rows["env_g"], cols["env_g"] = self._stage_rows("env_g"), self._b_cols
+        return rows, cols
 
     # ------------------------------------------------------------------ state
     def initial_state(self, robots: np.ndarray, targets: np.ndarray) -> np.ndarray:
@@ -187,58 +216,112 @@ class CmommtMILPModel(ModelStarts, ModelChecks):
         p_lo[:, 1:] = np.maximum(p_lo[:, 1:], -r_poly)
         return (np.concatenate([p_lo, v_lo], axis=2), np.concatenate([p_hi, v_hi], axis=2))
 
-    def state_bounds(self, robots: np.ndarray, targets: np.ndarray
-                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(col_idx, lo, hi)``: the only numbers that change from one call to the next.
+    def distance_bounds(self, x0: np.ndarray, xt: np.ndarray | None = None
+                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``(r_lo, r_hi, d_lo, d_hi)`` for the ``x(0)`` vector ``x0``.
 
-        The seed's plain formulation writes ``x(0)`` only; ``fixed_targets`` and
-        ``reach_bounds`` add their columns (always the same columns, so every call overwrites
-        all bounds the previous one wrote).
+        ``r_lo``, ``r_hi`` ``(n_R, N+1, 4)`` are :meth:`robot_reach`; ``d_lo``, ``d_hi``
+        ``(N+1, n_R, n_T)`` bound the polygonal distance (8) between each robot's reachable
+        box and each predicted target, padded for round-off (``d_lo >= 0``, ``d_hi <= d_max``).
+        """
+        bm = self.big_m
+        if xt is None:
+            xt = self.predict_targets(x0)
+        r_lo, r_hi = self.robot_reach(x0)                       # (nR, N+1, 4)
+        pad = 1e-7 * bm.d_max + 1e-6                            # round-off only
+        centre = 0.5 * (r_lo[..., 0:2] + r_hi[..., 0:2])        # (nR, N+1, 2)
+        half = 0.5 * (r_hi[..., 0:2] - r_lo[..., 0:2])
+        W = self._dirs_d
+        # Polygonal distance (8) between a robot box and a predicted target point.
+        proj = (centre[:, None] - xt[None, :, :, 0:2]) @ W.T   # (nR, nT, N+1, n_d)
+        spread = (half @ np.abs(W).T)[:, None]                 # (nR, 1, N+1, n_d)
+        d_hi = np.minimum((proj + spread).max(axis=-1), bm.d_max) + pad
+        d_lo = np.maximum((proj - spread).max(axis=-1) - pad, 0.0)
+        d_hi = np.maximum(d_hi, d_lo)
+        return r_lo, r_hi, d_lo.transpose(2, 0, 1), d_hi.transpose(2, 0, 1)
+
+    def state_update(self, robots: np.ndarray, targets: np.ndarray) -> StateUpdate:
+        """Everything one call writes into a live session for the measured states.
+
+        The seed's plain formulation writes the bounds of ``x(0)`` only; ``fixed_targets`` and
+        ``reach_bounds`` add column bounds, ``call_big_m`` row bounds and coefficients,
+        ``envelope_cuts`` coefficients.  Every call writes the same bounds, so it overwrites
+        all that the previous call wrote; coefficients of a ``b`` that ``reach_bounds`` fixes
+        to 0 are left as they are (they multiply 0).
         """
         x0 = self.initial_state(robots, targets)
         p = self.params
-        if not (p.fixed_targets or p.reach_bounds):
-            return self.cftoc.initial_state_columns, x0, x0.copy()
+        plain = not (p.fixed_targets or p.reach_bounds or p.call_big_m or p.envelope_cuts)
+        if plain:
+            return StateUpdate(self.cftoc.initial_state_columns, x0, x0.copy())
         lo_parts, hi_parts = [x0], [x0]
         xt = self.predict_targets(x0)
         if p.fixed_targets:
             fixed = xt[:, 1:].transpose(1, 0, 2).ravel()       # (N, nT, 4) stage-major
             lo_parts.append(fixed)
             hi_parts.append(fixed)
+        d_lo = d_hi = far = np.zeros(0)
+        if p.reach_bounds or p.call_big_m or p.envelope_cuts:
+            r_lo, r_hi, d_lo, d_hi = self.distance_bounds(x0, xt)   # (N+1, nR, nT)
+            d_lo, d_hi = d_lo.reshape(self.horizon + 1, -1), d_hi.reshape(self.horizon + 1, -1)
         if p.reach_bounds:
-            bm, N = self.big_m, self.horizon
-            r_lo, r_hi = self.robot_reach(x0)                   # (nR, N+1, 4)
-            pad = 1e-7 * bm.d_max + 1e-6                        # round-off only
+            pad = 1e-7 * self.big_m.d_max + 1e-6
             lo_parts.append(r_lo[:, 1:].transpose(1, 0, 2).ravel() - pad)
             hi_parts.append(r_hi[:, 1:].transpose(1, 0, 2).ravel() + pad)
-            centre = 0.5 * (r_lo[..., 0:2] + r_hi[..., 0:2])    # (nR, N+1, 2)
-            half = 0.5 * (r_hi[..., 0:2] - r_lo[..., 0:2])
-            W = self._dirs_d
-            # Polygonal distance (8) between a robot box and a predicted target point.
-            proj = (centre[:, None] - xt[None, :, :, 0:2]) @ W.T   # (nR, nT, N+1, n_d)
-            spread = (half @ np.abs(W).T)[:, None]                 # (nR, 1, N+1, n_d)
-            d_hi = np.minimum((proj + spread).max(axis=-1), bm.d_max) + pad
-            d_lo = np.maximum((proj - spread).max(axis=-1) - pad, 0.0)
-            d_hi = np.maximum(d_hi, d_lo)
-            d_lo_s = d_lo.transpose(2, 0, 1).reshape(N + 1, -1).ravel()  # (N+1, nR*nT)
-            d_hi_s = d_hi.transpose(2, 0, 1).reshape(N + 1, -1).ravel()
-            lo_parts += [d_lo_s, np.zeros_like(d_hi_s)]
-            hi_parts += [d_hi_s, d_hi_s]
+            lo_parts += [d_lo.ravel(), np.zeros(d_hi.size)]
+            hi_parts += [d_hi.ravel(), d_hi.ravel()]
             # b = 1 needs d <= R1 (10); beyond R1 + the integrality slack it is 0.
-            far = d_lo_s > p.r1_model + 1e-6 * (bm.m_obs + 1.0)
+            far = d_lo > p.r1_model + 1e-6 * (self.big_m.m_obs + 1.0)
             lo_parts.append(np.zeros(far.size))
-            hi_parts.append(np.where(far, 0.0, 1.0))
-        return self._write_cols, np.concatenate(lo_parts), np.concatenate(hi_parts)
+            hi_parts.append(np.where(far, 0.0, 1.0).ravel())
+        cols, lo, hi = self._write_cols, np.concatenate(lo_parts), np.concatenate(hi_parts)
+        if not (p.call_big_m or p.envelope_cuts):
+            return StateUpdate(cols, lo, hi)
+        rows, vals, rhs_rows, rhs = [], [], [], []
+        if p.call_big_m:
+            m_obs = np.maximum(d_hi - p.r1_model, 0.0)
+            big = {"obs": m_obs, "h_lower": d_hi, "h_upper": -d_hi, "centring": d_hi}
+            for name in ("obs", "h_lower", "h_upper", "centring"):
+                if name in self._coef_rows:
+                    rows.append(name)
+                    vals.append(big[name])
+            # Right-hand sides: d + M b <= R1 + M, -h + d + M s <= M, d - g + M b <= M.
+            rhs_rows += [self._coef_rows["obs"], self._coef_rows["h_lower"]]
+            rhs += [p.r1_model + m_obs, d_hi]
+            if "centring" in self._coef_rows:
+                rhs_rows.append(self._coef_rows["centring"])
+                rhs.append(d_hi)
+        if p.envelope_cuts:
+            for name in ("env_h", "env_g"):
+                if name in self._coef_rows:
+                    rows.append(name)
+                    vals.append(d_lo)
+        # Where reach_bounds fixes b = 0, a coefficient of b multiplies 0: it need not be
+        # written (the right-hand side, written always, keeps the row valid).
+        keep = [~far if p.reach_bounds and n in ("obs", "centring", "env_g")
+                else np.ones(v.shape, bool) for n, v in zip(rows, vals)]
+        coef_rows = np.concatenate([self._coef_rows[n][k] for n, k in zip(rows, keep)])
+        coef_cols = np.concatenate([self._coef_cols[n][k] for n, k in zip(rows, keep)])
+        coef_vals = np.concatenate([v[k] for v, k in zip(vals, keep)])
+        row_idx = np.concatenate([r.ravel() for r in rhs_rows]) if rhs_rows else np.zeros(0, np.int64)
+        row_hi = np.concatenate([v.ravel() for v in rhs]) if rhs else np.zeros(0)
+        return StateUpdate(cols, lo, hi, row_idx, np.full(row_idx.size, -np.inf), row_hi,
+                           coef_rows, coef_cols, coef_vals)
 
-    def write_state(self, session: ColBoundSession, robots: np.ndarray,
+    def state_bounds(self, robots: np.ndarray, targets: np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(col_idx, lo, hi)``: the column bounds of :meth:`state_update`."""
+        up = self.state_update(robots, targets)
+        return up.col_idx, up.col_lower, up.col_upper
+
+    def write_state(self, session: StateSession, robots: np.ndarray,
                     targets: np.ndarray) -> None:
-        """Write the measured states into a live solver session (column bounds only)."""
-        idx, lo, hi = self.state_bounds(robots, targets)
-        session.set_col_bounds(idx, lo, hi)
+        """Write the measured states into a live solver session (:meth:`state_update`)."""
+        self.state_update(robots, targets).write(session)
 
     def milp_for_state(self, robots: np.ndarray, targets: np.ndarray) -> MILP:
-        """A copy of :attr:`milp` with the measured states fixed (for one-off solves)."""
-        return self.cftoc.with_initial_state(self.initial_state(robots, targets))
+        """A copy of :attr:`milp` with the measured states written (for one-off solves)."""
+        return self.state_update(robots, targets).applied_to(self.milp)
 
     # ------------------------------------------------------------------ decode
     def decode(self, x: np.ndarray) -> CmommtPlan:

@@ -96,8 +96,8 @@ class CmommtModelParams:
     """Stage weights ``w_k`` of the centring cost: ``"uniform"`` 1 for ``k = 0..N``,
     ``"terminal"`` only ``k = N``, ``"linear"`` ``k / N``."""
 
-    # ---- exact speed-ups (issue 6); all off = the seed's plain formulation.  Each keeps the
-    # optimal value of (18); see docs/results/bench_solve.md for what each one buys.
+    # ---- exact speed-ups; all off = the seed's plain formulation.  Each keeps the optimal
+    # value of (18); docs/results/bench_solve.md measures what each one buys.
     fixed_targets: bool = False
     """Fix every predicted target state ``x_t(k)``, ``k = 0..N``, by column bounds written per
     call (eq. (3) is deterministic), instead of only ``x_t(0)``; presolve then removes the
@@ -117,10 +117,28 @@ class CmommtModelParams:
     an optimum: the ``epsilon`` row of (12) (an upper bound on ``s``) and ``h <= M s``,
     ``h <= d`` of (14).  :meth:`CmommtMILPModel.decode` then rebuilds ``s = [sum_r b = 0]`` and
     ``h = s d`` from ``b`` and ``d``."""
+    call_big_m: bool = False
+    """Per call, write the big-M constant of every big-M row as that row's coefficient, from
+    the bounds ``d_hi`` of the polygonal distance that the reachable sets of this state give
+    (see ``reach_bounds``): ``M = d_hi - R1`` in (10), ``M = d_hi`` in (14) and the centring
+    row, per pair and step, instead of the work-area constants of :class:`BigM`.  The LP
+    relaxation then has the tight constants without the solver's coefficient tightening.
+    Exact: an optimal ``d`` is the polygonal distance, which is at most ``d_hi``."""
+    envelope_cuts: bool = False
+    """Add the rows ``h_rt(k) >= d_lo s_t(k)`` and, with centring, ``g_rt(k) >= d_lo b_rt(k)``,
+    with the per-call lower bound ``d_lo`` of the polygonal distance as coefficient: the
+    lower McCormick envelopes of ``h = s d`` and ``g = b d``, which cut fractional ``s`` and
+    ``b`` from the LP relaxation.  Valid for every feasible plan with ``d >= d_lo``."""
+    one_observer: bool = False
+    """Add ``sum_r b_rt(k) <= 1``: one robot at most counts as observing a target.  Exact:
+    ``b`` enters (18) only through ``s >= 1 - sum_r b`` and the centring rows, so keeping one
+    of several ``b = 1`` keeps ``s`` and never raises the cost; it removes solutions that
+    differ only in which further robots count as observers."""
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
-        for name in ("fixed_targets", "reach_bounds", "continuous_s", "drop_nonbinding_rows"):
+        for name in ("fixed_targets", "reach_bounds", "continuous_s", "drop_nonbinding_rows",
+                     "call_big_m", "envelope_cuts", "one_observer"):
             if not isinstance(getattr(self, name), bool):
                 raise ConfigError(name, f"must be true or false, got {getattr(self, name)!r}")
         set_(self, "dt", check_real("dt", self.dt, 0.0))

@@ -8,6 +8,7 @@ import numpy as np
 
 from cmommt.mld.cftoc import CFTOCProblem
 from cmommt.mld.cmommt_model.params import BigM, CmommtModelParams
+from cmommt.mld.cmommt_model.update import StateUpdate
 from cmommt.solvers.milp import MILP
 
 
@@ -37,21 +38,24 @@ class ModelStarts:
 
         def predict_targets(self, x0: np.ndarray) -> np.ndarray: ...
 
-        def state_bounds(self, robots: np.ndarray, targets: np.ndarray
-                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]: ...
+        def state_update(self, robots: np.ndarray, targets: np.ndarray) -> StateUpdate: ...
 
     def solution_from_inputs(self, robots: np.ndarray, targets: np.ndarray,
                              inputs: np.ndarray, tol: float = 1e-9) -> np.ndarray | None:
         """A full feasible MILP vector for the measured states and planned ``(n_R, N, 2)`` inputs.
 
-        Inputs are clipped to ``u_max`` and, per axis, to what keeps ``|v| <= v_max`` (the box
-        of (6)); ``d`` is the polygonal distance (8), ``b = [d <= R1]``, ``s`` by (11),
-        ``h = s d``.  Returns None when the resulting robot path leaves the work-area
-        polygon (4) or the speed polygon, or the vector violates any row (checked), so a
-        returned vector is always a valid MIP start for this model and the plain one.
+        A NaN input means "brake": the acceleration that stops that axis's velocity within
+        the step, as far as ``u_max`` allows.  Inputs are clipped to ``u_max`` and, per axis, to
+        what keeps ``|v| <= v_max`` (the box of (6)); ``d`` is the polygonal distance (8),
+        ``b = [d <= R1]`` (one robot per target with ``one_observer`` or a centring cost),
+        ``s`` by (11), ``h = s d``.  Returns None when the resulting robot path leaves the
+        work-area polygon (4) or the speed polygon, or the vector violates any row of this
+        state's model (checked, including what :meth:`state_update` writes), so a returned
+        vector is always a valid MIP start for this model and the plain one.
         """
         p, N, nr = self.params, self.horizon, self.n_robots
         inputs = np.array(inputs, dtype=float).reshape(nr, N, 2)
+        update = self.state_update(robots, targets)
         x0 = self.initial_state(robots, targets)
         xr = np.empty((nr, N + 1, 4))
         xr[:, 0] = x0[:4 * nr].reshape(nr, 4)
@@ -60,7 +64,8 @@ class ModelStarts:
             v = xr[:, k, 2:4]
             lo = np.maximum(-p.u_max, (-p.v_max - v) / p.dt)
             hi = np.minimum(p.u_max, (p.v_max - v) / p.dt)
-            u[:, k] = np.clip(inputs[:, k], lo, np.maximum(lo, hi))
+            want = np.where(np.isnan(inputs[:, k]), -v / p.dt, inputs[:, k])
+            u[:, k] = np.clip(want, lo, np.maximum(lo, hi))
             xr[:, k + 1] = xr[:, k] @ self._A_r.T + u[:, k] @ self._B_r.T
         xt = self.predict_targets(x0)
         diff = xr[:, None, :, 0:2] - xt[None, :, :, 0:2]          # (nR, nT, N+1, 2)
@@ -69,6 +74,8 @@ class ModelStarts:
         b = (d <= p.r1_model).astype(float)
         if p.centring:
             b = self._cheapest_b(d, b)
+        elif p.one_observer:
+            b = self._nearest_b(d, b)
         s = (b.sum(axis=1) == 0).astype(float)                    # (N+1, nT)
         h = s[:, None, :] * d
         x = np.zeros(self.milp.num_cols)
@@ -84,15 +91,24 @@ class ModelStarts:
             x[self._g_cols] = (b * d).reshape(N + 1, -1)
         # The only epigraph variables are those of |u| (19a), in u's own order.
         x[cf.epigraph_idx] = np.abs(x[cf.u_idx]).ravel()
-        lo, hi = self.milp.col_lower.copy(), self.milp.col_upper.copy()
-        idx, wlo, whi = self.state_bounds(robots, targets)
-        lo[idx], hi[idx] = wlo, whi
-        act = self.milp.A @ x
+        milp = update.applied_to(self.milp)
+        act = milp.A @ x
         scale = 1.0 + np.abs(x).max()
-        worst = max(np.max(self.milp.row_lower - act, initial=0.0),
-                    np.max(act - self.milp.row_upper, initial=0.0),
-                    np.max(lo - x, initial=0.0), np.max(x - hi, initial=0.0))
+        worst = max(np.max(milp.row_lower - act, initial=0.0),
+                    np.max(act - milp.row_upper, initial=0.0),
+                    np.max(milp.col_lower - x, initial=0.0),
+                    np.max(x - milp.col_upper, initial=0.0))
         return x if worst <= tol * scale else None
+
+    @staticmethod
+    def _nearest_b(d: np.ndarray, in_range: np.ndarray) -> np.ndarray:
+        """``b = 1`` only for the nearest robot in range of each target and stage."""
+        d_in = np.where(in_range > 0.5, d, np.inf)
+        near = d_in.argmin(axis=1)                                 # (N+1, nT)
+        kk, tt = np.nonzero(np.isfinite(d_in.min(axis=1)))
+        b = np.zeros_like(d)
+        b[kk, near[kk, tt], tt] = 1.0
+        return b
 
     def _cheapest_b(self, d: np.ndarray, in_range: np.ndarray) -> np.ndarray:
         """The ``b`` of least cost (18) with centring for distances ``d`` (N+1, n_R, n_T).
@@ -117,11 +133,29 @@ class ModelStarts:
                       previous_inputs: np.ndarray) -> np.ndarray | None:
         """MIP start from the previous call's ``(n_R, N, 2)`` plan shifted by one step.
 
-        The last input is repeated as zero; see :meth:`solution_from_inputs`.
+        The shifted plan ends with a braking step, and a robot whose row is NaN (no
+        previous plan) brakes throughout; see :meth:`solution_from_inputs`.  Returns None
+        when that plan is infeasible for this state.
         """
         prev = np.asarray(previous_inputs, dtype=float)
-        shifted = np.concatenate([prev[:, 1:], np.zeros_like(prev[:, :1])], axis=1)
+        shifted = np.concatenate([prev[:, 1:], np.full_like(prev[:, :1], np.nan)], axis=1)
         return self.solution_from_inputs(robots, targets, shifted)
+
+    def warm_start(self, robots: np.ndarray, targets: np.ndarray,
+                   previous_inputs: np.ndarray | None) -> np.ndarray | None:
+        """The best MIP start known without a solve: the shifted previous plan, else braking.
+
+        ``previous_inputs`` is the ``(n_R, N, 2)`` plan of the call one step earlier for these
+        robots (rows of NaN for robots it did not plan for), or None.  When the shifted plan
+        is infeasible (the measured state left its path), every robot braking from the
+        measured state is tried; None when neither is feasible.
+        """
+        if previous_inputs is not None:
+            x = self.shifted_start(robots, targets, previous_inputs)
+            if x is not None:
+                return x
+        brake = np.full((self.n_robots, self.horizon, 2), np.nan)
+        return self.solution_from_inputs(robots, targets, brake)
 
     def known_optimum(self, robots: np.ndarray, targets: np.ndarray) -> np.ndarray | None:
         """An optimal vector found without a solve, or None.

@@ -67,6 +67,39 @@ class _Rows:
         return sp.csr_matrix((vals, (rows, cols)), shape=(len(self.rhs), width))
 
 
+def row_blocks(n_robots: int, n_targets: int, params: CmommtModelParams) -> dict[str, tuple[int, int]]:
+    """``name -> (first row, count)`` of each block of rows of :func:`cmommt_mld_system`.
+
+    Blocks: ``area`` (4), ``speed`` (the speed polygon), ``dist`` (8), ``obs`` (10),
+    ``any`` (12), ``h14`` (14), ``centring``, ``env_h`` / ``env_g`` (``envelope_cuts``),
+    ``one_observer``; absent blocks have count 0.  Rows run robot-major over pairs
+    (``r n_T + t``), per target for ``any`` and ``one_observer``, with the polygon edge
+    innermost for ``area``, ``speed`` and ``dist``.  Per target, ``any`` holds the row
+    ``1 - sum b <= s`` and then, unless ``drop_nonbinding_rows``, the ``epsilon`` row; per pair,
+    ``h14`` holds ``h <= M s``, ``h <= d`` and ``h >= d - M (1 - s)``, or only the last.
+    """
+    nr, nt, p = n_robots, n_targets, params
+    na = nr * nt
+    keep_h = not p.drop_nonbinding_rows
+    sizes = [
+        ("area", nr * p.n_s),
+        ("speed", nr * p.n_v if p.velocity_constraint == "polygon" else 0),
+        ("dist", na * p.n_d),
+        ("obs", na),
+        ("any", nt * (1 if p.drop_nonbinding_rows else 2)),
+        ("h14", na * (3 if keep_h else 1)),
+        ("centring", na if p.centring else 0),
+        ("env_h", na if p.envelope_cuts else 0),
+        ("env_g", na if p.envelope_cuts and p.centring else 0),
+        ("one_observer", nt if p.one_observer and nr > 1 else 0),
+    ]
+    out, q = {}, 0
+    for name, n in sizes:
+        out[name] = (q, n)
+        q += n
+    return out
+
+
 def cmommt_mld_system(n_robots: int, n_targets: int, params: CmommtModelParams,
                       horizon: int) -> MLDSystem:
     """One stage of the CMOMMT model as an :class:`MLDSystem` (layout in the module doc).
@@ -129,6 +162,20 @@ def cmommt_mld_system(n_robots: int, n_targets: int, params: CmommtModelParams,
         for r in range(nr):
             for t in range(nt):
                 rows.row(M, z=[(L.d(r, t), 1.0), (L.g(r, t), -1.0)], d=[(L.b(r, t), M)])
+    # Rows of the options below come last, so the rows above keep their positions.
+    if p.envelope_cuts:
+        # h >= c s (and g >= c b): c is the per-call lower bound of d, written by each call;
+        # the explicit 0 keeps the entry in the matrix until then (h >= 0 is valid).
+        for r in range(nr):
+            for t in range(nt):
+                rows.row(0.0, z=[(L.h(r, t), -1.0)], d=[(L.s(t), 0.0)])
+        if p.centring:
+            for r in range(nr):
+                for t in range(nt):
+                    rows.row(0.0, z=[(L.g(r, t), -1.0)], d=[(L.b(r, t), 0.0)])
+    if p.one_observer and nr > 1:  # sum_r b_rt <= 1
+        for t in range(nt):
+            rows.row(1.0, d=[(L.b(r, t), 1.0) for r in range(nr)])
 
     r_poly = bm.robot_radius
     robot_lo = np.array([-r_poly, -r_poly, -p.v_max, -p.v_max])

@@ -1,0 +1,87 @@
+"""The planning call's per-call machinery: warm starts, the LP-relaxation floor, tuning."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from cmommt.mld import CmommtModelParams
+from cmommt.planning import Planner
+from cmommt.solvers import SolverOptions, Status
+
+EXACT = dict(fixed_targets=True, reach_bounds=True, continuous_s=True,
+             drop_nonbinding_rows=True, call_big_m=True, envelope_cuts=True)
+PARAMS = CmommtModelParams(**EXACT)
+GAP = 1e-6
+
+
+def scene(rng: np.random.Generator, nr: int, nt: int) -> tuple[np.ndarray, np.ndarray]:
+    robots = np.column_stack([rng.uniform(-4000, 4000, (nr, 2)), rng.uniform(-120, 120, (nr, 2))])
+    near = robots[rng.integers(0, nr, nt), :2]
+    targets = np.column_stack([near + rng.uniform(-4000, 4000, (nt, 2)),
+                               rng.uniform(-100, 100, (nt, 2))])
+    return robots, targets
+
+
+def test_warm_start_keeps_the_optimum_and_is_reported():
+    rng = np.random.default_rng(5)
+    opts = SolverOptions(mip_rel_gap=GAP)
+    with Planner(options=opts) as cold, Planner(options=opts) as warm:
+        for _ in range(6):
+            robots, targets = scene(rng, 2, 3)
+            first = cold.plan(robots, targets, 4, PARAMS)
+            assert first.status is Status.OPTIMAL and not first.start_used
+            # One period later along the plan: the shifted plan is a feasible start.
+            robots1 = first.plan.robot_states[:, 1].copy()
+            targets1 = targets.copy()
+            targets1[:, :2] += targets[:, 2:]
+            ref = cold.plan(robots1, targets1, 4, PARAMS)
+            got = warm.plan(robots1, targets1, 4, PARAMS, warm_start=True,
+                            previous_inputs=first.plan.inputs)
+            assert got.start_used and got.status is Status.OPTIMAL
+            tol = 2 * GAP * max(1.0, abs(ref.plan.objective)) + 1e-7
+            assert got.plan.objective == pytest.approx(ref.plan.objective, abs=tol)
+            # Without a previous plan (or with NaN rows) every robot brakes: still a start.
+            prev = first.plan.inputs.copy()
+            prev[1] = np.nan
+            for previous in (None, prev):
+                out = warm.plan(robots1, targets1, 4, PARAMS, warm_start=True,
+                                previous_inputs=previous)
+                assert out.start_used
+                assert out.plan.objective == pytest.approx(ref.plan.objective, abs=tol)
+
+
+def test_floor_solves_the_lp_relaxation_in_its_own_session():
+    rng = np.random.default_rng(8)
+    with Planner(options=SolverOptions(mip_rel_gap=GAP)) as planner:
+        for params in (CmommtModelParams(), PARAMS):
+            robots, targets = scene(rng, 2, 2)
+            out = planner.plan(robots, targets, 3, params, floor=True)
+            assert out.lp_time is not None and out.lp_time > 0
+            assert out.lp_bound <= out.plan.objective + 1e-6
+            plain = planner.plan(robots, targets, 3, params)
+            assert plain.lp_time is None and plain.lp_bound is None
+        # One MILP and one LP session per model.
+        assert planner.bank.session_count == 4 and planner.bank.build_count == 2
+        _, relaxed = planner.bank.session(2, 2, 3, PARAMS, relaxed=True)
+        assert relaxed.milp.num_integer == 0
+    # The tightened formulation's relaxation is the tighter one on the same state.
+    with Planner(options=SolverOptions(mip_rel_gap=GAP)) as planner:
+        robots, targets = scene(np.random.default_rng(2), 2, 3)
+        loose = planner.plan(robots, targets, 3, CmommtModelParams(), floor=True)
+        tight = planner.plan(robots, targets, 3, PARAMS, floor=True)
+        assert tight.lp_bound >= loose.lp_bound - 1e-9
+        assert tight.plan.objective == pytest.approx(loose.plan.objective, rel=1e-5, abs=1e-6)
+
+
+def test_tuned_settings_keep_the_optimum():
+    rng = np.random.default_rng(3)
+    with Planner(options=SolverOptions(mip_rel_gap=GAP)) as plain, \
+            Planner(options=SolverOptions(mip_rel_gap=GAP, tuned=True)) as tuned:
+        for _ in range(5):
+            robots, targets = scene(rng, 3, 3)
+            a = plain.plan(robots, targets, 3, dataclasses.replace(PARAMS, one_observer=True))
+            b = tuned.plan(robots, targets, 3, dataclasses.replace(PARAMS, one_observer=True))
+            assert b.plan.objective == pytest.approx(a.plan.objective, rel=2e-6, abs=1e-7)
