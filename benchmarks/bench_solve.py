@@ -69,6 +69,9 @@ HIGHS_SETTINGS: dict[str, dict[str, Any]] = {
     "fj0+nosubmip": {"mip_heuristic_run_feasibility_jump": False,
                      "mip_heuristic_run_rins": False, "mip_heuristic_run_rens": False},
     "fj0+pscost0": {"mip_heuristic_run_feasibility_jump": False, "mip_pscost_minreliable": 0},
+    "fj0+nosubmip+norestart": {"mip_heuristic_run_feasibility_jump": False,
+                               "mip_heuristic_run_rins": False,
+                               "mip_heuristic_run_rens": False, "mip_allow_restart": False},
 }
 
 

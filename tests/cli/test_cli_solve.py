@@ -38,6 +38,17 @@ def test_answers_in_order_and_stdout_is_only_json():
     assert answers[2]["objective"] == pytest.approx(answers[0]["objective"], rel=1e-6)
 
 
+def test_tuned_tightened_requests_keep_the_optimum():
+    tight = {"fixed_targets": True, "reach_bounds": True, "continuous_s": True,
+             "drop_nonbinding_rows": True, "call_big_m": True, "envelope_cuts": True}
+    fast = {**REQ, "model": tight, "solver": {"tuned": True, "mip_rel_gap": 1e-6}}
+    p = solve(json.dumps({**REQ, "solver": {"mip_rel_gap": 1e-6}}) + "\n" + json.dumps(fast))
+    assert p.returncode == 0, p.stderr
+    a, b = (json.loads(line) for line in p.stdout.strip().splitlines())
+    assert a["status"] == b["status"] == "optimal"
+    assert b["objective"] == pytest.approx(a["objective"], rel=3e-6, abs=1e-7)
+
+
 def test_box_plan_is_optimal_for_the_seed_equations():
     p = solve(json.dumps(REQ))
     a = json.loads(p.stdout)
@@ -102,6 +113,7 @@ def test_two_backends_agree():
     ({**REQ, "model": {"colour": 1}}, "model.colour"),
     ({**REQ, "solver": {"backend": "nope"}}, "solver.backend"),
     ({**REQ, "solver": {"time_limit": -1}}, "solver.time_limit"),
+    ({**REQ, "solver": {"tuned": "yes"}}, "solver.tuned"),
     ({**REQ, "extra": 1}, "extra"),
     ([1, 2], "request"),
 ])

@@ -275,3 +275,42 @@ def test_mpc_with_centring_runs():
     res = simulate(Scenario(n_robots=2, n_targets=3, steps=5, seed=3), "mpc",
                    {"q_center": 1e-4, "horizon": 3})
     assert (res.roles != "").all() and np.isfinite(res.a_metric)
+
+
+def test_warm_start_hands_the_shifted_team_plan_to_the_planner():
+    from cmommt.controllers.mpc import _FallbackMemory
+
+    mem = _FallbackMemory()
+    plan = np.arange(2 * 3 * 2, dtype=float).reshape(2, 3, 2)
+    mem.store(4, 10, plan[0], np.array([4, 7]), plan)
+    assert mem.previous_inputs(4, 12, np.array([4, 7])) is None    # not the step before
+    prev = mem.previous_inputs(4, 11, np.array([4, 9, 7]))
+    np.testing.assert_array_equal(prev[0], plan[0])
+    np.testing.assert_array_equal(prev[2], plan[1])
+    assert np.isnan(prev[1]).all()                                  # robot 9 was not planned
+    np.testing.assert_array_equal(mem.shifted(4, 11), plan[0][1])   # the fallback is unchanged
+
+    calls = []
+    ctrl = make_controller("mpc", {"warm_start": True, "solver_tuning": True, "horizon": 3,
+                                   "time_limit": 60.0})
+    sc = Scenario(n_robots=2, n_targets=4, steps=6, seed=4)
+    ctrl.reset(sc, [np.random.default_rng(i) for i in range(2)])
+    plan_fn = ctrl.planner.plan
+
+    def spy(*args, **kwargs):
+        out = plan_fn(*args, **kwargs)
+        calls.append((kwargs.get("previous_inputs") is not None, out.start_used))
+        return out
+
+    ctrl.planner.plan = spy
+    ctrl._setup = lambda: None  # keep the spied planner across reset
+    res = simulate(sc, ctrl)
+    assert calls and all(used for _, used in calls)        # every solve got a start
+    assert sum(prev for prev, _ in calls) >= len(calls) // 2   # mostly the shifted plan
+    assert (res.roles != "").all()
+
+
+@pytest.mark.parametrize("name", ["mpc-seed", "mpc", "mpc-central"])
+def test_warm_start_and_tuning_are_off_by_default(name):
+    ctrl = make_controller(name)
+    assert not ctrl.params.warm_start and not ctrl.params.solver_tuning

@@ -5,7 +5,7 @@ input (``-``) and writes one JSON answer per request, in order, on standard outp
 
     {"robots": [[x, y, vx, vy], ...], "targets": [[x, y, vx, vy], ...], "horizon": 5,
      "model": {...CmommtModelParams fields...}, "solver": {"backend": "highs",
-     "time_limit": 10.0, "mip_rel_gap": 0.0001, "threads": 1}}
+     "time_limit": 10.0, "mip_rel_gap": 0.0001, "threads": 1, "tuned": false}}
 
 Answers carry ``status`` (``optimal``, ``time_limit``, ``infeasible`` or ``error`` with
 ``message``), ``objective`` (eq. (18) as written), ``inputs`` (per robot, N planned
@@ -46,7 +46,7 @@ MAX_POLYGON = 1024
 #: Largest ``n_R * n_T * (N + 1)`` (robot-target pairs times stages: the binaries b of (9))
 #: a request may ask for; a model this size builds in seconds and fits in memory.
 MAX_PAIR_STAGES = 200_000
-_SOLVER_KEYS = ("backend", "time_limit", "mip_rel_gap", "threads")
+_SOLVER_KEYS = ("backend", "time_limit", "mip_rel_gap", "threads", "tuned")
 
 
 def add_parser(sub: Any) -> None:
@@ -177,13 +177,13 @@ class MPCService:
 
     def solve(self, robots: np.ndarray, targets: np.ndarray, horizon: int, params: Any,
               backend: str = "highs", time_limit: float | None = 10.0,
-              mip_rel_gap: float = 1e-4, threads: int = 1) -> dict[str, Any]:
+              mip_rel_gap: float = 1e-4, threads: int = 1, tuned: bool = False) -> dict[str, Any]:
         if not isinstance(backend, str):
             raise RequestError("solver.backend", f"must be a backend name, got {backend!r}")
         try:
             get_backend(backend)
             options = SolverOptions(time_limit=time_limit, mip_rel_gap=mip_rel_gap,
-                                    threads=threads)
+                                    threads=threads, tuned=tuned)
         except ConfigError as exc:
             raise RequestError(f"solver.{exc.field}", exc.message) from None
         except UsageError as exc:

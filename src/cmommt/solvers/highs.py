@@ -125,10 +125,14 @@ class HighsBackend(Backend):
     def tuned_params(self) -> Mapping[str, Any]:
         """Settings measured best on the CMOMMT models (``docs/results/bench_solve.md``).
 
-        The feasibility-jump heuristic that HiGHS runs before the root LP costs about as much
-        as the rest of a call on these models and finds nothing the root does not.
+        The same at every size measured (1 to 5 robots, up to 10 targets, N = 3 and 5): the
+        feasibility-jump heuristic that HiGHS runs before the root LP costs about as much as
+        the rest of a call on these models and finds nothing the root does not; the RINS and
+        RENS sub-MIPs and the restart after the root make the slowest calls (a handful of
+        binaries is left after presolve, which branching settles faster).
         """
-        return {"mip_heuristic_run_feasibility_jump": False}
+        return {"mip_heuristic_run_feasibility_jump": False, "mip_heuristic_run_rins": False,
+                "mip_heuristic_run_rens": False, "mip_allow_restart": False}
 
     def _native_get_param(self, key: str) -> Any:
         got = self._h.getOptionValue(key)
