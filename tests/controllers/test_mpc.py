@@ -203,7 +203,8 @@ def test_seed_letter_has_no_memory_and_no_slack():
                             "memory_steps": 20, "model.fixed_targets": True,
                             "model.reach_bounds": True, "model.continuous_s": True,
                             "model.drop_nonbinding_rows": True, "model.q_center": 1e-4,
-                            "model.center_weighting": "terminal", "n_targets_max": 5}
+                            "model.center_weighting": "terminal", "n_targets_max": 5,
+                            "solver_tuning": True}
     me = [[0.0, 0.0, 0.0, 0.0]]
     s1 = Scenario(n_robots=1, n_targets=1)
     c1, _ = _controller(scenario=s1)
@@ -311,6 +312,10 @@ def test_warm_start_hands_the_shifted_team_plan_to_the_planner():
 
 
 @pytest.mark.parametrize("name", ["mpc-seed", "mpc", "mpc-central"])
-def test_warm_start_and_tuning_are_off_by_default(name):
+def test_warm_start_is_off_and_only_mpc_tunes_the_solver(name):
     ctrl = make_controller(name)
-    assert not ctrl.params.warm_start and not ctrl.params.solver_tuning
+    assert not ctrl.params.warm_start
+    assert ctrl.params.solver_tuning == (name == "mpc")
+    sc = Scenario(n_robots=2, n_targets=2)
+    ctrl.reset(sc, [np.random.default_rng(i) for i in range(2)])
+    assert ctrl.planner.options.tuned == (name == "mpc")

@@ -168,13 +168,15 @@ class ImprovedMPCParams(MPCParams):
 
     Each default and the screen that chose it are in ``docs/mpc.md``: the speed polygon,
     the observation margin, a 20-step memory of lost targets, the exact speed-ups, a
-    centring cost on the plan's last step only, and 5 targets per local model.
+    centring cost on the plan's last step only, 5 targets per local model, and the
+    solver's measured settings.
     """
 
     model: CmommtModelParams = field(default_factory=_improved_model)
     observation_margin: bool = True
     memory_steps: int = 20
     n_targets_max: int = 5
+    solver_tuning: bool = True
 
 
 def _flat(params: Any, prefix: str = "") -> dict[str, Any]:
@@ -455,7 +457,7 @@ class ImprovedMPC(DecentralizedMPC):
     name = "mpc"
     description = ("decentralized MPC with measured improvements (speed polygon, observation "
                    "margin, 20-step memory of lost targets, terminal centring cost, "
-                   "5 targets per local model)")
+                   "5 targets per local model, tuned solver settings)")
     Params = ImprovedMPCParams
 
 

@@ -238,7 +238,7 @@ class Planner:
                 _, relaxed = self.bank.session(len(robots), len(targets), horizon, params,
                                                relaxed=True)
                 t1 = time.perf_counter()
-                model.state_update(robots, targets).write(relaxed)
+                model.state_update(robots, targets).write(relaxed)  # timed as a call is
                 lp = relaxed.solve(options=opts)
                 lp_time = time.perf_counter() - t1
                 lp_bound = lp.objective
