@@ -41,3 +41,22 @@ def test_definitions_without_a_model_table_keep_their_json():
     old = Definition("fig2", solver={"time_limit": 10.0})
     assert "model" not in old.to_json()
     assert Definition("fig2", solver={"time_limit": 10.0, "model": TIGHT}).hash != old.hash
+
+
+def test_fig2_cli_takes_solver_and_model_params(tmp_path, capsys):
+    from .conftest import cli
+
+    out = tmp_path / "o"
+    args = ["experiment", "fig2", "--robots", "1", "--horizons", "2", "--runs", "2",
+            "--backends", "highs", "--workers", "1", "--out", str(out), "--no-progress",
+            "--param", "solver.tuned=true", "--param", "solver.model.reach_bounds=true"]
+    code, err = cli(capsys, *args)
+    assert code == 0, err
+    report = (out / "report.md").read_text()
+    assert '"model":{"reach_bounds":true}' in report and '"tuned":true' in report
+    base = [a if a != str(out) else str(tmp_path / "bad") for a in args[:-4]]
+    for bad, field in (("acmommt.k=2", "param"), ("solver.model=1", "param"),
+                       ("solver.model.nope=1", "solver.model.nope")):
+        code, err = cli(capsys, *base, "--param", bad)
+        assert code == 2 and field in err and "Traceback" not in err, err
+        assert not (tmp_path / "bad" / "results.sqlite").exists()

@@ -117,7 +117,8 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--seed", type=_seed, help="base seed (default 0); run i uses run_seed(seed, i)")
     p.add_argument("--knowledge", choices=KNOWLEDGE_RULES, help="knowledge rule (default seed-4.2)")
     p.add_argument("--param", action="append", metavar="CONTROLLER.KEY=VALUE",
-                   help="controller parameter (repeatable), e.g. --param acmommt.k=2")
+                   help="controller parameter (repeatable), e.g. --param acmommt.k=2; "
+                        "fig2: solver.KEY=VALUE or solver.model.KEY=VALUE")
     p.add_argument("--out", type=Path, metavar="DIR", help="output folder (default results/NAME)")
     p.add_argument("--db", type=Path, metavar="FILE",
                    help="SQLite store (default OUT/results.sqlite)")
@@ -150,11 +151,21 @@ def build_request(args: argparse.Namespace) -> Any:
     if info.kind == "solves":
         from cmommt.experiments.fig2 import installed_backend_names
 
-        for flag in ("work_radius", "controllers", "param", "steps", "knowledge"):
+        for flag in ("work_radius", "controllers", "steps", "knowledge"):
             if getattr(args, flag) is not None:
                 raise UsageError(f"{flag.replace('_', '-')}: not used by fig2")
         backends = args.backends or tuple(installed_backend_names())
-        solver = {"time_limit": args.time_limit} if args.time_limit is not None else {}
+        solver: dict[str, Any] = {"time_limit": args.time_limit} \
+            if args.time_limit is not None else {}
+        for key, value in parse_key_values(args.param).items():
+            group, _, name = key.partition(".")
+            if group != "solver" or not name or name == "model":
+                raise UsageError(f"param: fig2 takes solver.KEY=VALUE or "
+                                 f"solver.model.KEY=VALUE, got {key!r}")
+            if name.startswith("model."):
+                solver.setdefault("model", {})[name[len("model."):]] = value
+            else:
+                solver[name] = value
         defn = Definition(args.name, seed=args.seed or 0, solver=solver)
         grid = Grid(controllers=tuple(backends), teams=api.teams_for(info, args.robots),
                     runs=args.runs or info.runs, horizons=args.horizons or info.horizons)
