@@ -91,6 +91,36 @@ def register_combos() -> None:
         VARIANTS[f"mpc+qc{q}+rho1"] = ("mpc", {"q_center": float(q), "rho": 1.0,
                                                "center_weighting": "uniform"})
 
+    register_coop()
+
+
+def register_coop() -> None:
+    """Screening variants of ``mpc-coop`` (docs/mpc_coop.md); "coop" is its defaults."""
+    VARIANTS["coop"] = ("mpc-coop", {})
+    for name, extra in {
+        "coop+seq": {"update": "sequential"},
+        "coop+r2": {"reuse_steps": 2},
+        "coop+r4": {"reuse_steps": 4},
+        "coop+sticky": {"sticky": True},
+        "coop+notie": {"tie_rule": "none"},
+        "coop+noexchange": {"message_range": 1e-9},
+        "coop+cw0.2": {"coverage_weight": 0.2},
+        "coop+nopersist": {"persist": False},
+        "coop+noshare": {"share_targets": False},
+        "coop+follow": {"search": "follow"},
+        "coop+random": {"search": "random"},
+        "coop+goal1": {"goal_weight": 1.0},
+        "coop+goal5": {"goal_weight": 5.0},
+        "coop+nT3": {"n_targets_max": 3},
+        "coop+nT8": {"n_targets_max": 8},
+        "coop+rho1": {"model.rho": 1.0},
+        "coop+N8b": {"horizon": 8, "model.input_blocks": [1, 1, 2, 4]},
+        "coop+N12b": {"horizon": 12, "model.input_blocks": [1, 1, 2, 4, 4]},
+        "coop+N12b+rho1": {"horizon": 12, "model.input_blocks": [1, 1, 2, 4, 4],
+                           "model.rho": 1.0},
+    }.items():
+        VARIANTS[name] = ("mpc-coop", extra)
+
 
 register_combos()
 
@@ -116,11 +146,39 @@ def run_one(variant: str, point: tuple[int, int, float], index: int, base: int,
     res = simulate(sc, make_controller(ctrl, params))
     summ = res.summary()
     stats = res.solver_stats()
-    return {"variant": variant, "point": f"{n_r}x{n_t}@{radius:g}", "index": index,
-            "seed": sc.seed, "steps": steps, "a": float(res.a_metric),
-            "wall": float(res.wall_time), "calls": stats.get("calls", 0),
-            "tl_hits": stats.get("time_limit_hits", 0),
-            "fallbacks": stats.get("fallbacks", 0), "roles": summ.get("roles", {})}
+    row = {"variant": variant, "point": f"{n_r}x{n_t}@{radius:g}", "index": index,
+           "seed": sc.seed, "steps": steps, "a": float(res.a_metric),
+           "wall": float(res.wall_time), "calls": stats.get("calls", 0),
+           "tl_hits": stats.get("time_limit_hits", 0),
+           "fallbacks": stats.get("fallbacks", 0), "roles": summ.get("roles", {})}
+    if stats:
+        row["call_hist"] = call_histogram(res.solve_times)
+    return row
+
+
+#: Upper edges [s] of the per-call time histogram: 0.1 ms to 10 s, 20 bins per decade.
+HIST_EDGES = [1e-4 * 10 ** (i / 20) for i in range(101)]
+
+
+def call_histogram(solve_times: Any) -> list[int]:
+    """Counts of per-call times in the bins of :data:`HIST_EDGES` (last bin: above)."""
+    import numpy as np
+
+    st = np.asarray(solve_times, dtype=float)
+    st = st[np.isfinite(st)]
+    bins = np.searchsorted(np.asarray(HIST_EDGES), st)
+    return np.bincount(bins, minlength=len(HIST_EDGES) + 1).tolist()
+
+
+def hist_quantile(counts: list[int], q: float) -> float:
+    """Upper bin edge [s] below which a share ``q`` of the calls of ``counts`` lies."""
+    total = sum(counts)
+    acc = 0
+    for i, c in enumerate(counts):
+        acc += c
+        if acc >= q * total:
+            return HIST_EDGES[min(i, len(HIST_EDGES) - 1)]
+    return HIST_EDGES[-1]
 
 
 def _done(out: Path) -> set[tuple[str, str, int, int]]:

@@ -6,6 +6,7 @@ Importing this package registers the built-in controllers; ``cmommt controllers`
 from cmommt.controllers import baselines  # noqa: F401  (registers "random")
 from cmommt.controllers import acmommt  # noqa: F401  (registers "acmommt", "local")
 from cmommt.controllers import mpc  # noqa: F401  (registers "mpc-seed", "mpc", "mpc-central")
+from cmommt.controllers import mpc_coop  # noqa: F401  (registers "mpc-coop")
 from cmommt.controllers.base import (
     Command,
     Controller,

@@ -52,6 +52,7 @@ class LostTargets:
     ids: np.ndarray     # (k,) int global target indices
     states: np.ndarray  # (k, 4) predicted (x, y) and last seen (vx, vy)
     shared: np.ndarray  # (k,) bool: a teammate observed the target at the last sighting
+    seen: np.ndarray | None = None  # (k,) int: step of the last sighting
 
 
 class TargetMemory:
@@ -114,7 +115,7 @@ class TargetMemory:
         """
         mem = self._mem.setdefault(view.robot, {})
         seen = set(view.target_ids.tolist())
-        ids, states, shared = [], [], []
+        ids, states, shared, seen_steps = [], [], [], []
         for tid in list(mem):
             if tid in seen:
                 continue
@@ -128,6 +129,7 @@ class TargetMemory:
             ids.append(tid)
             states.append(np.concatenate([pred, m.state[2:4]]))
             shared.append(m.shared)
+            seen_steps.append(m.step)
         return LostTargets(np.array(ids, dtype=int),
                            np.array(states, dtype=float).reshape(-1, 4),
-                           np.array(shared, dtype=bool))
+                           np.array(shared, dtype=bool), np.array(seen_steps, dtype=int))

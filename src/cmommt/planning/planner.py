@@ -8,7 +8,7 @@ from enum import Enum
 
 import numpy as np
 
-from cmommt.mld.cmommt_model import CmommtMILPModel, CmommtModelParams, CmommtPlan
+from cmommt.mld.cmommt_model import CmommtMILPModel, CmommtModelParams, CmommtPlan, TargetWeights
 from cmommt.solvers import (
     DEFAULT_BACKEND,
     Backend,
@@ -165,7 +165,8 @@ class Planner:
 
     def plan(self, robots: np.ndarray, targets: np.ndarray, horizon: int,
              params: CmommtModelParams | None = None, *, options: SolverOptions | None = None,
-             mip_start: np.ndarray | None = None) -> PlanOutcome:
+             mip_start: np.ndarray | None = None,
+             weights: TargetWeights | None = None) -> PlanOutcome:
         """Write the measured states, solve and decode; never raises.
 
         Parameters
@@ -180,6 +181,9 @@ class Planner:
             Options of this solve; the planner's by default.
         mip_start : array, optional
             A full MILP vector handed to the solver as a starting incumbent.
+        weights : TargetWeights, optional
+            Per-call weights of the target terms; only for a model with
+            ``params.target_weights`` on, which writes all ones when none are given.
         """
         stage = PlanStage.BUILD
         t_build = time.perf_counter()
@@ -193,6 +197,8 @@ class Planner:
                 build_time = t0 - t_build
             stage = PlanStage.STATE
             model.write_state(session, robots, targets)
+            if weights is not None or model.params.target_weights:
+                model.write_weights(session, weights)
             stage = PlanStage.SOLVE
             result = session.solve(mip_start=mip_start,
                                    options=self.options if options is None else options)

@@ -28,6 +28,7 @@ robot input can change, so imposing (5) would make the whole MILP infeasible and
 robots without a plan.  The big-M constants are sized so that such a target stays admissible.
 """
 
+from cmommt.mld.cmommt_model.coop import TargetWeights
 from cmommt.mld.cmommt_model.model import MAX_MODEL_COUNT, CmommtMILPModel
 from cmommt.mld.cmommt_model.params import (
     MAX_POLYGON_SIDES,
@@ -49,6 +50,7 @@ __all__ = [
     "CmommtModelParams",
     "CmommtPlan",
     "FeasibilityReport",
+    "TargetWeights",
     "VelocityConstraint",
     "cmommt_mld_system",
     "polygon_directions",

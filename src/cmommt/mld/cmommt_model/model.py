@@ -11,6 +11,7 @@ import scipy.sparse as sp
 
 from cmommt.errors import ConfigError
 from cmommt.mld.cftoc import CFTOCProblem, ColBoundSession, build_cftoc
+from cmommt.mld.cmommt_model.coop import TargetWeighting, with_input_blocks
 from cmommt.mld.cmommt_model.params import (
     BigM,
     CmommtModelParams,
@@ -34,7 +35,7 @@ def _check_count(name: str, value: Any) -> int:
     return check_int(name, value, 1, MAX_MODEL_COUNT)
 
 
-class CmommtMILPModel(ModelStarts, ModelChecks):
+class CmommtMILPModel(ModelStarts, ModelChecks, TargetWeighting):
     """The CMOMMT MILP for ``n_R`` robots, ``n_T`` targets and horizon ``N``, built once.
 
     Parameters
@@ -101,6 +102,9 @@ class CmommtMILPModel(ModelStarts, ModelChecks):
             integrality = milp.integrality.copy()
             integrality[self._s_cols.ravel()] = 0
             milp = dataclasses.replace(milp, integrality=integrality)
+            self.cftoc = dataclasses.replace(self.cftoc, milp=milp)
+        if p.input_blocks is not None:
+            milp = with_input_blocks(milp, self.cftoc.u_idx, p.input_blocks)
             self.cftoc = dataclasses.replace(self.cftoc, milp=milp)
         self.milp: MILP = milp
         self._dirs_d = polygon_directions(p.n_d)

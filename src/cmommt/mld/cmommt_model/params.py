@@ -9,6 +9,7 @@ from typing import Literal
 import numpy as np
 
 from cmommt.errors import ConfigError
+from cmommt.mld.cmommt_model.coop import check_input_blocks
 from cmommt.validation import check_int, check_real
 
 VelocityConstraint = Literal["box", "polygon"]
@@ -118,8 +119,22 @@ class CmommtModelParams:
     ``h <= d`` of (14).  :meth:`CmommtMILPModel.decode` then rebuilds ``s = [sum_r b = 0]`` and
     ``h = s d`` from ``b`` and ``d``."""
 
+    # ---- cooperative planning (see cmommt.mld.cmommt_model.coop); off = the seed's model.
+    target_weights: bool = False
+    """Weigh each target's terms (15) and (16) per step with weights >= 0 written
+    into the objective at every call (``Planner.plan(..., weights=...)``; all ones when a
+    call gives none): a pair ``(t, k)`` of weight 0 brings no reward.  With canonical
+    ``s``/``h`` the decoded plan's ``objective`` is the unweighted (18)."""
+    input_blocks: tuple[int, ...] | None = None
+    """Move blocking: lengths [steps] of consecutive blocks over which the input is held
+    constant; they must sum to the horizon.  ``None``: one input per step (the seed)."""
+
     def __post_init__(self) -> None:
         set_ = object.__setattr__
+        if not isinstance(self.target_weights, bool):
+            raise ConfigError("target_weights", f"must be true or false, got "
+                              f"{self.target_weights!r}")
+        set_(self, "input_blocks", check_input_blocks(self.input_blocks))
         for name in ("fixed_targets", "reach_bounds", "continuous_s", "drop_nonbinding_rows"):
             if not isinstance(getattr(self, name), bool):
                 raise ConfigError(name, f"must be true or false, got {getattr(self, name)!r}")

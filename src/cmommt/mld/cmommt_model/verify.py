@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from cmommt.mld.cftoc import CFTOCProblem
+from cmommt.mld.cmommt_model.coop import block_starts
 from cmommt.mld.cmommt_model.params import BigM, CmommtModelParams, polygon_directions
 from cmommt.mld.cmommt_model.plan import CmommtPlan, FeasibilityReport
 from cmommt.sim.dynamics import double_integrator, target_prediction
@@ -150,6 +151,10 @@ class ModelChecks:
             g = plan.g
             v["centring g >= d - M(1-b)"] = worst(d - bm.d_max * (1.0 - b) - g) / L
             v["centring g >= 0"] = worst(-g) / L
+        if p.input_blocks is not None:
+            starts = set(block_starts(p.input_blocks).tolist())
+            held = [k for k in range(N - 1) if k + 1 not in starts]
+            v["input blocks"] = worst(np.abs(u[:, held] - u[:, [k + 1 for k in held]])) / L
         bins = np.concatenate([b.ravel(), s.ravel()])
         v["binarity"] = max(worst(np.abs(bins - np.round(bins))), worst(-bins), worst(bins - 1))
         if xr.shape[1] != N + 1:

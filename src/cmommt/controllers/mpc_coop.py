@@ -1,0 +1,563 @@
+"""Cooperative decentralized MPC (``mpc-coop``): own inputs only, plans exchanged within R3.
+
+Each robot solves a MILP of the CMOMMT model with **one robot, itself**: its own inputs are
+the only decisions.  Teammates enter as data, through the messages they broadcast:
+
+* every step each robot broadcasts a :class:`PlanMessage` (its planned positions over the
+  horizon, the targets its plan counts as observed at each step, and the targets it
+  knows or remembers with their last sighting);
+* a message reaches only the teammates within ``message_range`` (at most the scenario's
+  R3) of the sender **at the time of sending**, as the knowledge rule lets robots within
+  R3 share what they observe;
+* a target that a teammate's plan already observes at a step brings no reward at that
+  step (its weight in the receiver's MILP is ``coverage_weight``, 0 by default), so the
+  robots divide the targets among themselves; when two plans claim the same target at the
+  same step, the robot of lower priority (higher index) yields (``tie_rule``).
+
+Update schemes (``update``): ``"simultaneous"`` (every robot plans at once on the
+messages of the previous step, shifted by one step; one broadcast per robot and step) or
+``"sequential"`` (robots plan in order of priority within a step; each uses this step's
+messages of the higher-priority teammates within range now and the previous step's of
+the others).  ``docs/mpc_coop.md`` gives the measured choice of every default.
+
+A robot whose model would hold no target searches (``search``): towards the predicted
+position of the nearest target it knows of (own memory, teammates' messages) that no
+plan observes at the end of the horizon, else after the teammate observing the most
+targets, else by random movement.
+
+The MILP, the model bank and its sessions, the real-time budget with its fallbacks, the
+roles and the per-call solver statistics are those of :mod:`cmommt.controllers.mpc`
+(reused by subclassing), with the model options of ``mpc`` plus per-call target weights
+(:class:`~cmommt.mld.cmommt_model.TargetWeights`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from cmommt.config import Scenario
+from cmommt.controllers.base import register_controller
+from cmommt.controllers.baselines import velocity_tracking
+from cmommt.controllers.mpc import EXACT_SPEEDUPS, DecentralizedMPC, ImprovedMPCParams
+from cmommt.errors import ConfigError
+from cmommt.mld.cmommt_model import CmommtModelParams, TargetWeights
+from cmommt.planning import PlanOutcome
+from cmommt.sim.interface import Command, Observation, RobotCommand
+from cmommt.sim.views import LocalView
+from cmommt.solvers import Status
+from cmommt.validation import check_choice, check_int, check_real
+
+__all__ = ["CoopMPC", "CoopMPCParams", "Mailbox", "ModelData", "PlanMessage", "SEARCH_MODES",
+           "TIE_RULES", "UPDATE_SCHEMES"]
+
+#: Update schemes, see :attr:`CoopMPCParams.update`.
+UPDATE_SCHEMES = ("simultaneous", "sequential")
+#: Rules for two plans claiming one target at one step, see :attr:`CoopMPCParams.tie_rule`.
+TIE_RULES = ("priority", "none")
+#: What a robot with no target in its model does, see :attr:`CoopMPCParams.search`.
+SEARCH_MODES = ("seek", "follow", "random")
+
+
+# --------------------------------------------------------------------------- messages
+@dataclass(frozen=True, eq=False)
+class PlanMessage:
+    """What one robot broadcasts at the end of one step (every array is a copy).
+
+    Attributes
+    ----------
+    sender : int
+        The robot's index (also its priority: lower index, higher priority).
+    step : int
+        Step ``t`` of the plan's ``k = 0``.
+    positions : (N+1, 2) array
+        Planned positions at ``t + k``, ``k = 0..N`` (a robot without a plan sends its
+        constant-velocity extrapolation).
+    claim_ids : (m,) int array
+        Global ids of the targets the plan counts as observed at some step.
+    claims : (N+1, m) bool array
+        ``claims[k, j]``: the plan counts ``claim_ids[j]`` as observed at ``t + k`` (only
+        where the pair was worth something to the sender, i.e. not already covered).
+    target_ids : (q,) int array
+        Targets the sender knows first-hand: its view and its own memory of lost ones.
+    target_states : (q, 4) array
+        Their states at ``t`` (dead-reckoned for remembered ones).
+    target_seen : (q,) int array
+        Step of the sender's last sighting of each.
+    """
+
+    sender: int
+    step: int
+    positions: np.ndarray
+    claim_ids: np.ndarray
+    claims: np.ndarray
+    target_ids: np.ndarray
+    target_states: np.ndarray
+    target_seen: np.ndarray
+
+    def claims_at(self, ids: np.ndarray, step: int, horizon: int, persist: bool) -> np.ndarray:
+        """``(N+1, len(ids))`` bool: the sender's plan observes ``ids[j]`` at ``step + k``.
+
+        Steps beyond the sender's horizon repeat its last planned step when ``persist``
+        (a target held at the end of a plan is assumed held on), else are unclaimed.
+        """
+        out = np.zeros((horizon + 1, len(ids)), dtype=bool)
+        if self.claim_ids.size == 0 or len(ids) == 0:
+            return out
+        n_own = self.claims.shape[0] - 1
+        k = np.arange(horizon + 1) + (step - self.step)
+        valid = k <= n_own if not persist else np.ones(k.size, dtype=bool)
+        k = np.minimum(k, n_own)
+        col = {int(t): j for j, t in enumerate(self.claim_ids.tolist())}
+        for j, tid in enumerate(np.asarray(ids).tolist()):
+            c = col.get(int(tid))
+            if c is not None:
+                out[:, j] = self.claims[k, c] & valid
+        return out
+
+
+class Mailbox:
+    """Delivery of :class:`PlanMessage` between robots within range at sending time.
+
+    ``post`` records the messages of one step with the range graph of that step (from
+    the senders' own positions); ``inbox`` returns what one robot has received.
+    """
+
+    def __init__(self, message_range: float) -> None:
+        self.message_range = float(message_range)
+        self.clear()
+
+    def clear(self) -> None:
+        self.step: int | None = None
+        self.messages: dict[int, PlanMessage] = {}
+        self.reach = np.zeros((0, 0), dtype=bool)
+
+    def in_range(self, positions: np.ndarray) -> np.ndarray:
+        """``(n, n)`` bool: robot ``i`` reaches robot ``j`` (``i != j``, distance <= range)."""
+        diff = positions[:, None, :] - positions[None, :, :]
+        reach = np.sqrt(np.einsum("ijk,ijk->ij", diff, diff)) <= self.message_range
+        np.fill_diagonal(reach, False)
+        return reach
+
+    def post(self, step: int, messages: dict[int, PlanMessage], reach: np.ndarray) -> None:
+        self.step, self.messages, self.reach = step, dict(messages), reach.copy()
+
+    def inbox(self, robot: int) -> list[PlanMessage]:
+        """Last posted messages of the senders that reached ``robot``, by sender index."""
+        return [m for j, m in sorted(self.messages.items())
+                if j != robot and self.reach[j, robot]]
+
+    def own(self, robot: int) -> PlanMessage | None:
+        """The robot's own last message (its memory of its own plan, not a delivery)."""
+        return self.messages.get(robot)
+
+
+# --------------------------------------------------------------------------- parameters
+def _coop_model() -> CmommtModelParams:
+    return CmommtModelParams(velocity_constraint="polygon", q_center=1e-4,
+                             center_weighting="terminal", target_weights=True,
+                             **dict.fromkeys(EXACT_SPEEDUPS, True))
+
+
+@dataclass(frozen=True)
+class CoopMPCParams(ImprovedMPCParams):
+    """Parameters of ``mpc-coop`` (the fields of ``mpc`` plus the cooperation's own).
+
+    ``n_robots_max`` is 1 (own inputs only) and ``model.target_weights`` is on; the
+    screens that chose each default are in ``docs/mpc_coop.md``.
+    """
+
+    n_robots_max: int = 1
+    """Robots per MILP: 1 (the robot itself; teammates are data, not decisions)."""
+    model: CmommtModelParams = field(default_factory=_coop_model)
+    """Model options: those of ``mpc`` plus per-call target weights (required)."""
+    ignore_rule: bool = False
+    """The seed's ignore rule on top of the coverage (targets in own R1 closer to a
+    teammate are dropped); the plan exchange replaces it."""
+    update: str = "simultaneous"
+    """One of :data:`UPDATE_SCHEMES` (module docstring)."""
+    tie_rule: str = "priority"
+    """``"priority"``: a target claimed at one step by two plans stays with the robot of
+    higher priority (lower index); the other yields.  ``"none"``: every claim counts, so
+    both robots may drop the target."""
+    message_range: float | None = None
+    """[units] Range of a message; ``None`` = the scenario's R3 (at most R3)."""
+    coverage_weight: float = 0.0
+    """Weight in [0, 1] of a (target, step) a teammate's plan already observes (0: no
+    reward; 1: coverage ignored)."""
+    persist: bool = True
+    """A teammate's claim at the end of its plan is assumed to hold one step further (the
+    receiver's last step, which the shifted plan does not reach)."""
+    share_targets: bool = True
+    """Targets reported in teammates' messages (their view and memory) join the
+    robot's own candidates when they are fresher than what it knows itself."""
+    goal_weight: float = 0.0
+    """[multiple of ``q_z``] Terminal pull: the plan is charged ``goal_weight q_z`` times
+    its end point's distance to the predicted position of the nearest known target that
+    no plan observes and that is not in the model (0: off)."""
+    search: str = "seek"
+    """One of :data:`SEARCH_MODES`: what a robot with no target in its model does."""
+    search_memory_steps: int = 60
+    """[steps] Age up to which a remembered or reported target is sought by ``"seek"``."""
+    reuse_steps: int = 0
+    """[steps] Event-triggered replanning: for at most this many steps after a solve, the
+    robot applies the rest of that plan instead of solving again, as long as the model's
+    targets and weights are those of the plan (shifted) and every target is within
+    ``reuse_tolerance`` of where the plan predicted it.  0: solve at every step."""
+    sticky: bool = False
+    """Commitment: the targets of the robot's last solved model are kept in the model
+    before any other (while they stay usable), instead of the closest ones."""
+    reuse_tolerance: float = 100.0
+    """[units] Largest deviation of a target from the plan's prediction that reuses it."""
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.n_robots_max != 1:
+            raise ConfigError("n_robots_max", f"must be 1 for mpc-coop (own inputs only), "
+                              f"got {self.n_robots_max!r}")
+        if not self.model.target_weights:
+            raise ConfigError("model.target_weights", "must be true for mpc-coop (the "
+                              "division of labour is written as per-call weights)")
+        blocks = self.model.input_blocks
+        if blocks is not None and sum(blocks) != self.horizon:
+            raise ConfigError("model.input_blocks", f"must sum to the horizon "
+                              f"(horizon = {self.horizon}), got {list(blocks)!r} "
+                              f"(sum {sum(blocks)})")
+        check_choice("update", self.update, UPDATE_SCHEMES)
+        check_choice("tie_rule", self.tie_rule, TIE_RULES)
+        check_choice("search", self.search, SEARCH_MODES)
+        if self.message_range is not None:
+            check_real("message_range", self.message_range, 0.0)
+        check_real("coverage_weight", self.coverage_weight, 0.0, 1.0, lo_open=False)
+        check_real("goal_weight", self.goal_weight, 0.0, 1e6, lo_open=False)
+        for name in ("persist", "share_targets", "sticky"):
+            if not isinstance(getattr(self, name), bool):
+                raise ConfigError(name, f"must be true or false, got {getattr(self, name)!r}")
+        check_int("search_memory_steps", self.search_memory_steps, 0, 1_000_000)
+        check_int("reuse_steps", self.reuse_steps, 0, self.horizon - 1)
+        check_real("reuse_tolerance", self.reuse_tolerance, 0.0, lo_open=False)
+
+
+# --------------------------------------------------------------------------- controller
+@dataclass(frozen=True, eq=False)
+class Candidates:
+    """The targets one robot knows of at one step (own view, memory, messages)."""
+
+    ids: np.ndarray      # (n,) int
+    states: np.ndarray   # (n, 4) at the current step
+    seen: np.ndarray     # (n,) int step of the last sighting
+    in_view: np.ndarray  # (n,) bool
+    n_own: int           # rows of own view + own memory before merging
+    own: tuple[np.ndarray, np.ndarray, np.ndarray]  # (ids, states, seen) of view + memory
+
+
+@dataclass(frozen=True, eq=False)
+class ModelData:
+    """One robot's MILP data at one step (see :meth:`CoopMPC.model_data`)."""
+
+    candidates: Candidates
+    covered: np.ndarray    # (N+1, n_cand) bool: covered by a teammate's plan
+    age: np.ndarray        # (n_cand,) steps since the last sighting
+    selected: np.ndarray   # (n_sel,) candidate rows of the model's targets
+    goal: int | None       # candidate row of the terminal pull's target
+    ids: np.ndarray        # (n_sel [+ 1],) model target ids, the goal last
+    targets: np.ndarray    # (n_sel [+ 1], 4) their states
+    weights: TargetWeights  # (N+1, n_sel [+ 1]) per-call weights
+
+
+@dataclass(frozen=True, eq=False)
+class _StoredPlan:
+    """A robot's last solved plan with the data it was solved for (for reuse)."""
+
+    step: int
+    target_ids: np.ndarray     # (n,) model targets, the terminal goal last if any
+    weights: TargetWeights
+    targets: np.ndarray        # (n, N+1, 4) predicted target states
+    robot: np.ndarray          # (N+1, 4) planned robot states
+    inputs: np.ndarray         # (N, 2)
+    claims: np.ndarray         # (N+1, n_sel)
+
+
+def _shift(rows: np.ndarray, k: int) -> np.ndarray:
+    """``rows[k:]`` padded to the original length by repeating the last row."""
+    return np.concatenate([rows[k:], np.repeat(rows[-1:], k, axis=0)], axis=0)
+
+
+@register_controller
+class CoopMPC(DecentralizedMPC):
+    """The cooperative decentralized MPC (see the module docstring).
+
+    ``compute`` gets every robot's view at once, but robot ``i`` uses only its own view,
+    its own memory and the messages :class:`Mailbox` delivers to it.  After each step
+    :attr:`mailbox` holds the messages sent and :attr:`delivered` maps each robot to the
+    senders whose messages it used.
+    """
+
+    name = "mpc-coop"
+    description = ("cooperative decentralized MPC: own inputs only per MILP, plans "
+                   "exchanged within R3, a target a teammate's plan observes brings no reward")
+    Params = CoopMPCParams
+
+    params: CoopMPCParams
+
+    def reset(self, scenario: Scenario, rngs: Sequence[np.random.Generator]) -> None:  # type: ignore[override]
+        p = self.params
+        r3 = scenario.communication_range
+        if p.message_range is not None and p.message_range > r3:
+            raise ConfigError("controller.message_range", f"must be <= the scenario's "
+                              f"communication_range R3 = {r3:g}, got {p.message_range:g}")
+        super().reset(scenario, rngs)
+        self.mailbox = Mailbox(r3 if p.message_range is None else p.message_range)
+        self.delivered: dict[int, tuple[int, ...]] = {}
+        self._plans: dict[int, _StoredPlan] = {}
+
+    # ------------------------------------------------------------------ step
+    def compute(self, obs: Observation) -> Command:
+        p = self.params
+        views = obs.views
+        positions = np.array([v.state[0:2] for v in views]).reshape(-1, 2)
+        reach_now = self.mailbox.in_range(positions)
+        fresh: dict[int, PlanMessage] = {}
+        sent: dict[int, PlanMessage] = {}
+        cmds: list[RobotCommand] = [RobotCommand(np.zeros(2))] * len(views)
+        self.delivered = {}
+        for view in sorted(views, key=lambda v: v.robot):  # priority order
+            i = view.robot
+            inbox = self.mailbox.inbox(i)
+            if p.update == "sequential":
+                # This step's plans of higher-priority teammates in range now replace
+                # their previous ones; the others' previous plans stay.
+                inbox = [m for m in inbox if m.sender not in fresh]
+                inbox += [m for j, m in fresh.items() if reach_now[j, i]]
+                inbox.sort(key=lambda m: m.sender)
+            self.delivered[i] = tuple(m.sender for m in inbox)
+            cmd, msg = self.decide(view, inbox, self.mailbox.own(i), self.rngs[i])
+            cmds[i] = cmd
+            sent[i] = msg
+            fresh[i] = msg
+        self.mailbox.post(obs.step, sent, reach_now)
+        return Command.from_robots(cmds)
+
+    def act(self, view: LocalView, rng: np.random.Generator) -> RobotCommand:
+        """One robot alone (no messages): what it does without teammates' plans."""
+        return self.decide(view, [], None, rng)[0]
+
+    # ------------------------------------------------------------------ one robot
+    def candidates(self, view: LocalView, inbox: Sequence[PlanMessage]) -> Candidates:
+        """Own view, own memory of lost targets and (``share_targets``) teammates' reports.
+
+        Calling this records the view in the robot's memory.  For a target known from
+        several sources the freshest sighting wins (own view first).
+        """
+        p, sc = self.params, self.scenario
+        t = view.step
+        max_age = max(p.memory_steps, p.search_memory_steps)
+        self.targets_memory.record(view)
+        lost = self.targets_memory.lost(view, max_age, sc.dt, sc.work_radius)
+        ids = [view.target_ids, lost.ids]
+        states = [view.targets, lost.states]
+        seen = [np.full(view.n_targets, t), lost.seen if lost.seen is not None
+                else np.full(lost.ids.size, t)]
+        if p.share_targets:
+            for m in inbox:
+                age_ok = t - m.target_seen <= max_age
+                st = m.target_states.copy()
+                st[:, 0:2] += st[:, 2:4] * ((t - m.step) * sc.dt)
+                inside = np.hypot(st[:, 0], st[:, 1]) <= sc.work_radius
+                keep = age_ok & inside
+                ids.append(m.target_ids[keep])
+                states.append(st[keep])
+                seen.append(m.target_seen[keep])
+        all_ids = np.concatenate(ids).astype(int)
+        all_states = np.vstack(states).reshape(-1, 4)
+        all_seen = np.concatenate(seen).astype(int)
+        n_view = view.n_targets
+        # Freshest sighting per id; own view (listed first, seen now) wins ties.
+        order = np.lexsort((np.arange(all_ids.size), -all_seen, all_ids))
+        first = np.ones(order.size, dtype=bool)
+        first[1:] = all_ids[order][1:] != all_ids[order][:-1]
+        pick = np.sort(order[first])
+        n_own = n_view + lost.ids.size
+        own = (all_ids[:n_own].copy(), all_states[:n_own].copy(), all_seen[:n_own].copy())
+        return Candidates(all_ids[pick], all_states[pick], all_seen[pick], pick < n_view,
+                          n_own, own)
+
+    def coverage(self, ids: np.ndarray, robot: int, step: int, inbox: Sequence[PlanMessage],
+                 own: PlanMessage | None) -> np.ndarray:
+        """``(N+1, len(ids))`` bool: covered by a teammate's plan, after the tie rule."""
+        p = self.params
+        N = p.horizon
+        cov = np.zeros((N + 1, len(ids)), dtype=bool)
+        mine = (own.claims_at(ids, step, N, p.persist) if own is not None
+                and p.tie_rule == "priority" else cov)
+        for m in inbox:
+            c = m.claims_at(ids, step, N, p.persist)
+            if p.tie_rule == "priority" and m.sender > robot:
+                c &= ~mine  # a lower-priority teammate's claim on what I hold yields
+            cov |= c
+        return cov
+
+    def model_data(self, view: LocalView, inbox: Sequence[PlanMessage],
+                   own: PlanMessage | None) -> ModelData:
+        """What this robot's MILP will hold at this step (records the view in memory)."""
+        p, sc = self.params, self.scenario
+        N, t = p.horizon, view.step
+        cand = self.candidates(view, inbox)
+        cov = self.coverage(cand.ids, view.robot, t, inbox, own)
+        weight = np.where(cov, p.coverage_weight, 1.0)
+        age = t - cand.seen
+        dist = np.linalg.norm(cand.states[:, 0:2] - view.state[0:2], axis=1)
+        usable = (weight.max(axis=0, initial=0.0) > 0.0) & (age <= p.memory_steps)
+        if p.ignore_rule and view.n_teammates and cand.ids.size:
+            d_m = np.linalg.norm(cand.states[None, :, 0:2] - view.teammates[:, None, 0:2],
+                                 axis=2)
+            usable &= ~((dist <= sc.observation_range) & (d_m < dist[None, :]).any(axis=0))
+        # Known targets first, then remembered and reported ones; closest first in each
+        # (with ``sticky``, the targets of the robot's last model before all others).
+        held = np.zeros(cand.ids.size, dtype=bool)
+        last = self._plans.get(view.robot)
+        if p.sticky and last is not None:
+            held = np.isin(cand.ids, last.target_ids)
+        order = np.lexsort((dist, ~cand.in_view, ~held))
+        sel = order[usable[order]][: p.n_targets_max]
+        goal = self._goal(cand, cov, sel, age, view)
+        w = weight[:, sel]
+        count_w, dist_w, rows = w, w.copy(), sel
+        if goal is not None:
+            rows = np.append(sel, goal)
+            count_w = np.column_stack([count_w, np.zeros(N + 1)])
+            pull = np.zeros(N + 1)
+            pull[N] = p.goal_weight
+            dist_w = np.column_stack([dist_w, pull])
+        return ModelData(cand, cov, age, sel, goal, cand.ids[rows], cand.states[rows],
+                         TargetWeights(count_w, dist_w))
+
+    def decide(self, view: LocalView, inbox: Sequence[PlanMessage], own: PlanMessage | None,
+               rng: np.random.Generator) -> tuple[RobotCommand, PlanMessage]:
+        """One robot's command and the message it broadcasts."""
+        N, t = self.params.horizon, view.step
+        data = self.model_data(view, inbox, own)
+        cand, n_sel = data.candidates, data.selected.size
+        sel_ids = data.ids[:n_sel]
+        if n_sel == 0:
+            cmd, positions = self._search(view, cand, data.covered, data.age, rng)
+            return cmd, self._message(view, positions, sel_ids, np.zeros((N + 1, 0), bool),
+                                      cand)
+        reused = self._reuse(view, data.ids, data.weights, data.targets)
+        if reused is not None:
+            return reused[0], self._message(view, reused[1], sel_ids, reused[2], cand)
+        outcome = self.planner.plan(view.state[None, :], data.targets, N, self.model_params,
+                                    weights=data.weights)
+        cmd = self._command_from(view.robot, t, view.state, outcome, row=0)
+        w = data.weights.count[:, :n_sel] if data.goal is None else data.weights.count[:, :-1]
+        positions, claims = self._plan_claims(view, outcome, w)
+        self._plans.pop(view.robot, None)
+        if outcome.plan is not None and outcome.status is Status.OPTIMAL:
+            self._plans[view.robot] = _StoredPlan(
+                t, data.ids, data.weights, outcome.plan.target_states,
+                outcome.plan.robot_states[0], outcome.plan.inputs[0], claims)
+        return cmd, self._message(view, positions, sel_ids, claims, cand)
+
+    def _reuse(self, view: LocalView, ids: np.ndarray, weights: TargetWeights,
+               targets: np.ndarray) -> tuple[RobotCommand, np.ndarray, np.ndarray] | None:
+        """The stored plan's command, positions and claims if it may be reused now."""
+        p = self.params
+        old = self._plans.get(view.robot)
+        if old is None or p.reuse_steps == 0:
+            return None
+        k = view.step - old.step
+        n = p.horizon + 1 - k
+        if not (1 <= k <= p.reuse_steps) or ids.size != old.target_ids.size \
+                or ids[-1:].tolist() != old.target_ids[-1:].tolist() \
+                or set(ids.tolist()) != set(old.target_ids.tolist()):
+            return None
+        # The same targets, perhaps in another order (the goal, if any, stays last).
+        perm = np.argsort(old.target_ids, kind="stable")[np.argsort(np.argsort(ids))]
+        if not np.array_equal(weights.count[:n], old.weights.count[k:, perm]) \
+                or not np.array_equal(weights.distance[:n], old.weights.distance[k:, perm]):
+            return None
+        tol = p.reuse_tolerance
+        if np.abs(targets[:, 0:2] - old.targets[perm, k, 0:2]).max() > tol \
+                or np.abs(view.state - old.robot[k]).max() > 1e-6 * (1.0 + tol):
+            return None
+        sc = self.scenario
+        positions = _shift(old.robot[:, 0:2], k)
+        positions[n:] = old.robot[-1, 0:2] + old.robot[-1, 2:4] * \
+            (np.arange(1, k + 1)[:, None] * sc.dt)
+        n_sel = old.claims.shape[1]
+        claims = _shift(old.claims, k)[:, perm[:n_sel]]
+        if not p.persist:
+            claims[n:] = False
+        return RobotCommand(accel=old.inputs[k].copy(), role="reuse"), positions, claims
+
+    # ------------------------------------------------------------------ pieces
+    def _goal(self, cand: Candidates, cov: np.ndarray, sel: np.ndarray, age: np.ndarray,
+              view: LocalView) -> int | None:
+        """Candidate index of the terminal pull's target, or None."""
+        p = self.params
+        if p.goal_weight <= 0.0 or sel.size == 0:
+            return None
+        free = ~cov[-1] & (age <= p.search_memory_steps)
+        free[sel] = False
+        if not free.any():
+            return None
+        pred = self._predicted(cand.states, p.horizon)
+        d = np.linalg.norm(pred - view.state[0:2], axis=1)
+        d[~free] = np.inf
+        return int(np.argmin(d))
+
+    def _predicted(self, states: np.ndarray, k: int) -> np.ndarray:
+        """Positions ``k`` steps ahead under the model's damped prediction (3)."""
+        rho, dt = self.model_params.rho, self.scenario.dt
+        travel = dt * (sum(rho**i for i in range(k)))
+        return states[:, 0:2] + states[:, 2:4] * travel
+
+    def _search(self, view: LocalView, cand: Candidates, cov: np.ndarray, age: np.ndarray,
+                rng: np.random.Generator) -> tuple[RobotCommand, np.ndarray]:
+        """Command of a robot with no target in its model, and its extrapolated positions."""
+        p, sc = self.params, self.scenario
+        cmd: RobotCommand | None = None
+        if p.search == "seek" and cand.ids.size:
+            free = ~cov[-1] & (age <= p.search_memory_steps)
+            if free.any():
+                d = np.linalg.norm(cand.states[:, 0:2] - view.state[0:2], axis=1)
+                d[~free] = np.inf
+                j = int(np.argmin(d))
+                # Aim at where the target will be when reached (one intercept iteration).
+                lead = cand.states[j, 0:2] + cand.states[j, 2:4] * (d[j] / sc.robot_max_speed)
+                gap = lead - view.state[0:2]
+                norm = float(np.linalg.norm(gap))
+                v_des = gap * (sc.robot_max_speed / norm) if norm > 0 else np.zeros(2)
+                cmd = RobotCommand(accel=velocity_tracking(view.state, v_des, sc.dt,
+                                                           sc.robot_max_accel), role="seek")
+        if cmd is None:
+            if p.search == "random":
+                u = self.search.accel(view, rng, sc.dt, sc.robot_max_speed,
+                                      sc.robot_max_accel, sc.work_radius)
+                cmd = RobotCommand(accel=u, role="random")
+            else:
+                cmd = self._no_target(view, rng)
+        k = np.arange(p.horizon + 1)[:, None] * sc.dt
+        return cmd, view.state[0:2] + view.state[2:4] * k
+
+    def _plan_claims(self, view: LocalView, outcome: PlanOutcome,
+                     weight: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Planned positions and claims ``(N+1, n_sel)`` of a solved (or failed) call."""
+        N, sc = self.params.horizon, self.scenario
+        n_sel = weight.shape[1]
+        plan = outcome.plan
+        if plan is None:
+            k = np.arange(N + 1)[:, None] * sc.dt
+            return view.state[0:2] + view.state[2:4] * k, np.zeros((N + 1, n_sel), bool)
+        claims = (plan.b[:, 0, :n_sel] > 0.5) & (weight > 0.0)
+        return plan.robot_states[0, :, 0:2].copy(), claims
+
+    def _message(self, view: LocalView, positions: np.ndarray, claim_ids: np.ndarray,
+                 claims: np.ndarray, cand: Candidates) -> PlanMessage:
+        ids, states, seen = cand.own  # first-hand only: nothing is relayed
+        return PlanMessage(sender=view.robot, step=view.step, positions=positions.copy(),
+                           claim_ids=np.asarray(claim_ids, dtype=int).copy(),
+                           claims=claims.copy(), target_ids=ids, target_states=states,
+                           target_seen=seen)

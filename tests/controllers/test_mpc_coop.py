@@ -1,0 +1,271 @@
+"""mpc-coop: messages and their range, division of labour, tie rule, schemes, reuse,
+determinism, fallbacks and bad input."""
+
+import numpy as np
+import pytest
+
+from cmommt.cli.main import main as cli_main
+from cmommt.config import Scenario
+from cmommt.controllers import make_controller
+from cmommt.controllers.mpc_coop import Mailbox, PlanMessage
+from cmommt.errors import ConfigError
+from cmommt.planning import PlanOutcome
+from cmommt.sim.interface import Observation
+from cmommt.sim.simulator import simulate
+from cmommt.sim.views import build_views
+from cmommt.solvers import Status
+
+
+def _scene(robots, targets, v_target=(20.0, 0.0)):
+    r = np.array([[x, y, 0.0, 0.0] for x, y in robots], dtype=float)
+    t = np.array([[x, y, *v_target] for x, y in targets], dtype=float)
+    return r, t
+
+
+def _coop(scenario, **params):
+    ctrl = make_controller("mpc-coop", params)
+    ctrl.reset(scenario, [np.random.default_rng(i) for i in range(scenario.n_robots)])
+    return ctrl
+
+
+def _step(ctrl, sc, robots, targets, step):
+    return ctrl.compute(Observation(step=step, views=build_views(sc, robots, targets, step)))
+
+
+# --------------------------------------------------------------------------- messages
+def test_message_content():
+    sc = Scenario(n_robots=2, n_targets=2)
+    robots, targets = _scene([(0, 0), (4000, 0)], [(500, 0), (4400, 300)])
+    ctrl = _coop(sc)
+    _step(ctrl, sc, robots, targets, 0)
+    N = ctrl.params.horizon
+    for i in (0, 1):
+        m = ctrl.mailbox.messages[i]
+        assert isinstance(m, PlanMessage) and m.sender == i and m.step == 0
+        assert m.positions.shape == (N + 1, 2)
+        np.testing.assert_allclose(m.positions[0], robots[i, 0:2])
+        # Each robot observes the target next to it and its plan keeps it all horizon.
+        assert m.claim_ids.tolist() == [i] and m.claims.shape == (N + 1, 1)
+        assert m.claims.all()
+        # First-hand knowledge only: the target it observes, seen now.
+        assert m.target_ids.tolist() == [i] and m.target_seen.tolist() == [0]
+        np.testing.assert_allclose(m.target_states, targets[[i]])
+
+
+def test_messages_only_within_range_at_sending():
+    # Robots 0 and 1 are 3000 apart (within R3 = 5000); robot 2 is 12000 away.
+    sc = Scenario(n_robots=3, n_targets=3)
+    robots, targets = _scene([(0, 0), (3000, 0), (12000, 0)],
+                             [(300, 0), (3300, 0), (12300, 0)])
+    ctrl = _coop(sc)
+    _step(ctrl, sc, robots, targets, 0)
+    assert ctrl.delivered == {0: (), 1: (), 2: ()}          # nothing sent before step 0
+    _step(ctrl, sc, robots, targets, 1)
+    assert ctrl.delivered == {0: (1,), 1: (0,), 2: ()}      # robot 2 gets nothing
+    # A robot outside R3 decides exactly as the same robot alone in the world does.
+    sc1 = Scenario(n_robots=1, n_targets=1)
+    alone = _coop(sc1)
+    for t in (0, 1, 2):
+        cmd_alone = alone.compute(Observation(t, build_views(sc1, robots[[2]], targets[[2]], t)))
+    cmd = _step(ctrl, sc, robots, targets, 2)
+    np.testing.assert_array_equal(cmd.accelerations[2], cmd_alone.accelerations[0])
+    # A shorter message range cuts the link between 0 and 1 as well.
+    short = _coop(sc, message_range=2000.0)
+    for t in (0, 1):
+        _step(short, sc, robots, targets, t)
+    assert short.delivered == {0: (), 1: (), 2: ()}
+
+
+def test_mailbox_uses_the_range_at_sending_time():
+    box = Mailbox(5000.0)
+    near = np.array([[0.0, 0.0], [4000.0, 0.0]])
+    msgs = {i: PlanMessage(i, 3, np.zeros((2, 2)), np.zeros(0, int), np.zeros((2, 0), bool),
+                           np.zeros(0, int), np.zeros((0, 4)), np.zeros(0, int))
+            for i in (0, 1)}
+    box.post(3, msgs, box.in_range(near))
+    assert [m.sender for m in box.inbox(0)] == [1] and [m.sender for m in box.inbox(1)] == [0]
+    box.post(4, msgs, box.in_range(np.array([[0.0, 0.0], [5001.0, 0.0]])))
+    assert box.inbox(0) == [] and box.inbox(1) == []
+    assert box.own(0) is msgs[0]                            # its own plan, not a delivery
+
+
+def test_claims_are_shifted_to_the_receiver_step():
+    claims = np.array([[1, 0], [1, 0], [1, 1], [0, 1]], dtype=bool)  # N = 3, two targets
+    m = PlanMessage(0, 10, np.zeros((4, 2)), np.array([7, 9]), claims,
+                    np.zeros(0, int), np.zeros((0, 4)), np.zeros(0, int))
+    got = m.claims_at(np.array([9, 7, 5]), 11, 3, persist=True)
+    np.testing.assert_array_equal(got[:, 0], [0, 1, 1, 1])   # 9: sender steps 1, 2, 3, 3
+    np.testing.assert_array_equal(got[:, 1], [1, 1, 0, 0])   # 7
+    assert not got[:, 2].any()                               # 5 is claimed by nobody
+    got = m.claims_at(np.array([9]), 11, 3, persist=False)
+    np.testing.assert_array_equal(got[:, 0], [0, 1, 1, 0])   # beyond the sender's plan: free
+
+
+# --------------------------------------------------------------------------- division of labour
+def test_target_covered_by_a_teammate_is_not_rewarded():
+    # Robot 1 at the origin observes target A (-2000, 0) and target B (2400, 0); robot 0
+    # sits on A and its plan observes A at every step.  Without robot 0's message robot 1
+    # plans for both; with it, A brings no reward and robot 1 heads for B.
+    sc = Scenario(n_robots=2, n_targets=2, communication_range=5000.0)
+    robots, targets = _scene([(-2000, 0), (0, 0)], [(-2000, 0), (2400, 0)], (0.0, 0.0))
+    ctrl = _coop(sc)
+    view = build_views(sc, robots, targets, 1)[1]
+    N = ctrl.params.horizon
+    msg0 = PlanMessage(0, 0, np.tile(robots[0, 0:2], (N + 1, 1)), np.array([0]),
+                       np.ones((N + 1, 1), dtype=bool), np.array([0]), targets[[0]],
+                       np.array([0]))
+    assert sorted(ctrl.model_data(view, [], None).ids.tolist()) == [0, 1]
+    assert ctrl.model_data(view, [msg0], None).ids.tolist() == [1]
+    cmd, msg1 = ctrl.decide(view, [msg0], None, np.random.default_rng(0))
+    assert cmd.role == "mpc" and cmd.accel[0] > 0                  # towards B
+    assert msg1.claim_ids.tolist() == [1]                           # claims B only
+    # Covered at steps 0-2 only (robot 0's plan lets A go): A stays in the model with
+    # weight 0 at those steps and 1 after.
+    part = np.zeros((N + 1, 1), dtype=bool)
+    part[:3] = True
+    msg0b = PlanMessage(0, 1, msg0.positions, np.array([0]), part, np.array([0]),
+                        targets[[0]], np.array([1]))
+    data = ctrl.model_data(view, [msg0b], None)
+    j = data.ids.tolist().index(0)
+    np.testing.assert_array_equal(data.weights.count[:, j], [0, 0, 0, 1, 1, 1])
+
+
+def test_zero_weight_target_is_as_if_absent():
+    from cmommt.mld.cmommt_model import TargetWeights
+    from cmommt.planning import Planner
+
+    sc = Scenario(n_robots=1, n_targets=2)
+    ctrl = _coop(sc)
+    mp, N = ctrl.model_params, ctrl.params.horizon
+    robot = np.array([[0.0, 0.0, 30.0, 0.0]])
+    both = np.array([[-1500.0, 200.0, -40.0, 0.0], [2200.0, -300.0, 60.0, 20.0]])
+    w = np.ones((N + 1, 2))
+    w[:, 0] = 0.0
+    with Planner() as pl:
+        masked = pl.plan(robot, both, N, mp, weights=TargetWeights.uniform(w))
+        single = pl.plan(robot, both[[1]], N, mp)
+    assert masked.status is Status.OPTIMAL and single.status is Status.OPTIMAL
+    assert masked.result.objective == pytest.approx(single.result.objective, abs=1e-6)
+
+
+def test_tie_rule_lower_priority_yields():
+    sc = Scenario(n_robots=2, n_targets=1)
+    robots, targets = _scene([(0, 0), (800, 0)], [(400, 0)])
+    ctrl = _coop(sc)
+    _step(ctrl, sc, robots, targets, 0)          # both claim the one target
+    assert all(ctrl.mailbox.messages[i].claims.any() for i in (0, 1))
+    _step(ctrl, sc, robots, targets, 1)
+    assert ctrl.mailbox.messages[0].claims.any()       # robot 0 keeps it
+    assert not ctrl.mailbox.messages[1].claims.any()   # robot 1 yields
+    none = _coop(sc, tie_rule="none")
+    _step(none, sc, robots, targets, 0)
+    _step(none, sc, robots, targets, 1)
+    assert not any(none.mailbox.messages[i].claims.any() for i in (0, 1))  # both drop it
+
+
+def test_sequential_scheme_uses_this_steps_plan_of_higher_priority():
+    sc = Scenario(n_robots=2, n_targets=1)
+    robots, targets = _scene([(0, 0), (800, 0)], [(400, 0)])
+    seq = _coop(sc, update="sequential")
+    _step(seq, sc, robots, targets, 0)
+    # Robot 1 already sees robot 0's fresh claim at step 0 and leaves the target to it.
+    assert seq.delivered == {0: (), 1: (0,)}
+    assert seq.mailbox.messages[0].claims.any() and not seq.mailbox.messages[1].claims.any()
+
+
+# --------------------------------------------------------------------------- runs
+def test_determinism_and_roles():
+    sc = Scenario(n_robots=2, n_targets=6, steps=30, seed=5)
+    a = simulate(sc, make_controller("mpc-coop"))
+    b = simulate(sc, make_controller("mpc-coop"))
+    np.testing.assert_array_equal(a.robots, b.robots)
+    np.testing.assert_array_equal(a.targets, b.targets)
+    assert a.a_metric == b.a_metric
+    assert set(a.role_counts()) <= {"mpc", "reuse", "seek", "follow", "random", "fallback"}
+    assert a.solver_stats()["time_limit_hits"] == 0
+
+
+def test_reuse_applies_the_stored_plan():
+    # One robot, one target moving straight: the prediction (rho = 1) is exact, so after
+    # a solve the plan is reused for reuse_steps steps, then solved again.
+    sc = Scenario(n_robots=1, n_targets=1, steps=8, seed=1, turn_probability=0.0)
+    res = simulate(sc, make_controller("mpc-coop", {"reuse_steps": 2, "model.rho": 1.0}))
+    assert list(res.roles[:6, 0]) == ["mpc", "reuse", "reuse", "mpc", "reuse", "reuse"]
+    assert np.isnan(res.solve_times[1, 0]) and np.isfinite(res.solve_times[3, 0])
+
+
+def test_fallback_uses_the_previous_plan_then_brakes():
+    sc = Scenario(n_robots=1, n_targets=1)
+    robots, targets = _scene([(0, 0)], [(2000, 0)])
+    robots[0, 2] = 100.0
+    ctrl = _coop(sc)
+    view = build_views(sc, robots, targets, 0)[0]
+    ok = ctrl.decide(view, [], None, np.random.default_rng(0))[0]
+    assert ok.role == "mpc"
+    planned = ctrl.memory.shifted(0, 1)
+    failed = PlanOutcome(Status.ERROR, None, 0.0, message="injected")
+    ctrl.planner.plan = lambda *a, **k: failed
+    view1 = build_views(sc, robots, targets, 1)[0]
+    cmd = ctrl.decide(view1, [], None, np.random.default_rng(0))[0]
+    assert cmd.role == "fallback"
+    np.testing.assert_array_equal(cmd.accel, planned)
+    fresh = _coop(sc)
+    fresh.planner.plan = lambda *a, **k: failed
+    cmd = fresh.decide(view, [], None, np.random.default_rng(0))[0]
+    assert cmd.role == "fallback"
+    np.testing.assert_allclose(cmd.accel, [-100.0, 0.0])       # brake
+
+
+def test_search_seeks_a_lost_target_before_random_movement():
+    sc = Scenario(n_robots=1, n_targets=1)
+    ctrl = _coop(sc)
+    robots, targets = _scene([(0, 0)], [(2500, 0)], (150.0, 0.0))
+    ctrl.decide(build_views(sc, robots, targets, 0)[0], [], None, np.random.default_rng(0))
+    far = targets.copy()
+    far[0, 0] = 9000.0                               # out of view: remembered only
+    late = build_views(sc, robots, far, 30)[0]       # beyond memory_steps, within search
+    assert late.n_targets == 0
+    cmd = ctrl.decide(late, [], None, np.random.default_rng(0))[0]
+    assert cmd.role == "seek" and cmd.accel[0] > 0
+    gone = build_views(sc, robots, far, 500)[0]      # forgotten: random search
+    assert ctrl.decide(gone, [], None, np.random.default_rng(0))[0].role == "random"
+
+
+# --------------------------------------------------------------------------- bad input
+@pytest.mark.parametrize("params, field", [
+    ({"model.input_blocks": [6]}, "controller.model.input_blocks"),
+    ({"model.input_blocks": [0, 5]}, "controller.model.input_blocks"),
+    ({"model.input_blocks": []}, "controller.model.input_blocks"),
+    ({"update": "jacobi"}, "controller.update"),
+    ({"tie_rule": "coin"}, "controller.tie_rule"),
+    ({"n_robots_max": 3}, "controller.n_robots_max"),
+    ({"model.target_weights": False}, "controller.model.target_weights"),
+    ({"coverage_weight": 1.5}, "controller.coverage_weight"),
+    ({"reuse_steps": 5}, "controller.reuse_steps"),
+    ({"message_range": -1.0}, "controller.message_range"),
+])
+def test_bad_parameters_name_the_field(params, field):
+    with pytest.raises(ConfigError) as err:
+        make_controller("mpc-coop", params)
+    assert err.value.field == field
+
+
+def test_message_range_above_the_scenarios_r3():
+    ctrl = make_controller("mpc-coop", {"message_range": 6000.0})
+    with pytest.raises(ConfigError, match="communication_range") as err:
+        ctrl.reset(Scenario(), [np.random.default_rng(0)] * 2)
+    assert err.value.field == "controller.message_range"
+
+
+@pytest.mark.parametrize("param, field", [
+    ("update=jacobi", "controller.update"),
+    ("model.input_blocks=[3,3]", "controller.model.input_blocks"),
+    ("message_range=9000", "controller.message_range"),
+])
+def test_cli_bad_input_is_one_line_exit_2(param, field, capsys, tmp_path):
+    out = tmp_path / "run.npz"
+    code = cli_main(["run", "--controller", "mpc-coop", "--param", param, "--steps", "3",
+                     "--no-progress", "--out", str(out)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and field in err[0]
+    assert not out.exists()
