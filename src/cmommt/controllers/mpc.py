@@ -154,7 +154,8 @@ class MPCParams:
 def _improved_model() -> CmommtModelParams:
     return CmommtModelParams(velocity_constraint="polygon", q_center=1e-4,
                              center_weighting="terminal",
-                             **dict.fromkeys(EXACT_SPEEDUPS, True))
+                             fixed_targets=True, reach_bounds=True, continuous_s=True,
+                             drop_nonbinding_rows=True)  # the EXACT_SPEEDUPS
 
 
 @dataclass(frozen=True)

@@ -9,7 +9,7 @@ from enum import Enum
 
 import numpy as np
 
-from cmommt.mld.cmommt_model import CmommtMILPModel, CmommtModelParams, CmommtPlan
+from cmommt.mld.cmommt_model import CmommtMILPModel, CmommtModelParams, CmommtPlan, TargetWeights
 from cmommt.solvers import (
     DEFAULT_BACKEND,
     Backend,
@@ -185,7 +185,8 @@ class Planner:
     def plan(self, robots: np.ndarray, targets: np.ndarray, horizon: int,
              params: CmommtModelParams | None = None, *, options: SolverOptions | None = None,
              mip_start: np.ndarray | None = None, warm_start: bool = False,
-             previous_inputs: np.ndarray | None = None, floor: bool = False) -> PlanOutcome:
+             previous_inputs: np.ndarray | None = None, floor: bool = False,
+             weights: TargetWeights | None = None) -> PlanOutcome:
         """Write the measured states, solve and decode; never raises.
 
         Parameters
@@ -212,6 +213,9 @@ class Planner:
         floor : bool
             Also solve the LP relaxation of the same model and state (untimed in
             ``solve_time``) and report its time and bound (``lp_time``, ``lp_bound``).
+        weights : TargetWeights, optional
+            Per-call weights of the target terms; only for a model with
+            ``params.target_weights`` on, which writes all ones when none are given.
         """
         stage = PlanStage.BUILD
         t_build = time.perf_counter()
@@ -227,6 +231,8 @@ class Planner:
             stage = PlanStage.STATE
             update = model.state_update(robots, targets)
             update.write(session)
+            if weights is not None or model.params.target_weights:
+                model.write_weights(session, weights)
             if mip_start is None and warm_start and session.supports_mip_start:
                 mip_start = model.warm_start(robots, targets, previous_inputs)
             stage = PlanStage.SOLVE
