@@ -103,6 +103,7 @@ def register_coop() -> None:
         "coop+r4": {"reuse_steps": 4},
         "coop+sticky": {"sticky": True},
         "coop+notie": {"tie_rule": "none"},
+        "coop+nearest": {"tie_rule": "nearest"},
         "coop+noexchange": {"message_range": 1e-9},
         "coop+cw0.2": {"coverage_weight": 0.2},
         "coop+nopersist": {"persist": False},
@@ -120,6 +121,29 @@ def register_coop() -> None:
                            "model.rho": 1.0},
     }.items():
         VARIANTS[name] = ("mpc-coop", extra)
+    for name, extra in {
+        "coop+ignore": {"ignore_rule": True},
+        "coop+qc2e-4": {"model.q_center": 2e-4},
+        "coop+qc5e-5": {"model.q_center": 5e-5},
+        "coop+qclin": {"model.center_weighting": "linear"},
+        "coop+slack300": {"observation_slack": 300.0},
+        "coop+mem10": {"memory_steps": 10},
+        "coop+mem40": {"memory_steps": 40},
+        "coop+r0": {"reuse_steps": 0},
+        "coop+r1": {"reuse_steps": 1},
+        "coop+r3": {"reuse_steps": 3},
+        "coop+nT6": {"n_targets_max": 6},
+        "coop+seekheld": {"seek_held": True},
+        "coop+nT7": {"n_targets_max": 7},
+    }.items():
+        VARIANTS[name] = ("mpc-coop", extra)
+    # The same on top of 4 steps of plan reuse ("c4"), then also of the tie rule
+    # "nearest" ("n4"): the bases of the later screens.
+    for name, (ctrl, extra) in list(VARIANTS.items()):
+        if ctrl == "mpc-coop":
+            VARIANTS["c4" + name[4:]] = (ctrl, {"reuse_steps": 4, **extra})
+            VARIANTS["n4" + name[4:]] = (ctrl, {"reuse_steps": 4, "tie_rule": "nearest",
+                                                **extra})
 
 
 register_combos()

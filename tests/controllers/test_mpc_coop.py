@@ -151,7 +151,7 @@ def test_zero_weight_target_is_as_if_absent():
 def test_tie_rule_lower_priority_yields():
     sc = Scenario(n_robots=2, n_targets=1)
     robots, targets = _scene([(0, 0), (800, 0)], [(400, 0)])
-    ctrl = _coop(sc)
+    ctrl = _coop(sc, tie_rule="priority")
     _step(ctrl, sc, robots, targets, 0)          # both claim the one target
     assert all(ctrl.mailbox.messages[i].claims.any() for i in (0, 1))
     _step(ctrl, sc, robots, targets, 1)
@@ -163,10 +163,44 @@ def test_tie_rule_lower_priority_yields():
     assert not any(none.mailbox.messages[i].claims.any() for i in (0, 1))  # both drop it
 
 
+def test_nearest_rule_hands_a_target_to_the_robot_nearer_to_it():
+    # Both robots observe the target; robot 1 (lower priority) is nearer to it.  Under
+    # "nearest" robot 0 yields and robot 1 keeps it; under "priority" it is the reverse.
+    sc = Scenario(n_robots=2, n_targets=1)
+    robots, targets = _scene([(0, 0), (1500, 0)], [(1300, 0)], (0.0, 0.0))
+    for rule, keeper in (("nearest", 1), ("priority", 0)):
+        ctrl = _coop(sc, tie_rule=rule)
+        _step(ctrl, sc, robots, targets, 0)
+        _step(ctrl, sc, robots, targets, 1)
+        held = [bool(ctrl.mailbox.messages[i].claims.any()) for i in (0, 1)]
+        assert held == [keeper == 0, keeper == 1], rule
+
+
+def test_idle_robot_shadows_the_target_its_holder_is_losing():
+    # Robot 1 holds both targets (it is nearest); robot 0's model is empty.  Target 1 is
+    # at the end of robot 1's plan far from it: robot 0 heads for it, not for robot 1.
+    sc = Scenario(n_robots=2, n_targets=2)
+    ctrl = _coop(sc)
+    N = ctrl.params.horizon
+    robots, targets = _scene([(0, 0), (3000, 0)], [(3000, 200), (3000, -2400)], (0.0, 0.0))
+    pos1 = np.tile([3000.0, 0.0], (N + 1, 1))
+    msg1 = PlanMessage(1, 0, pos1, np.array([0, 1]), np.ones((N + 1, 2), dtype=bool),
+                       np.array([0, 1]), targets, np.array([0, 0]))
+    view = build_views(sc, robots, targets, 1)[0]
+    own = PlanMessage(0, 0, np.tile([0.0, 0.0], (N + 1, 1)), np.zeros(0, int),
+                      np.zeros((N + 1, 0), bool), np.zeros(0, int), np.zeros((0, 4)),
+                      np.zeros(0, int))
+    cmd, _ = ctrl.decide(view, [msg1], own, np.random.default_rng(0))
+    assert cmd.role == "seek" and cmd.accel[1] < 0          # towards target 1 (y < 0)
+    off = _coop(sc, seek_held=False)
+    cmd_off, _ = off.decide(view, [msg1], own, np.random.default_rng(0))
+    assert cmd_off.role != "seek"
+
+
 def test_sequential_scheme_uses_this_steps_plan_of_higher_priority():
     sc = Scenario(n_robots=2, n_targets=1)
     robots, targets = _scene([(0, 0), (800, 0)], [(400, 0)])
-    seq = _coop(sc, update="sequential")
+    seq = _coop(sc, update="sequential", tie_rule="priority")
     _step(seq, sc, robots, targets, 0)
     # Robot 1 already sees robot 0's fresh claim at step 0 and leaves the target to it.
     assert seq.delivered == {0: (), 1: (0,)}
@@ -198,7 +232,7 @@ def test_fallback_uses_the_previous_plan_then_brakes():
     sc = Scenario(n_robots=1, n_targets=1)
     robots, targets = _scene([(0, 0)], [(2000, 0)])
     robots[0, 2] = 100.0
-    ctrl = _coop(sc)
+    ctrl = _coop(sc, reuse_steps=0)
     view = build_views(sc, robots, targets, 0)[0]
     ok = ctrl.decide(view, [], None, np.random.default_rng(0))[0]
     assert ok.role == "mpc"
@@ -209,7 +243,7 @@ def test_fallback_uses_the_previous_plan_then_brakes():
     cmd = ctrl.decide(view1, [], None, np.random.default_rng(0))[0]
     assert cmd.role == "fallback"
     np.testing.assert_array_equal(cmd.accel, planned)
-    fresh = _coop(sc)
+    fresh = _coop(sc, reuse_steps=0)
     fresh.planner.plan = lambda *a, **k: failed
     cmd = fresh.decide(view, [], None, np.random.default_rng(0))[0]
     assert cmd.role == "fallback"
@@ -242,6 +276,7 @@ def test_search_seeks_a_lost_target_before_random_movement():
     ({"model.target_weights": False}, "controller.model.target_weights"),
     ({"coverage_weight": 1.5}, "controller.coverage_weight"),
     ({"reuse_steps": 5}, "controller.reuse_steps"),
+    ({"tie_rule": "nearest ", "update": "sequential"}, "controller.tie_rule"),
     ({"message_range": -1.0}, "controller.message_range"),
 ])
 def test_bad_parameters_name_the_field(params, field):

@@ -56,7 +56,7 @@ __all__ = ["CoopMPC", "CoopMPCParams", "Mailbox", "ModelData", "PlanMessage", "S
 #: Update schemes, see :attr:`CoopMPCParams.update`.
 UPDATE_SCHEMES = ("simultaneous", "sequential")
 #: Rules for two plans claiming one target at one step, see :attr:`CoopMPCParams.tie_rule`.
-TIE_RULES = ("priority", "none")
+TIE_RULES = ("priority", "nearest", "none")
 #: What a robot with no target in its model does, see :attr:`CoopMPCParams.search`.
 SEARCH_MODES = ("seek", "follow", "random")
 
@@ -96,6 +96,11 @@ class PlanMessage:
     target_ids: np.ndarray
     target_states: np.ndarray
     target_seen: np.ndarray
+
+    def positions_at(self, step: int, horizon: int) -> np.ndarray:
+        """``(N+1, 2)`` planned positions at ``step + k``; beyond the plan, its last one."""
+        k = np.minimum(np.arange(horizon + 1) + (step - self.step), self.positions.shape[0] - 1)
+        return self.positions[k]
 
     def claims_at(self, ids: np.ndarray, step: int, horizon: int, persist: bool) -> np.ndarray:
         """``(N+1, len(ids))`` bool: the sender's plan observes ``ids[j]`` at ``step + k``.
@@ -178,10 +183,12 @@ class CoopMPCParams(ImprovedMPCParams):
     teammate are dropped); the plan exchange replaces it."""
     update: str = "simultaneous"
     """One of :data:`UPDATE_SCHEMES` (module docstring)."""
-    tie_rule: str = "priority"
+    tie_rule: str = "nearest"
     """``"priority"``: a target claimed at one step by two plans stays with the robot of
-    higher priority (lower index); the other yields.  ``"none"``: every claim counts, so
-    both robots may drop the target."""
+    higher priority (lower index); the other yields.  ``"nearest"``: a teammate's claim
+    at a step counts only if its planned position is nearer to the target's prediction
+    than the robot's own last plan (ties: priority), so targets pass to the robot best
+    placed.  ``"none"``: every claim counts, so both robots may drop the target."""
     message_range: float | None = None
     """[units] Range of a message; ``None`` = the scenario's R3 (at most R3)."""
     coverage_weight: float = 0.0
@@ -199,9 +206,12 @@ class CoopMPCParams(ImprovedMPCParams):
     no plan observes and that is not in the model (0: off)."""
     search: str = "seek"
     """One of :data:`SEARCH_MODES`: what a robot with no target in its model does."""
+    seek_held: bool = True
+    """``"seek"`` with no free target: head for the held target whose holder's plan ends
+    farthest from it (a likely handover), before following a teammate."""
     search_memory_steps: int = 60
     """[steps] Age up to which a remembered or reported target is sought by ``"seek"``."""
-    reuse_steps: int = 0
+    reuse_steps: int = 4
     """[steps] Event-triggered replanning: for at most this many steps after a solve, the
     robot applies the rest of that plan instead of solving again, as long as the model's
     targets and weights are those of the plan (shifted) and every target is within
@@ -232,7 +242,7 @@ class CoopMPCParams(ImprovedMPCParams):
             check_real("message_range", self.message_range, 0.0)
         check_real("coverage_weight", self.coverage_weight, 0.0, 1.0, lo_open=False)
         check_real("goal_weight", self.goal_weight, 0.0, 1e6, lo_open=False)
-        for name in ("persist", "share_targets", "sticky"):
+        for name in ("persist", "share_targets", "sticky", "seek_held"):
             if not isinstance(getattr(self, name), bool):
                 raise ConfigError(name, f"must be true or false, got {getattr(self, name)!r}")
         check_int("search_memory_steps", self.search_memory_steps, 0, 1_000_000)
@@ -384,18 +394,31 @@ class CoopMPC(DecentralizedMPC):
         return Candidates(all_ids[pick], all_states[pick], all_seen[pick], pick < n_view,
                           n_own, own)
 
-    def coverage(self, ids: np.ndarray, robot: int, step: int, inbox: Sequence[PlanMessage],
+    def coverage(self, cand: Candidates, view: LocalView, inbox: Sequence[PlanMessage],
                  own: PlanMessage | None) -> np.ndarray:
-        """``(N+1, len(ids))`` bool: covered by a teammate's plan, after the tie rule."""
-        p = self.params
-        N = p.horizon
+        """``(N+1, n_cand)`` bool: covered by a teammate's plan, after the tie rule."""
+        p, sc = self.params, self.scenario
+        N, step, robot, ids = p.horizon, view.step, view.robot, cand.ids
         cov = np.zeros((N + 1, len(ids)), dtype=bool)
-        mine = (own.claims_at(ids, step, N, p.persist) if own is not None
-                and p.tie_rule == "priority" else cov)
+        if not inbox or not len(ids):
+            return cov
+        if p.tie_rule == "priority":
+            mine = own.claims_at(ids, step, N, p.persist) if own is not None else cov
+        elif p.tie_rule == "nearest":
+            # Distances of the candidates' predictions to my last plan (else my drift).
+            if own is not None:
+                my_pos = own.positions_at(step, N)
+            else:
+                my_pos = view.state[0:2] + view.state[2:4] * (np.arange(N + 1)[:, None] * sc.dt)
+            pred = np.stack([self._predicted(cand.states, k) for k in range(N + 1)])
+            d_me = np.linalg.norm(pred - my_pos[:, None, :], axis=2)
         for m in inbox:
             c = m.claims_at(ids, step, N, p.persist)
             if p.tie_rule == "priority" and m.sender > robot:
                 c &= ~mine  # a lower-priority teammate's claim on what I hold yields
+            elif p.tie_rule == "nearest":
+                d_m = np.linalg.norm(pred - m.positions_at(step, N)[:, None, :], axis=2)
+                c &= (d_m < d_me) | ((d_m == d_me) & (m.sender < robot))
             cov |= c
         return cov
 
@@ -405,7 +428,7 @@ class CoopMPC(DecentralizedMPC):
         p, sc = self.params, self.scenario
         N, t = p.horizon, view.step
         cand = self.candidates(view, inbox)
-        cov = self.coverage(cand.ids, view.robot, t, inbox, own)
+        cov = self.coverage(cand, view, inbox, own)
         weight = np.where(cov, p.coverage_weight, 1.0)
         age = t - cand.seen
         dist = np.linalg.norm(cand.states[:, 0:2] - view.state[0:2], axis=1)
@@ -442,7 +465,7 @@ class CoopMPC(DecentralizedMPC):
         cand, n_sel = data.candidates, data.selected.size
         sel_ids = data.ids[:n_sel]
         if n_sel == 0:
-            cmd, positions = self._search(view, cand, data.covered, data.age, rng)
+            cmd, positions = self._search(view, cand, data.covered, data.age, inbox, rng)
             return cmd, self._message(view, positions, sel_ids, np.zeros((N + 1, 0), bool),
                                       cand)
         reused = self._reuse(view, data.ids, data.weights, data.targets)
@@ -515,16 +538,31 @@ class CoopMPC(DecentralizedMPC):
         return states[:, 0:2] + states[:, 2:4] * travel
 
     def _search(self, view: LocalView, cand: Candidates, cov: np.ndarray, age: np.ndarray,
-                rng: np.random.Generator) -> tuple[RobotCommand, np.ndarray]:
+                inbox: Sequence[PlanMessage], rng: np.random.Generator
+                ) -> tuple[RobotCommand, np.ndarray]:
         """Command of a robot with no target in its model, and its extrapolated positions."""
         p, sc = self.params, self.scenario
         cmd: RobotCommand | None = None
         if p.search == "seek" and cand.ids.size:
-            free = ~cov[-1] & (age <= p.search_memory_steps)
+            recent = age <= p.search_memory_steps
+            free = ~cov[-1] & recent
+            d = np.linalg.norm(cand.states[:, 0:2] - view.state[0:2], axis=1)
+            j: int | None = None
             if free.any():
-                d = np.linalg.norm(cand.states[:, 0:2] - view.state[0:2], axis=1)
-                d[~free] = np.inf
-                j = int(np.argmin(d))
+                j = int(np.argmin(np.where(free, d, np.inf)))
+            elif p.seek_held and inbox:
+                # Nothing is free: shadow the held target its holder is losing (the one
+                # farthest from the end of its holder's plan), where a handover is likely.
+                N = p.horizon
+                end = self._predicted(cand.states, N)
+                risk = np.full(cand.ids.size, -np.inf)
+                for m in inbox:
+                    held = m.claims_at(cand.ids, view.step, N, p.persist)[-1] & recent
+                    gap_m = np.linalg.norm(end - m.positions_at(view.step, N)[-1], axis=1)
+                    risk = np.where(held, np.maximum(risk, gap_m), risk)
+                if np.isfinite(risk).any():
+                    j = int(np.argmax(risk))
+            if j is not None:
                 # Aim at where the target will be when reached (one intercept iteration).
                 lead = cand.states[j, 0:2] + cand.states[j, 2:4] * (d[j] / sc.robot_max_speed)
                 gap = lead - view.state[0:2]
