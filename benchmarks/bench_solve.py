@@ -2,8 +2,7 @@
 
 Run as a script (the command of docs/results/bench_solve.md)::
 
-    python benchmarks/bench_solve.py --states 100 --models 3x3x5 mpc:3x5x5 \\
-        --variants plain exact4 tight tight+tuned tight+tuned+start
+    python benchmarks/bench_solve.py --states 100
 
 or import :func:`random_states`, :func:`run_benchmark`, :func:`format_tables`.
 
@@ -22,7 +21,7 @@ States (seeded, :func:`random_states`), meant to look like mid-run CMOMMT situat
   ``2 R1`` around it, heading uniform, speed uniform in [0, 150];
 * the timed state is that state advanced by one control period: robots by the first input
   of their optimal plan (HiGHS, untimed), targets along their velocity.  That plan is the
-  previous plan the ``+start`` variants shift by one step into a MIP start.
+  previous plan the ``+ws`` (warm start) variants shift by one step into a MIP start.
 
 Every (backend, variant) is timed on every state, interleaved state by state so that load
 from other processes hits all rows alike, through :meth:`cmommt.planning.Planner.plan`
@@ -93,14 +92,15 @@ def _variants() -> dict[str, Variant]:
           Variant("plain+tuned", tuned=True),
           Variant("exact4", dict(EXACT4)),
           Variant("exact4+tuned", dict(EXACT4), tuned=True),
-          *[Variant(f"exact4+{f}", {**EXACT4, f: True}, tuned=True)
-            for f in ("call_big_m", "envelope_cuts", "one_observer")],
+          *[Variant(f"exact4+{short}", {**EXACT4, f: True}, tuned=True)
+            for short, f in (("bigm", "call_big_m"), ("env", "envelope_cuts"),
+                             ("one", "one_observer"))],
           Variant("all", dict(ALL_EXACT), tuned=True),
           Variant("tight", dict(TIGHT)),
           Variant("tight+tuned", dict(TIGHT), tuned=True),
-          Variant("tight+start", dict(TIGHT), warm=True),
-          Variant("tight+tuned+start", dict(TIGHT), tuned=True, warm=True),
-          Variant("exact4+tuned+start", dict(EXACT4), tuned=True, warm=True),
+          Variant("tight+ws", dict(TIGHT), warm=True),
+          Variant("tight+tuned+ws", dict(TIGHT), tuned=True, warm=True),
+          Variant("exact4+tuned+ws", dict(EXACT4), tuned=True, warm=True),
           *[Variant(f"exact4+h:{k}", dict(EXACT4), extra={"highs": v})
             for k, v in HIGHS_SETTINGS.items()],
           *[Variant(f"tight+h:{k}", dict(TIGHT), extra={"highs": v})
@@ -114,8 +114,8 @@ ALL_BACKEND_VARIANTS = ("plain", "plain-fit", "tight")
 REFERENCE = ("highs", "plain")
 FIG2_MODELS = tuple(f"{n}x{2 * n}x{h}" for h in (3, 5) for n in range(1, 6))
 DEFAULT_MODELS = ("3x3x5", "mpc:3x5x5", "mpc:3x3x5", *FIG2_MODELS)
-DEFAULT_VARIANTS = ("plain", "plain-fit", "exact4", "tight", "tight+tuned",
-                    "tight+tuned+start")
+DEFAULT_VARIANTS = ("plain", "plain-fit", "plain+tuned", "exact4", "exact4+tuned",
+                    "exact4+tuned+ws", "tight", "tight+tuned", "tight+tuned+ws")
 
 
 @dataclass(frozen=True)
@@ -311,7 +311,7 @@ def format_tables(rows: list[Row]) -> str:
     """Two markdown tables (times; checks), each within 80 columns."""
     times = ["| model | backend | variant | med ms | p90 | p99 | max | p99/med | x LP |",
              "|---|---|---|---:|---:|---:|---:|---:|---:|"]
-    checks = ["| model | backend | variant | LP gap med | LP gap max | obj diff | bad | starts |",
+    checks = ["| model | backend | variant | LP gap | gap max | obj diff | bad | starts |",
               "|---|---|---|---:|---:|---:|---:|---:|"]
     by_model: dict[ModelSpec, list[Row]] = {}
     for r in rows:
@@ -339,15 +339,16 @@ def format_tables(rows: list[Row]) -> str:
                     diff += f" ({missing} w/o opt.)"
             else:
                 diff = "-"
+            gaps = np.maximum(gaps, 0.0)  # round-off below the optimum reads as 0
             checks.append(f"{head} {np.nanmedian(gaps):.1e} | {np.nanmax(gaps):.1e} | {diff} "
                           f"| {r.infeasible_plans} | {r.starts} |")
     return "\n".join(times) + "\n\n" + "\n".join(checks)
 
 
-def format_goals(rows: list[Row], default: str = "tight+tuned") -> str:
+def format_goals(rows: list[Row], default: str = "exact4+tuned") -> str:
     """Per model: the default configuration against CPLEX and HiGHS on the plain model."""
-    out = ["| model | default med ms | CPLEX plain ms | ratio | HiGHS plain ms | ratio "
-           "| p99/med |", "|---|---:|---:|---:|---:|---:|---:|"]
+    out = ["| model | default ms | CPLEX ms | ratio | HiGHS plain ms | ratio | p99/med |",
+           "|---|---:|---:|---:|---:|---:|---:|"]
     by_model: dict[ModelSpec, dict[tuple[str, str], Row]] = {}
     for r in rows:
         by_model.setdefault(r.model, {})[(r.backend, r.variant)] = r
@@ -387,7 +388,7 @@ def main(argv: list[str] | None = None) -> int:
                     f"choices: {', '.join(VARIANTS)}")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--gap", type=float, default=1e-4, help="relative MIP gap")
-    ap.add_argument("--goals", default="tight+tuned", metavar="VARIANT",
+    ap.add_argument("--goals", default="exact4+tuned", metavar="VARIANT",
                     help="variant compared with CPLEX in the goals table")
     args = ap.parse_args(argv)
     backends = args.backends or installed_backends()

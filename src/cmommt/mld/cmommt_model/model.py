@@ -260,7 +260,9 @@ class CmommtMILPModel(ModelStarts, ModelChecks):
             fixed = xt[:, 1:].transpose(1, 0, 2).ravel()       # (N, nT, 4) stage-major
             lo_parts.append(fixed)
             hi_parts.append(fixed)
-        d_lo = d_hi = far = np.zeros(0)
+        d_lo: np.ndarray = np.zeros(0)
+        d_hi: np.ndarray = np.zeros(0)
+        far: np.ndarray = np.zeros(0, dtype=bool)
         if p.reach_bounds or p.call_big_m or p.envelope_cuts:
             r_lo, r_hi, d_lo, d_hi = self.distance_bounds(x0, xt)   # (N+1, nR, nT)
             d_lo, d_hi = d_lo.reshape(self.horizon + 1, -1), d_hi.reshape(self.horizon + 1, -1)
@@ -277,7 +279,10 @@ class CmommtMILPModel(ModelStarts, ModelChecks):
         cols, lo, hi = self._write_cols, np.concatenate(lo_parts), np.concatenate(hi_parts)
         if not (p.call_big_m or p.envelope_cuts):
             return StateUpdate(cols, lo, hi)
-        rows, vals, rhs_rows, rhs = [], [], [], []
+        rows: list[str] = []
+        vals: list[np.ndarray] = []
+        rhs_rows: list[np.ndarray] = []
+        rhs: list[np.ndarray] = []
         if p.call_big_m:
             m_obs = np.maximum(d_hi - p.r1_model, 0.0)
             big = {"obs": m_obs, "h_lower": d_hi, "h_upper": -d_hi, "centring": d_hi}
