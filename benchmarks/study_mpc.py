@@ -95,55 +95,53 @@ def register_combos() -> None:
 
 
 def register_coop() -> None:
-    """Screening variants of ``mpc-coop`` (docs/mpc_coop.md); "coop" is its defaults."""
+    """Screening variants of ``mpc-coop`` (docs/mpc_coop.md).
+
+    "coop" is the registered defaults.  The screens ran on three bases, pinned here so
+    that their rows keep their meaning: "p0" (tie rule "priority", a solve every step),
+    "c4" (the same with 4 steps of plan reuse) and "n4" (tie rule "nearest", 4 steps of
+    reuse); "X+name" is base X plus one option.  No held-target shadowing in any base
+    ("n4+seekheld" is the defaults).
+    """
     VARIANTS["coop"] = ("mpc-coop", {})
-    for name, extra in {
-        "coop+seq": {"update": "sequential"},
-        "coop+r2": {"reuse_steps": 2},
-        "coop+r4": {"reuse_steps": 4},
-        "coop+sticky": {"sticky": True},
-        "coop+notie": {"tie_rule": "none"},
-        "coop+nearest": {"tie_rule": "nearest"},
-        "coop+noexchange": {"message_range": 1e-9},
-        "coop+cw0.2": {"coverage_weight": 0.2},
-        "coop+nopersist": {"persist": False},
-        "coop+noshare": {"share_targets": False},
-        "coop+follow": {"search": "follow"},
-        "coop+random": {"search": "random"},
-        "coop+goal1": {"goal_weight": 1.0},
-        "coop+goal5": {"goal_weight": 5.0},
-        "coop+nT3": {"n_targets_max": 3},
-        "coop+nT8": {"n_targets_max": 8},
-        "coop+rho1": {"model.rho": 1.0},
-        "coop+N8b": {"horizon": 8, "model.input_blocks": [1, 1, 2, 4]},
-        "coop+N12b": {"horizon": 12, "model.input_blocks": [1, 1, 2, 4, 4]},
-        "coop+N12b+rho1": {"horizon": 12, "model.input_blocks": [1, 1, 2, 4, 4],
-                           "model.rho": 1.0},
-    }.items():
-        VARIANTS[name] = ("mpc-coop", extra)
-    for name, extra in {
-        "coop+ignore": {"ignore_rule": True},
-        "coop+qc2e-4": {"model.q_center": 2e-4},
-        "coop+qc5e-5": {"model.q_center": 5e-5},
-        "coop+qclin": {"model.center_weighting": "linear"},
-        "coop+slack300": {"observation_slack": 300.0},
-        "coop+mem10": {"memory_steps": 10},
-        "coop+mem40": {"memory_steps": 40},
-        "coop+r0": {"reuse_steps": 0},
-        "coop+r1": {"reuse_steps": 1},
-        "coop+r3": {"reuse_steps": 3},
-        "coop+nT6": {"n_targets_max": 6},
-        "coop+seekheld": {"seek_held": True},
-        "coop+nT7": {"n_targets_max": 7},
-    }.items():
-        VARIANTS[name] = ("mpc-coop", extra)
-    # The same on top of 4 steps of plan reuse ("c4"), then also of the tie rule
-    # "nearest" ("n4"): the bases of the later screens.
-    for name, (ctrl, extra) in list(VARIANTS.items()):
-        if ctrl == "mpc-coop":
-            VARIANTS["c4" + name[4:]] = (ctrl, {"reuse_steps": 4, **extra})
-            VARIANTS["n4" + name[4:]] = (ctrl, {"reuse_steps": 4, "tie_rule": "nearest",
-                                                **extra})
+    bases = {
+        "p0": {"tie_rule": "priority", "reuse_steps": 0, "seek_held": False},
+        "c4": {"tie_rule": "priority", "reuse_steps": 4, "seek_held": False},
+        "n4": {"tie_rule": "nearest", "reuse_steps": 4, "seek_held": False},
+    }
+    options = {
+        "seq": {"update": "sequential"},
+        "r0": {"reuse_steps": 0}, "r1": {"reuse_steps": 1}, "r2": {"reuse_steps": 2},
+        "r3": {"reuse_steps": 3}, "r4": {"reuse_steps": 4},
+        "sticky": {"sticky": True},
+        "notie": {"tie_rule": "none"},
+        "nearest": {"tie_rule": "nearest"},
+        "noexchange": {"message_range": 1e-9},
+        "cw0.2": {"coverage_weight": 0.2},
+        "nopersist": {"persist": False},
+        "noshare": {"share_targets": False},
+        "follow": {"search": "follow"},
+        "random": {"search": "random"},
+        "seekheld": {"seek_held": True},
+        "goal1": {"goal_weight": 1.0},
+        "goal5": {"goal_weight": 5.0},
+        "nT3": {"n_targets_max": 3}, "nT6": {"n_targets_max": 6},
+        "nT7": {"n_targets_max": 7}, "nT8": {"n_targets_max": 8},
+        "rho1": {"model.rho": 1.0},
+        "N8b": {"horizon": 8, "model.input_blocks": [1, 1, 2, 4]},
+        "N12b": {"horizon": 12, "model.input_blocks": [1, 1, 2, 4, 4]},
+        "ignore": {"ignore_rule": True},
+        "qc2e-4": {"model.q_center": 2e-4},
+        "qc5e-5": {"model.q_center": 5e-5},
+        "qclin": {"model.center_weighting": "linear"},
+        "slack300": {"observation_slack": 300.0},
+        "mem10": {"memory_steps": 10},
+        "mem40": {"memory_steps": 40},
+    }
+    for base, fixed in bases.items():
+        VARIANTS[base] = ("mpc-coop", dict(fixed))
+        for name, extra in options.items():
+            VARIANTS[f"{base}+{name}"] = ("mpc-coop", {**fixed, **extra})
 
 
 register_combos()
@@ -263,6 +261,42 @@ def table(out: Path, ref: str, steps: int) -> str:
         w = walls[(pt, v)]
         lines.append(f"| {pt} | {v} | {len(vals)} | {m:.3f} ± {se:.3f} | {delta} | "
                      f"{sum(w) / len(w):.1f} |")
+    return "\n".join(lines)
+
+
+def compact_table(outs: list[Path], ref: str, steps: int, variants: list[str] | None = None,
+                  points: list[str] | None = None) -> str:
+    """Variants as rows, points as columns: mean A and the paired difference vs ``ref``.
+
+    Rows of several files are pooled (a run is keyed by variant, point and index).
+    """
+    rows: dict[tuple[str, str], dict[int, float]] = defaultdict(dict)
+    for out in outs:
+        for line in out.read_text().splitlines():
+            if line.strip():
+                r = json.loads(line)
+                if r["steps"] == steps:
+                    rows[(r["point"], r["variant"])][r["index"]] = r["a"]
+    pts = points or sorted({p for p, _ in rows})
+    names = variants or sorted({v for _, v in rows})
+    short = [p.replace("x", "/").replace("@20000", "") for p in pts]
+    head = "| variant | " + " | ".join(f"{p}: A | Δ vs {ref}" for p in short) + " |"
+    lines = [head, "|---|" + "---|---|" * len(pts)]
+    for v in names:
+        cells = []
+        for pt in pts:
+            a, r = rows.get((pt, v), {}), rows.get((pt, ref), {})
+            if not a:
+                cells += ["–", "–"]
+                continue
+            m, _ = _mean_se(list(a.values()))
+            common = sorted(set(a) & set(r))
+            if v != ref and len(common) > 1:
+                dm, dse = _mean_se([a[i] - r[i] for i in common])
+                cells += [f"{m:.3f}", f"{dm:+.3f} ± {dse:.3f}"]
+            else:
+                cells += [f"{m:.3f}", "–"]
+        lines.append(f"| {v} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 
@@ -389,11 +423,19 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--table", action="store_true", help="print the table only")
     ap.add_argument("--ref", default="seed")
     ap.add_argument("--list", action="store_true", help="list the variants")
+    ap.add_argument("--compact", type=Path, nargs="+",
+                    help="print a variants x points table of these JSON-lines files "
+                         "(with --variants and --points to choose and order) and exit")
     ap.add_argument("--stores", type=Path, nargs="+",
                     help="print the study table of these cmommt experiment stores and exit")
     args = ap.parse_args(argv)
     if args.stores:
         print(store_table(args.stores))
+        return 0
+    if args.compact:
+        print(compact_table(args.compact, args.ref, args.steps,
+                            args.variants.split(",") if args.variants != "seed,fix,acmommt"
+                            else None, args.points.split(",")))
         return 0
     if args.list:
         for k, (c, p) in VARIANTS.items():

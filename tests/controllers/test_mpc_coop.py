@@ -285,6 +285,36 @@ def test_bad_parameters_name_the_field(params, field):
     assert err.value.field == field
 
 
+def test_bad_solver_options_fail_at_reset():
+    ctrl = make_controller("mpc-coop", {"solver_options": {"no_such_option": 1}})
+    with pytest.raises(ConfigError) as err:
+        ctrl.reset(Scenario(), [np.random.default_rng(0)] * 2)
+    assert err.value.field == "controller.solver_options"
+    with pytest.raises(ConfigError) as err:
+        make_controller("mpc-coop", {"solver_options": 3})
+    assert err.value.field == "controller.solver_options"
+
+
+def test_solver_options_keep_the_optimum():
+    # The default (fast) HiGHS options and HiGHS's own defaults give the same objective.
+    from cmommt.mld.cmommt_model import TargetWeights
+
+    sc = Scenario(n_robots=1, n_targets=4)
+    fast, plain = _coop(sc), _coop(sc, solver_options={})
+    assert fast.planner.options.extra and not plain.planner.options.extra
+    rng = np.random.default_rng(7)
+    N = fast.params.horizon
+    for _ in range(6):
+        robot = np.column_stack([rng.uniform(-500, 500, (1, 2)), rng.uniform(-90, 90, (1, 2))])
+        targets = np.column_stack([rng.uniform(-3000, 3000, (4, 2)),
+                                   rng.uniform(-120, 120, (4, 2))])
+        w = TargetWeights.uniform(rng.choice([0.0, 1.0], size=(N + 1, 4)))
+        a = fast.planner.plan(robot, targets, N, fast.model_params, weights=w)
+        b = plain.planner.plan(robot, targets, N, plain.model_params, weights=w)
+        assert a.status is Status.OPTIMAL and b.status is Status.OPTIMAL
+        assert a.result.objective == pytest.approx(b.result.objective, rel=2e-4, abs=1e-6)
+
+
 def test_message_range_above_the_scenarios_r3():
     ctrl = make_controller("mpc-coop", {"message_range": 6000.0})
     with pytest.raises(ConfigError, match="communication_range") as err:

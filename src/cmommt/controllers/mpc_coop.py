@@ -33,8 +33,9 @@ roles and the per-call solver statistics are those of :mod:`cmommt.controllers.m
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -44,13 +45,13 @@ from cmommt.controllers.baselines import velocity_tracking
 from cmommt.controllers.mpc import EXACT_SPEEDUPS, DecentralizedMPC, ImprovedMPCParams
 from cmommt.errors import ConfigError
 from cmommt.mld.cmommt_model import CmommtModelParams, TargetWeights
-from cmommt.planning import PlanOutcome
+from cmommt.planning import Planner, PlanOutcome
 from cmommt.sim.interface import Command, Observation, RobotCommand
 from cmommt.sim.views import LocalView
-from cmommt.solvers import Status
+from cmommt.solvers import SolverOptions, Status
 from cmommt.validation import check_choice, check_int, check_real
 
-__all__ = ["CoopMPC", "CoopMPCParams", "Mailbox", "ModelData", "PlanMessage", "SEARCH_MODES",
+__all__ = ["FAST_SOLVER_OPTIONS", "CoopMPC", "CoopMPCParams", "Mailbox", "ModelData", "PlanMessage", "SEARCH_MODES",
            "TIE_RULES", "UPDATE_SCHEMES"]
 
 #: Update schemes, see :attr:`CoopMPCParams.update`.
@@ -59,6 +60,12 @@ UPDATE_SCHEMES = ("simultaneous", "sequential")
 TIE_RULES = ("priority", "nearest", "none")
 #: What a robot with no target in its model does, see :attr:`CoopMPCParams.search`.
 SEARCH_MODES = ("seek", "follow", "random")
+#: Backend options used when ``solver_options`` is None: speed only, the optimum stays.
+#: HiGHS spends most of a hard single-robot call in primal heuristics that rarely pay.
+FAST_SOLVER_OPTIONS: dict[str, dict[str, Any]] = {
+    "highs": {"mip_heuristic_effort": 0.0, "mip_heuristic_run_feasibility_jump": False,
+              "mip_allow_restart": False},
+}
 
 
 # --------------------------------------------------------------------------- messages
@@ -219,6 +226,11 @@ class CoopMPCParams(ImprovedMPCParams):
     sticky: bool = False
     """Commitment: the targets of the robot's last solved model are kept in the model
     before any other (while they stay usable), instead of the closest ones."""
+    solver_options: dict[str, Any] | None = None
+    """Raw options of the MILP backend (``SolverOptions.extra``); ``None`` = those of
+    :data:`FAST_SOLVER_OPTIONS` for the backend (HiGHS: its primal heuristics, the
+    feasibility jump and restarts off, which keep the optimum and cut the slowest calls
+    several-fold), ``{}`` = the backend's own defaults."""
     reuse_tolerance: float = 100.0
     """[units] Largest deviation of a target from the plan's prediction that reuses it."""
 
@@ -247,6 +259,12 @@ class CoopMPCParams(ImprovedMPCParams):
                 raise ConfigError(name, f"must be true or false, got {getattr(self, name)!r}")
         check_int("search_memory_steps", self.search_memory_steps, 0, 1_000_000)
         check_int("reuse_steps", self.reuse_steps, 0, self.horizon - 1)
+        if self.solver_options is not None:
+            if not isinstance(self.solver_options, Mapping) or \
+                    not all(isinstance(k, str) and k for k in self.solver_options):
+                raise ConfigError("solver_options", f"must be a table of backend option "
+                                  f"names and values, got {self.solver_options!r}")
+            object.__setattr__(self, "solver_options", dict(self.solver_options))
         check_real("reuse_tolerance", self.reuse_tolerance, 0.0, lo_open=False)
 
 
@@ -319,6 +337,16 @@ class CoopMPC(DecentralizedMPC):
             raise ConfigError("controller.message_range", f"must be <= the scenario's "
                               f"communication_range R3 = {r3:g}, got {p.message_range:g}")
         super().reset(scenario, rngs)
+        extra = FAST_SOLVER_OPTIONS.get(p.backend, {}) if p.solver_options is None \
+            else p.solver_options
+        self.planner.close()
+        self.planner = Planner(p.backend, SolverOptions(time_limit=self.budget,
+                                                        mip_rel_gap=p.mip_rel_gap,
+                                                        threads=1, extra=extra))
+        try:  # bad backend options: an error now, not a fallback at every call
+            self.planner.bank.session(1, 1, p.horizon, self.model_params)
+        except ConfigError as exc:
+            raise ConfigError("controller.solver_options", exc.message) from None
         self.mailbox = Mailbox(r3 if p.message_range is None else p.message_range)
         self.delivered: dict[int, tuple[int, ...]] = {}
         self._plans: dict[int, _StoredPlan] = {}
