@@ -138,6 +138,15 @@ def register_coop() -> None:
         "mem10": {"memory_steps": 10},
         "mem40": {"memory_steps": 40},
     }
+    for name, extra in {"noplanshared": {"plan_shared": False},
+                        "noplanshared+r2": {"plan_shared": False, "reuse_steps": 2},
+                        "noshare": {"share_targets": False},
+                        "tol30": {"reuse_tolerance": 30.0},
+                        "tol50": {"reuse_tolerance": 50.0},
+                        "r2+tol30": {"reuse_steps": 2, "reuse_tolerance": 30.0},
+                        "r1": {"reuse_steps": 1}, "r2": {"reuse_steps": 2},
+                        "r0": {"reuse_steps": 0}, "r3": {"reuse_steps": 3}}.items():
+        VARIANTS[f"coop+{name}"] = ("mpc-coop", extra)
     for base, fixed in bases.items():
         VARIANTS[base] = ("mpc-coop", dict(fixed))
         for name, extra in options.items():

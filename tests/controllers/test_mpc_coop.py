@@ -130,6 +130,23 @@ def test_target_covered_by_a_teammate_is_not_rewarded():
     np.testing.assert_array_equal(data.weights.count[:, j], [0, 0, 0, 1, 1, 1])
 
 
+def test_reported_targets_guide_the_search_not_the_plan():
+    # Robot 1 holds target 0; robot 0 knows target 1 only from robot 1's report (its
+    # memory).  By default the report does not enter robot 0's MILP; it may with
+    # plan_shared.
+    sc = Scenario(n_robots=2, n_targets=2)
+    robots, targets = _scene([(0, 0), (4000, 0)], [(300, 0), (4000, 300)], (0.0, 0.0))
+    N = 5
+    report = PlanMessage(1, 0, np.tile([4000.0, 0.0], (N + 1, 1)), np.zeros(0, int),
+                         np.zeros((N + 1, 0), bool), np.array([1]),
+                         np.array([[6500.0, 0.0, 0.0, 0.0]]), np.array([0]))
+    view = build_views(sc, robots, targets, 1)[0]
+    assert view.target_ids.tolist() == [0]
+    assert _coop(sc).model_data(view, [report], None).ids.tolist() == [0]
+    shared = _coop(sc, plan_shared=True).model_data(view, [report], None)
+    assert sorted(shared.ids.tolist()) == [0, 1]
+
+
 def test_zero_weight_target_is_as_if_absent():
     from cmommt.mld.cmommt_model import TargetWeights
     from cmommt.planning import Planner

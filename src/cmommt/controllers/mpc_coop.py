@@ -201,6 +201,13 @@ class CoopMPCParams(ImprovedMPCParams):
     coverage_weight: float = 0.0
     """Weight in [0, 1] of a (target, step) a teammate's plan already observes (0: no
     reward; 1: coverage ignored)."""
+    plan_shared: bool = False
+    """Reported targets may enter the MILP (else they only guide the search of a robot
+    with nothing to plan for)."""
+    pull_covered: bool = True
+    """Keep the distance term (16) of a target that a teammate's plan covers at some
+    step (at the steps it does not cover); off: such a target brings only its count (15)
+    at uncovered steps, so it does not drag the robot away from what it holds."""
     persist: bool = True
     """A teammate's claim at the end of its plan is assumed to hold one step further (the
     receiver's last step, which the shifted plan does not reach)."""
@@ -231,7 +238,7 @@ class CoopMPCParams(ImprovedMPCParams):
     :data:`FAST_SOLVER_OPTIONS` for the backend (HiGHS: its primal heuristics, the
     feasibility jump and restarts off, which keep the optimum and cut the slowest calls
     several-fold), ``{}`` = the backend's own defaults."""
-    reuse_tolerance: float = 100.0
+    reuse_tolerance: float = 30.0
     """[units] Largest deviation of a target from the plan's prediction that reuses it."""
 
     def __post_init__(self) -> None:
@@ -254,7 +261,8 @@ class CoopMPCParams(ImprovedMPCParams):
             check_real("message_range", self.message_range, 0.0)
         check_real("coverage_weight", self.coverage_weight, 0.0, 1.0, lo_open=False)
         check_real("goal_weight", self.goal_weight, 0.0, 1e6, lo_open=False)
-        for name in ("persist", "share_targets", "sticky", "seek_held"):
+        for name in ("persist", "share_targets", "sticky", "seek_held", "pull_covered",
+                     "plan_shared"):
             if not isinstance(getattr(self, name), bool):
                 raise ConfigError(name, f"must be true or false, got {getattr(self, name)!r}")
         check_int("search_memory_steps", self.search_memory_steps, 0, 1_000_000)
@@ -277,6 +285,7 @@ class Candidates:
     states: np.ndarray   # (n, 4) at the current step
     seen: np.ndarray     # (n,) int step of the last sighting
     in_view: np.ndarray  # (n,) bool
+    reported: np.ndarray  # (n,) bool: the freshest sighting is a teammate's report
     n_own: int           # rows of own view + own memory before merging
     own: tuple[np.ndarray, np.ndarray, np.ndarray]  # (ids, states, seen) of view + memory
 
@@ -420,7 +429,7 @@ class CoopMPC(DecentralizedMPC):
         n_own = n_view + lost.ids.size
         own = (all_ids[:n_own].copy(), all_states[:n_own].copy(), all_seen[:n_own].copy())
         return Candidates(all_ids[pick], all_states[pick], all_seen[pick], pick < n_view,
-                          n_own, own)
+                          pick >= n_own, n_own, own)
 
     def coverage(self, cand: Candidates, view: LocalView, inbox: Sequence[PlanMessage],
                  own: PlanMessage | None) -> np.ndarray:
@@ -461,6 +470,8 @@ class CoopMPC(DecentralizedMPC):
         age = t - cand.seen
         dist = np.linalg.norm(cand.states[:, 0:2] - view.state[0:2], axis=1)
         usable = (weight.max(axis=0, initial=0.0) > 0.0) & (age <= p.memory_steps)
+        if not p.plan_shared:
+            usable &= ~cand.reported  # reports guide the search only
         if p.ignore_rule and view.n_teammates and cand.ids.size:
             d_m = np.linalg.norm(cand.states[None, :, 0:2] - view.teammates[:, None, 0:2],
                                  axis=2)
@@ -476,6 +487,10 @@ class CoopMPC(DecentralizedMPC):
         goal = self._goal(cand, cov, sel, age, view)
         w = weight[:, sel]
         count_w, dist_w, rows = w, w.copy(), sel
+        if not p.pull_covered:
+            # A target a teammate holds at some step is that teammate's to keep or hand
+            # over: its distance term (16) would only drag this robot towards it.
+            dist_w = np.where(cov[:, sel].any(axis=0)[None, :], 0.0, dist_w)
         if goal is not None:
             rows = np.append(sel, goal)
             count_w = np.column_stack([count_w, np.zeros(N + 1)])
