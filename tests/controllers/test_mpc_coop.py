@@ -130,6 +130,23 @@ def test_target_covered_by_a_teammate_is_not_rewarded():
     np.testing.assert_array_equal(data.weights.count[:, j], [0, 0, 0, 1, 1, 1])
 
 
+def test_reported_targets_guide_the_search_not_the_plan():
+    # Robot 1 holds target 0; robot 0 knows target 1 only from robot 1's report (its
+    # memory).  By default the report does not enter robot 0's MILP; it may with
+    # plan_shared.
+    sc = Scenario(n_robots=2, n_targets=2)
+    robots, targets = _scene([(0, 0), (4000, 0)], [(300, 0), (4000, 300)], (0.0, 0.0))
+    N = 5
+    report = PlanMessage(1, 0, np.tile([4000.0, 0.0], (N + 1, 1)), np.zeros(0, int),
+                         np.zeros((N + 1, 0), bool), np.array([1]),
+                         np.array([[6500.0, 0.0, 0.0, 0.0]]), np.array([0]))
+    view = build_views(sc, robots, targets, 1)[0]
+    assert view.target_ids.tolist() == [0]
+    assert _coop(sc).model_data(view, [report], None).ids.tolist() == [0]
+    shared = _coop(sc, plan_shared=True).model_data(view, [report], None)
+    assert sorted(shared.ids.tolist()) == [0, 1]
+
+
 def test_zero_weight_target_is_as_if_absent():
     from cmommt.mld.cmommt_model import TargetWeights
     from cmommt.planning import Planner
@@ -283,6 +300,36 @@ def test_bad_parameters_name_the_field(params, field):
     with pytest.raises(ConfigError) as err:
         make_controller("mpc-coop", params)
     assert err.value.field == field
+
+
+def test_bad_solver_options_fail_at_reset():
+    ctrl = make_controller("mpc-coop", {"solver_options": {"no_such_option": 1}})
+    with pytest.raises(ConfigError) as err:
+        ctrl.reset(Scenario(), [np.random.default_rng(0)] * 2)
+    assert err.value.field == "controller.solver_options"
+    with pytest.raises(ConfigError) as err:
+        make_controller("mpc-coop", {"solver_options": 3})
+    assert err.value.field == "controller.solver_options"
+
+
+def test_solver_options_keep_the_optimum():
+    # The default (fast) HiGHS options and HiGHS's own defaults give the same objective.
+    from cmommt.mld.cmommt_model import TargetWeights
+
+    sc = Scenario(n_robots=1, n_targets=4)
+    fast, plain = _coop(sc), _coop(sc, solver_options={})
+    assert fast.planner.options.extra and not plain.planner.options.extra
+    rng = np.random.default_rng(7)
+    N = fast.params.horizon
+    for _ in range(6):
+        robot = np.column_stack([rng.uniform(-500, 500, (1, 2)), rng.uniform(-90, 90, (1, 2))])
+        targets = np.column_stack([rng.uniform(-3000, 3000, (4, 2)),
+                                   rng.uniform(-120, 120, (4, 2))])
+        w = TargetWeights.uniform(rng.choice([0.0, 1.0], size=(N + 1, 4)))
+        a = fast.planner.plan(robot, targets, N, fast.model_params, weights=w)
+        b = plain.planner.plan(robot, targets, N, plain.model_params, weights=w)
+        assert a.status is Status.OPTIMAL and b.status is Status.OPTIMAL
+        assert a.result.objective == pytest.approx(b.result.objective, rel=2e-4, abs=1e-6)
 
 
 def test_message_range_above_the_scenarios_r3():

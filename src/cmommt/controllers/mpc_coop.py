@@ -33,8 +33,9 @@ roles and the per-call solver statistics are those of :mod:`cmommt.controllers.m
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -44,13 +45,13 @@ from cmommt.controllers.baselines import velocity_tracking
 from cmommt.controllers.mpc import DecentralizedMPC, ImprovedMPCParams
 from cmommt.errors import ConfigError
 from cmommt.mld.cmommt_model import CmommtModelParams, TargetWeights
-from cmommt.planning import PlanOutcome
+from cmommt.planning import Planner, PlanOutcome
 from cmommt.sim.interface import Command, Observation, RobotCommand
 from cmommt.sim.views import LocalView
-from cmommt.solvers import Status
+from cmommt.solvers import SolverOptions, Status
 from cmommt.validation import check_choice, check_int, check_real
 
-__all__ = ["CoopMPC", "CoopMPCParams", "Mailbox", "ModelData", "PlanMessage", "SEARCH_MODES",
+__all__ = ["FAST_SOLVER_OPTIONS", "CoopMPC", "CoopMPCParams", "Mailbox", "ModelData", "PlanMessage", "SEARCH_MODES",
            "TIE_RULES", "UPDATE_SCHEMES"]
 
 #: Update schemes, see :attr:`CoopMPCParams.update`.
@@ -59,6 +60,12 @@ UPDATE_SCHEMES = ("simultaneous", "sequential")
 TIE_RULES = ("priority", "nearest", "none")
 #: What a robot with no target in its model does, see :attr:`CoopMPCParams.search`.
 SEARCH_MODES = ("seek", "follow", "random")
+#: Backend options used when ``solver_options`` is None: speed only, the optimum stays.
+#: HiGHS spends most of a hard single-robot call in primal heuristics that rarely pay.
+FAST_SOLVER_OPTIONS: dict[str, dict[str, Any]] = {
+    "highs": {"mip_heuristic_effort": 0.0, "mip_heuristic_run_feasibility_jump": False,
+              "mip_allow_restart": False},
+}
 
 
 # --------------------------------------------------------------------------- messages
@@ -195,6 +202,13 @@ class CoopMPCParams(ImprovedMPCParams):
     coverage_weight: float = 0.0
     """Weight in [0, 1] of a (target, step) a teammate's plan already observes (0: no
     reward; 1: coverage ignored)."""
+    plan_shared: bool = False
+    """Reported targets may enter the MILP (else they only guide the search of a robot
+    with nothing to plan for)."""
+    pull_covered: bool = True
+    """Keep the distance term (16) of a target that a teammate's plan covers at some
+    step (at the steps it does not cover); off: such a target brings only its count (15)
+    at uncovered steps, so it does not drag the robot away from what it holds."""
     persist: bool = True
     """A teammate's claim at the end of its plan is assumed to hold one step further (the
     receiver's last step, which the shifted plan does not reach)."""
@@ -220,7 +234,12 @@ class CoopMPCParams(ImprovedMPCParams):
     sticky: bool = False
     """Commitment: the targets of the robot's last solved model are kept in the model
     before any other (while they stay usable), instead of the closest ones."""
-    reuse_tolerance: float = 100.0
+    solver_options: dict[str, Any] | None = None
+    """Raw options of the MILP backend (``SolverOptions.extra``); ``None`` = those of
+    :data:`FAST_SOLVER_OPTIONS` for the backend (HiGHS: its primal heuristics, the
+    feasibility jump and restarts off, which keep the optimum and cut the slowest calls
+    several-fold), ``{}`` = the backend's own defaults."""
+    reuse_tolerance: float = 30.0
     """[units] Largest deviation of a target from the plan's prediction that reuses it."""
 
     def __post_init__(self) -> None:
@@ -243,11 +262,18 @@ class CoopMPCParams(ImprovedMPCParams):
             check_real("message_range", self.message_range, 0.0)
         check_real("coverage_weight", self.coverage_weight, 0.0, 1.0, lo_open=False)
         check_real("goal_weight", self.goal_weight, 0.0, 1e6, lo_open=False)
-        for name in ("persist", "share_targets", "sticky", "seek_held"):
+        for name in ("persist", "share_targets", "sticky", "seek_held", "pull_covered",
+                     "plan_shared"):
             if not isinstance(getattr(self, name), bool):
                 raise ConfigError(name, f"must be true or false, got {getattr(self, name)!r}")
         check_int("search_memory_steps", self.search_memory_steps, 0, 1_000_000)
         check_int("reuse_steps", self.reuse_steps, 0, self.horizon - 1)
+        if self.solver_options is not None:
+            if not isinstance(self.solver_options, Mapping) or \
+                    not all(isinstance(k, str) and k for k in self.solver_options):
+                raise ConfigError("solver_options", f"must be a table of backend option "
+                                  f"names and values, got {self.solver_options!r}")
+            object.__setattr__(self, "solver_options", dict(self.solver_options))
         check_real("reuse_tolerance", self.reuse_tolerance, 0.0, lo_open=False)
 
 
@@ -260,6 +286,7 @@ class Candidates:
     states: np.ndarray   # (n, 4) at the current step
     seen: np.ndarray     # (n,) int step of the last sighting
     in_view: np.ndarray  # (n,) bool
+    reported: np.ndarray  # (n,) bool: the freshest sighting is a teammate's report
     n_own: int           # rows of own view + own memory before merging
     own: tuple[np.ndarray, np.ndarray, np.ndarray]  # (ids, states, seen) of view + memory
 
@@ -320,6 +347,16 @@ class CoopMPC(DecentralizedMPC):
             raise ConfigError("controller.message_range", f"must be <= the scenario's "
                               f"communication_range R3 = {r3:g}, got {p.message_range:g}")
         super().reset(scenario, rngs)
+        extra = FAST_SOLVER_OPTIONS.get(p.backend, {}) if p.solver_options is None \
+            else p.solver_options
+        self.planner.close()
+        self.planner = Planner(p.backend, SolverOptions(time_limit=self.budget,
+                                                        mip_rel_gap=p.mip_rel_gap,
+                                                        threads=1, extra=extra))
+        try:  # bad backend options: an error now, not a fallback at every call
+            self.planner.bank.session(1, 1, p.horizon, self.model_params)
+        except ConfigError as exc:
+            raise ConfigError("controller.solver_options", exc.message) from None
         self.mailbox = Mailbox(r3 if p.message_range is None else p.message_range)
         self.delivered: dict[int, tuple[int, ...]] = {}
         self._plans: dict[int, _StoredPlan] = {}
@@ -393,7 +430,7 @@ class CoopMPC(DecentralizedMPC):
         n_own = n_view + lost.ids.size
         own = (all_ids[:n_own].copy(), all_states[:n_own].copy(), all_seen[:n_own].copy())
         return Candidates(all_ids[pick], all_states[pick], all_seen[pick], pick < n_view,
-                          n_own, own)
+                          pick >= n_own, n_own, own)
 
     def coverage(self, cand: Candidates, view: LocalView, inbox: Sequence[PlanMessage],
                  own: PlanMessage | None) -> np.ndarray:
@@ -434,6 +471,8 @@ class CoopMPC(DecentralizedMPC):
         age = t - cand.seen
         dist = np.linalg.norm(cand.states[:, 0:2] - view.state[0:2], axis=1)
         usable = (weight.max(axis=0, initial=0.0) > 0.0) & (age <= p.memory_steps)
+        if not p.plan_shared:
+            usable &= ~cand.reported  # reports guide the search only
         if p.ignore_rule and view.n_teammates and cand.ids.size:
             d_m = np.linalg.norm(cand.states[None, :, 0:2] - view.teammates[:, None, 0:2],
                                  axis=2)
@@ -449,6 +488,10 @@ class CoopMPC(DecentralizedMPC):
         goal = self._goal(cand, cov, sel, age, view)
         w = weight[:, sel]
         count_w, dist_w, rows = w, w.copy(), sel
+        if not p.pull_covered:
+            # A target a teammate holds at some step is that teammate's to keep or hand
+            # over: its distance term (16) would only drag this robot towards it.
+            dist_w = np.where(cov[:, sel].any(axis=0)[None, :], 0.0, dist_w)
         if goal is not None:
             rows = np.append(sel, goal)
             count_w = np.column_stack([count_w, np.zeros(N + 1)])
