@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import hashlib
+import json
 import socket
+import sqlite3
 from pathlib import Path
 
 import pytest
@@ -75,6 +77,35 @@ def test_store_of_another_definition_is_refused_untouched(
     assert code == 2
     line = _one_line(err)
     assert "db" in line and "steps=20 vs 21" in line
+    assert _digest(db) == before and stored_rows(db) == rows
+
+
+def _rewrite_params(db: Path, controller: str, edit: dict) -> None:
+    conn = sqlite3.connect(db)
+    with conn:
+        for rid, text in conn.execute("SELECT id, controller_params FROM runs WHERE "
+                                      "controller = ?", (controller,)).fetchall():
+            conn.execute("UPDATE runs SET controller_params = ? WHERE id = ?",
+                         (json.dumps({**json.loads(text), **edit}), rid))
+    conn.close()
+
+
+@pytest.mark.parametrize("edit, words", [
+    ({"speed": 123.0}, ["param.random.speed", "speed = 123.0", "a changed default"]),
+    ({"no_such_field": 1}, ["param.random", "does not know"]),
+])
+def test_resume_refuses_runs_of_other_parameters(
+        made_store: Path, capsys: pytest.CaptureFixture[str], edit: dict,
+        words: list[str]) -> None:
+    """A changed default must not mix two controllers in one store (the definition hash
+    pins only the parameters given on the command line)."""
+    db = made_store / "results.sqlite"
+    _rewrite_params(db, "random", edit)
+    before, rows = _digest(db), stored_rows(db)
+    code, err = cli(capsys, *tiny_args(made_store, "--workers", "1", runs=2))
+    assert code == 2
+    line = _one_line(err)
+    assert all(w in line for w in words), line
     assert _digest(db) == before and stored_rows(db) == rows
 
 

@@ -22,6 +22,7 @@ from typing import Any
 from cmommt._version import __version__
 from cmommt.config import Scenario
 from cmommt.errors import ConfigError, UsageError
+from cmommt.validation import short
 from cmommt.experiments import bounds as bounds_mod
 from cmommt.experiments import estimate, report
 from cmommt.experiments import fig2 as fig2_mod
@@ -145,6 +146,54 @@ def validate_sweep(defn: Definition, grid: Grid) -> None:
         parse_params(get_controller(c), defn.controller_params.get(c, {}))
 
 
+def _flat(d: Any, prefix: str = "") -> dict[str, Any]:
+    if not isinstance(d, dict):
+        return {prefix[:-1]: d}
+    out: dict[str, Any] = {}
+    for k, v in d.items():
+        out.update(_flat(v, f"{prefix}{k}."))
+    return out
+
+
+def check_stored_params(defn: Definition, grid: Grid, rows: list[dict[str, Any]]) -> None:
+    """Refuse to resume runs whose stored parameters differ from what would run now.
+
+    The definition hash pins only the parameters given on the command line, so a changed
+    default would silently mix two controllers in one store.  Each stored row holds the
+    effective parameters of its run; a field missing from an older row is taken to have
+    today's default.
+    """
+    import dataclasses
+    import json
+
+    from cmommt.controllers import get_controller, parse_params
+
+    seen: set[tuple[str, str]] = set()
+    for row in rows:
+        ctrl, text = row.get("controller"), row.get("controller_params")
+        if ctrl not in grid.controllers or (ctrl, text) in seen:
+            continue
+        seen.add((ctrl, text))
+        cls = get_controller(ctrl)
+        now = _flat(dataclasses.asdict(parse_params(cls, defn.controller_params.get(ctrl, {}))))
+        try:
+            stored = _flat(dataclasses.asdict(parse_params(cls, json.loads(text))))
+        except (ConfigError, ValueError, TypeError):
+            raise ConfigError(f"param.{ctrl}", f"the store's runs of {ctrl} have parameters "
+                              f"this cmommt does not know ({short(text)}); write to "
+                              f"a new --out") from None
+        for key in sorted(now):
+            if stored.get(key) != now[key]:
+                raise ConfigError(
+                    f"param.{ctrl}.{key}",
+                    f"the store's runs of {ctrl} were made with {key} = "
+                    f"{json.dumps(stored.get(key), default=str)}, this run would use "
+                    f"{json.dumps(now[key], default=str)} (a changed default); resume "
+                    f"with the cmommt that made them (version "
+                    f"{row.get('package_version', '?')}, {row.get('finished_at', '?')}) or write "
+                    f"to a new --out")
+
+
 def _trajectory_path(out: Path, spec: RunSpec) -> Path:
     return out / f"fig4_{spec.controller}_{spec.n_robots}x{spec.n_targets}_r{spec.work_radius:g}.npz"
 
@@ -160,6 +209,7 @@ def run_experiment(req: ExperimentRequest) -> ExperimentOutcome:
     keep = info.name == "fig4"
     specs = plan_runs(defn, grid, keep_result=keep)
     stored_keys, stored_rows = _stored(req.db, "runs") if exists else (set(), [])
+    check_stored_params(defn, grid, stored_rows)
 
     def missing(stored: set[tuple[Any, ...]]) -> list[RunSpec]:
         return [s for s in specs if s.key() not in stored
