@@ -71,13 +71,15 @@ _CENTRAL = Prior("centralized MPC", 0.004, per_pair=True)
 #: Priors of the registered controllers, from benchmarks/results/study (2/8, 3/3, 5/20 at
 #: R_work >= 5000) and docs/results/fig3 (down to R_work = 1000), per robot-step:
 #: acmommt 0.10-0.13 ms; mpc-seed 12-43 ms at every radius; mpc 11-55 ms at R_work >=
-#: 5000 but 0.5-0.7 s at 1000 from 2 robots on; mpc-central 2-4 ms per pair and step.
+#: 5000 but 0.5-0.7 s at 1000 from 2 robots on; mpc-coop 1.4-3.7 ms; mpc-central 2-4 ms
+#: per pair and step.
 PRIORS: dict[str, Prior] = {
     "random": Prior("random walk", 5e-5),
     "acmommt": _FORCE_FIELD,
     "local": _FORCE_FIELD,
     "mpc-seed": Prior("decentralized MPC to the letter", 0.025),
     "mpc": _MPC,
+    "mpc-coop": Prior("cooperative decentralized MPC", 0.003),
     "mpc-central": _CENTRAL,
 }
 
