@@ -170,7 +170,7 @@ def check_stored_params(defn: Definition, grid: Grid, rows: list[dict[str, Any]]
 
     seen: set[tuple[str, str]] = set()
     for row in rows:
-        ctrl, text = row.get("controller"), row.get("controller_params")
+        ctrl, text = str(row.get("controller")), str(row.get("controller_params"))
         if ctrl not in grid.controllers or (ctrl, text) in seen:
             continue
         seen.add((ctrl, text))
