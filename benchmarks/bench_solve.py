@@ -52,11 +52,13 @@ from cmommt.solvers import SolverOptions, Status, get_backend, installed_backend
 
 #: Every exact option of CmommtModelParams (all off: the plain formulation).
 EXACT_FLAGS = ("fixed_targets", "reach_bounds", "continuous_s", "drop_nonbinding_rows",
-               "call_big_m", "envelope_cuts", "one_observer")
+               "call_big_m", "envelope_cuts", "one_observer", "compact_model")
+#: The options that change the formulation (``compact_model`` changes what is passed).
+FORMULATION_FLAGS = EXACT_FLAGS[:7]
 #: The four options ``mpc`` has used so far.
 EXACT4 = dict.fromkeys(("fixed_targets", "reach_bounds", "continuous_s",
                         "drop_nonbinding_rows"), True)
-ALL_EXACT = dict.fromkeys(EXACT_FLAGS, True)
+ALL_EXACT = dict.fromkeys(FORMULATION_FLAGS, True)
 #: The tightened formulation: the four, with per-call big-M constants and envelope cuts.
 TIGHT = {**EXACT4, "call_big_m": True, "envelope_cuts": True}
 #: HiGHS settings screened for SolverOptions.tuned (rows "exact4+h:NAME").
@@ -101,6 +103,9 @@ def _variants() -> dict[str, Variant]:
           Variant("tight+ws", dict(TIGHT), warm=True),
           Variant("tight+tuned+ws", dict(TIGHT), tuned=True, warm=True),
           Variant("exact4+tuned+ws", dict(EXACT4), tuned=True, warm=True),
+          Variant("exact4+compact", {**EXACT4, "compact_model": True}, tuned=True),
+          Variant("tight+compact", {**TIGHT, "compact_model": True}, tuned=True),
+          Variant("plain+compact", {"compact_model": True}, tuned=True),
           *[Variant(f"exact4+h:{k}", dict(EXACT4), extra={"highs": v})
             for k, v in HIGHS_SETTINGS.items()],
           *[Variant(f"tight+h:{k}", dict(TIGHT), extra={"highs": v})
@@ -110,7 +115,7 @@ def _variants() -> dict[str, Variant]:
 
 VARIANTS = _variants()
 #: Variants run on every installed backend; the others on HiGHS only (the default backend).
-ALL_BACKEND_VARIANTS = ("plain", "plain-fit", "tight")
+ALL_BACKEND_VARIANTS = ("plain", "plain-fit", "tight", "exact4+tuned", "exact4+compact")
 REFERENCE = ("highs", "plain")
 FIG2_MODELS = tuple(f"{n}x{2 * n}x{h}" for h in (3, 5) for n in range(1, 6))
 DEFAULT_MODELS = ("3x3x5", "mpc:3x5x5", "mpc:3x3x5", *FIG2_MODELS)

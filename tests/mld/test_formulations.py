@@ -6,7 +6,8 @@ parameters, a small arena where observing or not is decided within a step, and t
 every option of :class:`CmommtModelParams` that claims exactness -- alone, the four older
 ones together, all together, and all together with a warm start -- must return the plain
 formulation's optimal objective within the MIP gap, and its decoded plan must satisfy the
-plain model's equations (2)-(14).
+plain model's equations (2)-(14).  ``compact_model`` (a compact model per call, through the
+planner) is checked the same way on the benchmark's sizes.
 """
 
 from __future__ import annotations
@@ -18,11 +19,14 @@ import pytest
 
 from cmommt.errors import ConfigError
 from cmommt.mld import CmommtMILPModel, CmommtModelParams
+from cmommt.planning import Planner
 
 import cmommt.solvers as solvers
 
 FLAGS = ("fixed_targets", "reach_bounds", "continuous_s", "drop_nonbinding_rows",
          "call_big_m", "envelope_cuts", "one_observer")
+#: Options checked by test_flags_must_be_bool.
+BOOL_FLAGS = (*FLAGS, "compact_model")
 NEW_FLAGS = ("call_big_m", "envelope_cuts", "one_observer")
 OLD4 = dict.fromkeys(FLAGS[:4], True)
 ALL = dict.fromkeys(FLAGS, True)
@@ -101,6 +105,52 @@ def test_exact_options_keep_the_plain_optimum(arena, size):
                 assert plan.objective <= m.milp.objective_value(res.x) + 1e-9
                 if m.params.one_observer:
                     assert plan.b.sum(axis=1).max() <= 1.0
+
+
+COMPACT_CASES = [("seed", (3, 3, 5)), ("seed", (2, 4, 3)), ("small", (2, 3, 4)),
+                 ("centring", (3, 4, 4))]
+COMPACT_VARIANTS = {"compact": {"compact_model": True},
+                    "old4+compact": {**OLD4, "compact_model": True},
+                    "all+compact": {**ALL, "compact_model": True}}
+
+
+@pytest.mark.parametrize("arena, size", COMPACT_CASES,
+                         ids=[f"{a}-{'x'.join(map(str, s))}" for a, s in COMPACT_CASES])
+def test_compact_model_keeps_the_plain_optimum(arena, size):
+    base = ARENAS[arena]
+    nr, nt, N = size
+    plain = CmommtMILPModel(*size, base)
+    live = session(plain)
+    opts = solvers.SolverOptions(mip_rel_gap=GAP, threads=1, tuned=True)
+    shrunk = 0
+    with Planner("highs", opts) as planner:
+        for robots, targets in states(base, nr, nt, STATES_PER_SIZE, seed=17):
+            plain.write_state(live, robots, targets)
+            ref = live.solve()
+            assert ref.status is solvers.Status.OPTIMAL
+            tol = 2 * GAP * max(1.0, abs(ref.objective)) + 1e-7
+            ref_inputs = plain.decode(ref.x).inputs
+            for name, flags in COMPACT_VARIANTS.items():
+                params = dataclasses.replace(base, **flags)
+                warm = name == "all+compact"
+                out = planner.plan(robots, targets, N, params, warm_start=warm,
+                                   previous_inputs=ref_inputs if warm else None)
+                assert out.status is solvers.Status.OPTIMAL, (name, out.message)
+                assert out.start_used == warm
+                assert out.plan.objective == pytest.approx(ref.objective, abs=tol), name
+                report = plain.check_feasible(out.plan, robots=robots, targets=targets)
+                assert report.ok, (name, report.failed())
+                assert plain.evaluate_cost(out.plan, from_states=False) == pytest.approx(
+                    out.plan.objective, abs=tol)
+                # The answer is in the full model's columns and feasible for this state.
+                model = planner.bank.model(*size, params)
+                milp = model.milp_for_state(robots, targets)
+                assert out.result.x.shape == (model.milp.num_cols,)
+                assert milp.max_violation(out.result.x) <= 1e-6 * (1 + np.abs(out.result.x).max())
+                assert out.result.objective == pytest.approx(milp.objective_value(out.result.x))
+            image = planner.bank.compact_session(*size, params)[1]
+            shrunk += image.compact().milp.num_rows < 0.6 * model.milp.num_rows
+    assert shrunk >= STATES_PER_SIZE // 2  # the option does remove rows on these states
 
 
 def test_reach_bounds_contain_the_plain_optimum():
@@ -211,7 +261,7 @@ def test_defaults_are_the_seed_formulation():
     assert env.milp.num_rows == m.milp.num_rows + 3 * 4
 
 
-@pytest.mark.parametrize("field", FLAGS)
+@pytest.mark.parametrize("field", BOOL_FLAGS)
 def test_flags_must_be_bool(field):
     with pytest.raises(ConfigError) as err:
         CmommtModelParams(**{field: 1})

@@ -85,3 +85,35 @@ def test_tuned_settings_keep_the_optimum():
             a = plain.plan(robots, targets, 3, dataclasses.replace(PARAMS, one_observer=True))
             b = tuned.plan(robots, targets, 3, dataclasses.replace(PARAMS, one_observer=True))
             assert b.plan.objective == pytest.approx(a.plan.objective, rel=2e-6, abs=1e-7)
+
+
+def test_compact_model_answers_as_the_live_session():
+    """``compact_model`` through the planner: the live session's optimum, with per-call
+    weights, move blocking and a time limit, and one session reloaded per model."""
+    from cmommt.mld.cmommt_model import TargetWeights
+
+    rng = np.random.default_rng(21)
+    coop = CmommtModelParams(velocity_constraint="polygon", q_center=1e-4,
+                             center_weighting="terminal", target_weights=True,
+                             input_blocks=(1, 1, 2), **EXACT)
+    opts = SolverOptions(mip_rel_gap=GAP, time_limit=30.0)
+    with Planner(options=opts) as live, Planner(options=opts) as compact:
+        for params in (PARAMS, coop):
+            cparams = dataclasses.replace(params, compact_model=True)
+            for _ in range(5):
+                robots, targets = scene(rng, 1 if params.target_weights else 2, 3)
+                weights = (TargetWeights(rng.uniform(0, 2, (5, 3)), rng.uniform(0, 2, (5, 3)))
+                           if params.target_weights else None)
+                a = live.plan(robots, targets, 4, params, weights=weights)
+                b = compact.plan(robots, targets, 4, cparams, weights=weights, floor=True)
+                assert a.status is b.status is Status.OPTIMAL, b.message
+                tol = 2 * GAP * max(1.0, abs(a.result.objective)) + 1e-7
+                assert b.result.objective == pytest.approx(a.result.objective, abs=tol)
+                assert b.result.x.shape == a.result.x.shape
+                assert b.lp_bound <= b.result.objective + 1e-6
+                u = b.plan.inputs
+                if params.input_blocks is not None:
+                    np.testing.assert_allclose(u[:, 2], u[:, 3])
+        # One compact session per model (plus the LP-floor sessions), reloaded per call.
+        assert len(compact.bank._compact_sessions) == 2
+        assert compact.bank.session_count == 4

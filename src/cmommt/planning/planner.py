@@ -18,6 +18,7 @@ from cmommt.solvers import (
     Status,
     get_backend,
 )
+from cmommt.solvers.compact import MILPImage
 
 __all__ = ["ModelBank", "PlanOutcome", "PlanStage", "Planner"]
 
@@ -54,6 +55,8 @@ class ModelBank:
         self.session_count = 0
         self._models: dict[BankKey, CmommtMILPModel] = {}
         self._sessions: dict[tuple[BankKey, bool], Backend] = {}
+        self._images: dict[BankKey, MILPImage] = {}
+        self._compact_sessions: dict[BankKey, Backend] = {}
 
     @staticmethod
     def _key(n_robots: int, n_targets: int, horizon: int,
@@ -92,11 +95,32 @@ class ModelBank:
             self.session_count += 1
         return model, session
 
+    def compact_session(self, n_robots: int, n_targets: int, horizon: int,
+                        params: CmommtModelParams | None = None
+                        ) -> tuple[CmommtMILPModel, MILPImage, Backend]:
+        """``(model, image, session)`` for ``compact_model`` calls, created on first request.
+
+        The image (:class:`~cmommt.solvers.compact.MILPImage`) takes the call's state; the
+        session is built from the full model and reloaded with each call's compact model.
+        """
+        key = self._key(n_robots, n_targets, horizon, params)
+        model = self.model(*key)
+        image = self._images.get(key)
+        if image is None:
+            image = self._images[key] = MILPImage(model.milp)
+        session = self._compact_sessions.get(key)
+        if session is None:
+            session = self.backend_cls(model.milp, self.options)
+            self._compact_sessions[key] = session
+            self.session_count += 1
+        return model, image, session
+
     def close(self) -> None:
         """Close every session (models stay; a later call opens new sessions)."""
-        for session in self._sessions.values():
+        for session in [*self._sessions.values(), *self._compact_sessions.values()]:
             session.close()
         self._sessions.clear()
+        self._compact_sessions.clear()
 
     def __enter__(self) -> ModelBank:
         return self
@@ -222,21 +246,31 @@ class Planner:
         t0 = t_build
         build_time = 0.0
         opts = self.options if options is None else options
+        size = (len(robots), len(targets), horizon)
+        compact = params is not None and params.compact_model
         try:
             builds, sessions = self.bank.build_count, self.bank.session_count
-            model, session = self.bank.session(len(robots), len(targets), horizon, params)
+            image: MILPImage | None = None
+            if compact:
+                model, image, session = self.bank.compact_session(*size, params)
+            else:
+                model, session = self.bank.session(*size, params)
             t0 = time.perf_counter()
             if self.bank.build_count > builds or self.bank.session_count > sessions:
                 build_time = t0 - t_build
             stage = PlanStage.STATE
             update = model.state_update(robots, targets)
-            update.write(session)
+            target = session if image is None else image
+            update.write(target)
             if weights is not None or model.params.target_weights:
-                model.write_weights(session, weights)
+                model.write_weights(target, weights)
             if mip_start is None and warm_start and session.supports_mip_start:
                 mip_start = model.warm_start(robots, targets, previous_inputs)
             stage = PlanStage.SOLVE
-            result = session.solve(mip_start=mip_start, options=opts)
+            if image is None:
+                result = session.solve(mip_start=mip_start, options=opts)
+            else:
+                result = _solve_compact(session, image, mip_start, opts)
             elapsed = time.perf_counter() - t0
             plan = model.decode(result.x) if result.x is not None else None
             lp_time = lp_bound = None
@@ -245,6 +279,8 @@ class Planner:
                                                relaxed=True)
                 t1 = time.perf_counter()
                 model.state_update(robots, targets).write(relaxed)  # timed as a call is
+                if weights is not None or model.params.target_weights:
+                    model.write_weights(relaxed, weights)
                 lp = relaxed.solve(options=opts)
                 lp_time = time.perf_counter() - t1
                 lp_bound = lp.objective
@@ -264,3 +300,21 @@ class Planner:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def _solve_compact(session: Backend, image: MILPImage, mip_start: np.ndarray | None,
+                   opts: SolverOptions) -> SolveResult:
+    """Compact the call's model, reload the session with it, solve, and answer in the full
+    model's columns; ``solve_time`` and the time limit include the compaction and rebuild."""
+    t0 = time.perf_counter()
+    compact = image.compact()
+    session.reload(compact.milp)
+    if opts.time_limit is not None:
+        left = opts.time_limit - (time.perf_counter() - t0)
+        opts = dataclasses.replace(opts, time_limit=max(left, 1e-3))
+    start = None if mip_start is None else compact.restrict(mip_start)
+    res = session.solve(mip_start=start, options=opts)
+    x = None if res.x is None else compact.expand(res.x)
+    objective = None if x is None else float(image.c @ x + image.milp.offset)
+    return dataclasses.replace(res, x=x, objective=objective,
+                               solve_time=time.perf_counter() - t0)

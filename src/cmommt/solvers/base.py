@@ -323,6 +323,38 @@ class Backend(ABC):
             self._last_verbose = options.verbose
 
     # ------------------------------------------------------------------ lifetime
+    def reload(self, milp: MILP) -> None:
+        """Replace the session's model by ``milp`` (of any size), keeping the options.
+
+        For models whose structure changes from call to call (a compact model per call,
+        :mod:`cmommt.solvers.compact`).  A model the solver refuses (a size-limited licence)
+        makes later solves return ``Status.ERROR`` until a reload succeeds; a closed session
+        stays closed.
+        """
+        if not isinstance(milp, MILP):
+            raise TypeError(f"milp must be a cmommt.solvers.milp.MILP, got {type(milp).__name__}")
+        if self._broken.endswith("session is closed"):
+            return
+        self.milp = milp
+        self._c = milp.c.copy()
+        self._col_lower = milp.col_lower.copy()
+        self._col_upper = milp.col_upper.copy()
+        self._row_lower = milp.row_lower.copy()
+        self._row_upper = milp.row_upper.copy()
+        self._A = milp.A.tocsr(copy=True)
+        self._A.sort_indices()
+        self._A_keys = None
+        self._broken = ""
+        with stdout_to_stderr():
+            try:
+                keeps_params = self._native_reload()
+            except Exception as exc:  # noqa: BLE001 - reported as Status.ERROR by solve()
+                self._broken = f"{self.name}: building the model failed: {_describe(exc)}"
+                return
+            if not keeps_params:
+                self._param_current.clear()
+            self._apply_options(self.options)
+
     def close(self) -> None:
         """Release the native model; later solves return ``Status.ERROR``.  Idempotent."""
         if self._broken.endswith("session is closed"):
@@ -609,6 +641,13 @@ class Backend(ABC):
 
     def _native_close(self) -> None:
         """Free the native model (default: nothing; garbage collection frees it)."""
+
+    def _native_reload(self) -> bool:
+        """Replace the native model by ``self.milp``; True if the parameters set on the old
+        model still hold.  Default: close it and build a new one (parameters lost)."""
+        self._native_close()
+        self._native_build()
+        return False
 
     @abstractmethod
     def _native_solve(self, mip_start: np.ndarray | None, opts: SolverOptions) -> NativeOutcome:

@@ -80,6 +80,10 @@ class HighsBackend(Backend):
 
         self._hs = highspy
         self._h = _new_highs()
+        self._pass_model()
+
+    def _pass_model(self) -> None:
+        highspy = self._hs
         milp = self.milp
         A = milp.A
         status = self._h.passModel(
@@ -90,6 +94,11 @@ class HighsBackend(Backend):
             milp.integrality.astype(np.int32),
         )
         self._check(status, "passModel")
+
+    def _native_reload(self) -> bool:
+        # The same Highs object takes the new model; its options stay set.
+        self._pass_model()
+        return True
 
     def _check(self, status: Any, what: str) -> None:
         if status == self._hs.HighsStatus.kError:
@@ -203,6 +212,10 @@ class HighsBackend(Backend):
         gap = (float(info.mip_gap) if is_mip else 0.0) if has_x else None
         nodes = int(info.mip_node_count) if is_mip and info.mip_node_count >= 0 else None
         text = h.modelStatusToString(ms)
+        if ms == M.kModelEmpty:  # no columns: the empty point, if every row admits 0
+            ok = bool(np.all(self._row_lower <= 0.0) and np.all(self._row_upper >= 0.0))
+            return NativeOutcome(Status.OPTIMAL, np.zeros(0), 0.0, 0) if ok else \
+                NativeOutcome(Status.INFEASIBLE, message="empty model with an infeasible row")
         if ms == M.kOptimal:
             return NativeOutcome(Status.OPTIMAL, x, gap, nodes)
         if ms == M.kInfeasible:

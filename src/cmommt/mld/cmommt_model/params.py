@@ -135,6 +135,15 @@ class CmommtModelParams:
     ``b`` enters (18) only through ``s >= 1 - sum_r b`` and the centring rows, so keeping one
     of several ``b = 1`` keeps ``s`` and never raises the cost; it removes solutions that
     differ only in which further robots count as observers."""
+    compact_model: bool = False
+    """Per call, hand the solver a compact copy of the model for this state instead of
+    writing the state into a live session: every column the call fixes (``x(0)``, with
+    ``fixed_targets`` the predicted targets, with ``reach_bounds`` the ``b`` out of reach) is
+    substituted into the row bounds, every row that the call's column bounds make redundant
+    (with ``reach_bounds``: work-area rows the reachable box cannot touch, distance rows
+    dominated by ``d >= d_lo``) is left out, and so is every free column left without rows
+    (at its cheapest bound).  The compact model has the same feasible plans and optimum; the
+    solver session is rebuilt from it at every call (``Backend.reload``)."""
 
     # ---- cooperative planning (see cmommt.mld.cmommt_model.coop); off = the seed's model.
     target_weights: bool = False
@@ -153,7 +162,7 @@ class CmommtModelParams:
                               f"{self.target_weights!r}")
         set_(self, "input_blocks", check_input_blocks(self.input_blocks))
         for name in ("fixed_targets", "reach_bounds", "continuous_s", "drop_nonbinding_rows",
-                     "call_big_m", "envelope_cuts", "one_observer"):
+                     "call_big_m", "envelope_cuts", "one_observer", "compact_model"):
             if not isinstance(getattr(self, name), bool):
                 raise ConfigError(name, f"must be true or false, got {getattr(self, name)!r}")
         set_(self, "dt", check_real("dt", self.dt, 0.0))
