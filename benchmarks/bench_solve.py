@@ -6,8 +6,9 @@ Run as a script (the command of docs/results/bench_solve.md)::
 
 or import :func:`random_states`, :func:`run_benchmark`, :func:`format_tables`.
 
-Models are ``NRxNTxN`` (the seed's parameters, as ``mpc-seed`` and Fig. 2 use them) or
-``mpc:NRxNTxN`` (the model parameters of the ``mpc`` controller in the default scenario).
+Models are ``NRxNTxN`` (the seed's parameters, as ``mpc-seed`` and Fig. 2 use them),
+``mpc:NRxNTxN`` (the model parameters of the ``mpc`` controller in the default scenario) or
+``coop:NRxNTxN`` (those of ``mpc-coop``: per-call target weights, all ones here).
 Each variant is a formulation (a set of exact options of :class:`CmommtModelParams` on top
 of the model's own parameters), the solver's measured settings (``SolverOptions.tuned``)
 on or off, and a warm start on or off.  ``plain`` is the model with every exact option off:
@@ -106,6 +107,8 @@ def _variants() -> dict[str, Variant]:
           Variant("exact4+compact", {**EXACT4, "compact_model": True}, tuned=True),
           Variant("tight+compact", {**TIGHT, "compact_model": True}, tuned=True),
           Variant("plain+compact", {"compact_model": True}, tuned=True),
+          Variant("exact4+compact+ws", {**EXACT4, "compact_model": True}, tuned=True, warm=True),
+          Variant("tight+compact+ws", {**TIGHT, "compact_model": True}, tuned=True, warm=True),
           *[Variant(f"exact4+h:{k}", dict(EXACT4), extra={"highs": v})
             for k, v in HIGHS_SETTINGS.items()],
           *[Variant(f"tight+h:{k}", dict(TIGHT), extra={"highs": v})
@@ -140,10 +143,10 @@ def parse_model(text: str) -> ModelSpec:
     family, _, size = text.rpartition(":")
     family = family or "seed"
     parts = size.lower().split("x")
-    if family not in ("seed", "mpc") or len(parts) != 3 \
+    if family not in ("seed", "mpc", "coop") or len(parts) != 3 \
             or not all(p.isdigit() and int(p) > 0 for p in parts):
         raise argparse.ArgumentTypeError(
-            f"model must be NRxNTxN or mpc:NRxNTxN, e.g. 3x3x5, got {text!r}")
+            f"model must be NRxNTxN, mpc:NRxNTxN or coop:NRxNTxN, e.g. 3x3x5, got {text!r}")
     return ModelSpec(family, (int(parts[0]), int(parts[1]), int(parts[2])))
 
 
@@ -151,6 +154,11 @@ def family_params(family: str) -> CmommtModelParams:
     """The model's own parameters with every exact option off."""
     if family == "seed":
         return CmommtModelParams()
+    if family == "coop":
+        from cmommt.controllers.mpc_coop import CoopMPCParams
+
+        params = CoopMPCParams().model_params(Scenario())
+        return dataclasses.replace(params, **dict.fromkeys(EXACT_FLAGS, False))
     params = ImprovedMPCParams().model_params(Scenario())
     return dataclasses.replace(params, **dict.fromkeys(EXACT_FLAGS, False))
 
@@ -384,7 +392,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--states", type=int, default=100, help="random states per model")
     ap.add_argument("--models", nargs="+", type=parse_model,
                     default=[parse_model(s) for s in DEFAULT_MODELS],
-                    help="NRxNTxN (seed parameters) or mpc:NRxNTxN ...")
+                    help="NRxNTxN (seed parameters), mpc:NRxNTxN or coop:NRxNTxN ...")
     ap.add_argument("--backends", nargs="+", default=None,
                     help="backends (default: every installed one)")
     ap.add_argument("--variants", nargs="+", default=list(DEFAULT_VARIANTS),
