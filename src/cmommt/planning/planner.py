@@ -29,7 +29,8 @@ class ModelBank:
     """Models and live solver sessions keyed by ``(n_R, n_T, N, params)``.
 
     The seed sets up one MLD model per subsystem size offline (section 4); here each is
-    built on first use and then reused, with its backend session, by every later call.
+    built on first use and then reused, with its backend session, by every later call
+    (with ``compact_model``: with its compact session, rebuilt per call).
     Use it as a context manager, or call :meth:`close`, to release the sessions.
 
     Parameters
@@ -240,6 +241,14 @@ class Planner:
         weights : TargetWeights, optional
             Per-call weights of the target terms; only for a model with
             ``params.target_weights`` on, which writes all ones when none are given.
+
+        Notes
+        -----
+        With ``params.compact_model`` the call writes into the model's
+        :class:`~cmommt.solvers.compact.MILPImage` instead of a live session, and the
+        compact MILP of this call is solved in the model's compact session, rebuilt from it
+        (:meth:`ModelBank.compact_session`); the answer is in the full model's columns, and
+        ``solve_time`` includes the compaction and the rebuild.
         """
         stage = PlanStage.BUILD
         t_build = time.perf_counter()
