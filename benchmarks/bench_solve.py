@@ -6,8 +6,9 @@ Run as a script (the command of docs/results/bench_solve.md)::
 
 or import :func:`random_states`, :func:`run_benchmark`, :func:`format_tables`.
 
-Models are ``NRxNTxN`` (the seed's parameters, as ``mpc-seed`` and Fig. 2 use them) or
-``mpc:NRxNTxN`` (the model parameters of the ``mpc`` controller in the default scenario).
+Models are ``NRxNTxN`` (the seed's parameters, as ``mpc-seed`` and Fig. 2 use them),
+``mpc:NRxNTxN`` (the model parameters of the ``mpc`` controller in the default scenario) or
+``coop:NRxNTxN`` (those of ``mpc-coop``: per-call target weights, all ones here).
 Each variant is a formulation (a set of exact options of :class:`CmommtModelParams` on top
 of the model's own parameters), the solver's measured settings (``SolverOptions.tuned``)
 on or off, and a warm start on or off.  ``plain`` is the model with every exact option off:
@@ -52,11 +53,13 @@ from cmommt.solvers import SolverOptions, Status, get_backend, installed_backend
 
 #: Every exact option of CmommtModelParams (all off: the plain formulation).
 EXACT_FLAGS = ("fixed_targets", "reach_bounds", "continuous_s", "drop_nonbinding_rows",
-               "call_big_m", "envelope_cuts", "one_observer")
+               "call_big_m", "envelope_cuts", "one_observer", "compact_model")
+#: The options that change the formulation (``compact_model`` changes what is passed).
+FORMULATION_FLAGS = EXACT_FLAGS[:7]
 #: The four options ``mpc`` has used so far.
 EXACT4 = dict.fromkeys(("fixed_targets", "reach_bounds", "continuous_s",
                         "drop_nonbinding_rows"), True)
-ALL_EXACT = dict.fromkeys(EXACT_FLAGS, True)
+ALL_EXACT = dict.fromkeys(FORMULATION_FLAGS, True)
 #: The tightened formulation: the four, with per-call big-M constants and envelope cuts.
 TIGHT = {**EXACT4, "call_big_m": True, "envelope_cuts": True}
 #: HiGHS settings screened for SolverOptions.tuned (rows "exact4+h:NAME").
@@ -101,6 +104,11 @@ def _variants() -> dict[str, Variant]:
           Variant("tight+ws", dict(TIGHT), warm=True),
           Variant("tight+tuned+ws", dict(TIGHT), tuned=True, warm=True),
           Variant("exact4+tuned+ws", dict(EXACT4), tuned=True, warm=True),
+          Variant("exact4+compact", {**EXACT4, "compact_model": True}, tuned=True),
+          Variant("tight+compact", {**TIGHT, "compact_model": True}, tuned=True),
+          Variant("plain+compact", {"compact_model": True}, tuned=True),
+          Variant("exact4+compact+ws", {**EXACT4, "compact_model": True}, tuned=True, warm=True),
+          Variant("tight+compact+ws", {**TIGHT, "compact_model": True}, tuned=True, warm=True),
           *[Variant(f"exact4+h:{k}", dict(EXACT4), extra={"highs": v})
             for k, v in HIGHS_SETTINGS.items()],
           *[Variant(f"tight+h:{k}", dict(TIGHT), extra={"highs": v})
@@ -110,7 +118,7 @@ def _variants() -> dict[str, Variant]:
 
 VARIANTS = _variants()
 #: Variants run on every installed backend; the others on HiGHS only (the default backend).
-ALL_BACKEND_VARIANTS = ("plain", "plain-fit", "tight")
+ALL_BACKEND_VARIANTS = ("plain", "plain-fit", "tight", "exact4+tuned", "exact4+compact")
 REFERENCE = ("highs", "plain")
 FIG2_MODELS = tuple(f"{n}x{2 * n}x{h}" for h in (3, 5) for n in range(1, 6))
 DEFAULT_MODELS = ("3x3x5", "mpc:3x5x5", "mpc:3x3x5", *FIG2_MODELS)
@@ -135,10 +143,10 @@ def parse_model(text: str) -> ModelSpec:
     family, _, size = text.rpartition(":")
     family = family or "seed"
     parts = size.lower().split("x")
-    if family not in ("seed", "mpc") or len(parts) != 3 \
+    if family not in ("seed", "mpc", "coop") or len(parts) != 3 \
             or not all(p.isdigit() and int(p) > 0 for p in parts):
         raise argparse.ArgumentTypeError(
-            f"model must be NRxNTxN or mpc:NRxNTxN, e.g. 3x3x5, got {text!r}")
+            f"model must be NRxNTxN, mpc:NRxNTxN or coop:NRxNTxN, e.g. 3x3x5, got {text!r}")
     return ModelSpec(family, (int(parts[0]), int(parts[1]), int(parts[2])))
 
 
@@ -146,6 +154,11 @@ def family_params(family: str) -> CmommtModelParams:
     """The model's own parameters with every exact option off."""
     if family == "seed":
         return CmommtModelParams()
+    if family == "coop":
+        from cmommt.controllers.mpc_coop import CoopMPCParams
+
+        params = CoopMPCParams().model_params(Scenario())
+        return dataclasses.replace(params, **dict.fromkeys(EXACT_FLAGS, False))
     params = ImprovedMPCParams().model_params(Scenario())
     return dataclasses.replace(params, **dict.fromkeys(EXACT_FLAGS, False))
 
@@ -379,7 +392,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--states", type=int, default=100, help="random states per model")
     ap.add_argument("--models", nargs="+", type=parse_model,
                     default=[parse_model(s) for s in DEFAULT_MODELS],
-                    help="NRxNTxN (seed parameters) or mpc:NRxNTxN ...")
+                    help="NRxNTxN (seed parameters), mpc:NRxNTxN or coop:NRxNTxN ...")
     ap.add_argument("--backends", nargs="+", default=None,
                     help="backends (default: every installed one)")
     ap.add_argument("--variants", nargs="+", default=list(DEFAULT_VARIANTS),
