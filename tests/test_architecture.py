@@ -42,6 +42,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("cmommt.controllers",),
     ("cmommt.rl", "cmommt.viz"),
     ("cmommt.experiments",),
+    ("cmommt.training",),               # trains the learned controller; uses the seeds
     ("cmommt.cli",),
     ("cmommt.__main__",),
 )

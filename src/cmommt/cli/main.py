@@ -32,6 +32,7 @@ COMMANDS: tuple[str, ...] = (
     "bound",
     "animate",
     "replay",
+    "train",
 )
 
 

@@ -7,6 +7,7 @@ from cmommt.controllers import baselines  # noqa: F401  (registers "random")
 from cmommt.controllers import acmommt  # noqa: F401  (registers "acmommt", "local")
 from cmommt.controllers import mpc  # noqa: F401  (registers "mpc-seed", "mpc", "mpc-central")
 from cmommt.controllers import mpc_coop  # noqa: F401  (registers "mpc-coop")
+from cmommt.controllers import learned  # noqa: F401  (registers "learned")
 from cmommt.controllers.base import (
     Command,
     Controller,
