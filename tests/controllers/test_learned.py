@@ -222,7 +222,7 @@ def _spec(**changes) -> np.ndarray:
 
 BAD_FILES = {
     "missing": (None, "weights: file not found"),
-    "text": ("not a zip", "is not a readable .npz policy file"),
+    "text": ("not a zip", "is not a .npz policy file (not a zip archive)"),
     "no-theta": ({"theta": None}, "not a cmommt policy file (missing theta)"),
     "version": ({"format_version": np.array(99)}, "format_version 99; this version of cmommt reads 1"),
     "length": ({"theta": np.zeros(5)}, "theta: must have 188 entries"),

@@ -33,6 +33,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import zipfile
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import lru_cache
@@ -215,6 +216,8 @@ def load_policy(path: str | Path, field_name: str = "weights") -> Policy:
     """Read a policy file; any problem is one :class:`ConfigError` line naming ``field_name``."""
     p = Path(path)
     try:
+        if p.is_file() and not zipfile.is_zipfile(p):
+            raise ConfigError(field_name, f"{p} is not a .npz policy file (not a zip archive)")
         with np.load(p, allow_pickle=False) as data:
             missing = [k for k in _KEYS if k not in data.files]
             if missing:
@@ -267,16 +270,25 @@ def _cached_policy(path: str, mtime_ns: int, size: int) -> Policy:
     return load_policy(path)
 
 
+def _load_shown(path: Path) -> Policy:
+    """Load through the cache; messages name the path as the user gave it."""
+    st = path.stat()
+    try:
+        return _cached_policy(str(path.resolve()), st.st_mtime_ns, st.st_size)
+    except ConfigError as exc:
+        raise ConfigError(exc.field, exc.message.replace(str(path.resolve()), str(path))) from None
+
+
 def policy_from_file(path: str | Path | None) -> Policy:
     """The policy in ``path`` (``None``: the shipped default), cached while the file is unchanged."""
     p = default_weights_path() if path is None else Path(path)
     try:
-        st = p.stat()
+        # Keyed by the resolved path: a relative name means another file in another folder.
+        return _load_shown(p)
     except FileNotFoundError:
         raise ConfigError("weights", f"file not found: {p}") from None
     except OSError as exc:
         raise ConfigError("weights", f"cannot read {p}: {exc.strerror or exc}") from None
-    return _cached_policy(str(p), st.st_mtime_ns, st.st_size)
 
 
 # ---------------------------------------------------------------------- observations
