@@ -125,7 +125,7 @@ def _assert_same_run(res, ref):
     assert res.a_metric == ref.a_metric
 
 
-@pytest.mark.parametrize("name", ["random", "acmommt"])
+@pytest.mark.parametrize("name", ["random", "acmommt", "learned"])
 @pytest.mark.parametrize("knowledge", ["seed-4.2", "sensing"])
 def test_registered_controller_through_env_equals_simulate(name, knowledge):
     sc = SMALL.replace(knowledge=knowledge, steps=60)
