@@ -79,6 +79,8 @@ PRIORS: dict[str, Prior] = {
     "mpc-seed": Prior("decentralized MPC to the letter", 0.025),
     "mpc": _MPC,
     "mpc-central": _CENTRAL,
+    # benchmarks/bench_learned.py: 700-1500 steps/s with 2-5 robots, simulator included.
+    "learned": Prior("trained policy (numpy)", 3e-4),
 }
 
 
