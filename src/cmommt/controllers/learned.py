@@ -127,10 +127,11 @@ class PolicySpec:
                                "teammate": list(TEAMMATE_FEATURES)}}
         for key, value in expect.items():
             if data.get(key) != value:
-                raise ConfigError(field_name, f"spec.{key} is {data.get(key)!r}; this version "
-                                  f"of cmommt implements {value!r}")
-        sizes: dict[str, Any] = {k: data.get(k) for k in ("k_targets", "k_teammates", "hidden_target",
-                                          "hidden_teammate", "hidden_self")}
+                raise ConfigError(field_name, f"spec.{key} is not the one this version of "
+                                  f"cmommt implements (format {FORMAT_VERSION}: "
+                                  f"{json.dumps(value)[:60]}...)")
+        sizes: dict[str, Any] = {k: data.get(k) for k in (
+            "k_targets", "k_teammates", "hidden_target", "hidden_teammate", "hidden_self")}
         try:
             return cls(**sizes)
         except ConfigError as exc:
