@@ -81,6 +81,8 @@ PRIORS: dict[str, Prior] = {
     "mpc": _MPC,
     "mpc-coop": Prior("cooperative decentralized MPC", 0.003),
     "mpc-central": _CENTRAL,
+    # benchmarks/bench_learned.py: 700-1500 steps/s with 2-5 robots, simulator included.
+    "learned": Prior("trained policy (numpy)", 3e-4),
 }
 
 
