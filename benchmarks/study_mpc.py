@@ -155,6 +155,34 @@ def register_coop() -> None:
 
 register_combos()
 
+#: The second round's base: the defaults of the first study store, with every option added
+#: since pinned off (so its rows keep their meaning when the defaults change).
+VARIANTS["k0"] = ("mpc-coop", {"group_steps": 0, "group_other_weight": 1.0,
+                               "group_yield": False, "keep_reports": False})
+#: Options of the second round of mpc-coop screens: a variant ``k0+a+b`` is the base plus
+#: the options ``a`` and ``b`` of this table (resolved by :func:`variant`), e.g.
+#: ``k0+g30+w0.3``.
+COOP_OPTIONS: dict[str, dict[str, Any]] = {
+    **{f"g{n}": {"group_steps": n} for n in (10, 15, 20, 30, 40, 50, 60)},
+    **{f"w{w:g}": {"group_other_weight": w} for w in (0.0, 0.1, 0.3, 0.5, 0.7)},
+    "y": {"group_yield": True},
+    "kr": {"keep_reports": True},
+}
+
+
+def variant(name: str) -> tuple[str, dict[str, Any]]:
+    """A registered variant, or ``base+opt+...`` with options of :data:`COOP_OPTIONS`."""
+    if name in VARIANTS:
+        return VARIANTS[name]
+    base, *opts = name.split("+")
+    if base not in VARIANTS or not opts or any(o not in COOP_OPTIONS for o in opts):
+        raise KeyError(name)
+    ctrl, params = VARIANTS[base]
+    params = dict(params)
+    for o in opts:
+        params.update(COOP_OPTIONS[o])
+    return ctrl, params
+
 
 def parse_point(text: str) -> tuple[int, int, float]:
     """``"2x8@20000"`` -> (n_R, n_T, R_work)."""
@@ -163,21 +191,21 @@ def parse_point(text: str) -> tuple[int, int, float]:
     return int(n_r), int(n_t), float(radius)
 
 
-def run_one(variant: str, point: tuple[int, int, float], index: int, base: int,
+def run_one(name: str, point: tuple[int, int, float], index: int, base: int,
             steps: int) -> dict[str, Any]:
     from cmommt.config import Scenario
     from cmommt.controllers import make_controller
     from cmommt.experiments.seeding import run_seed
     from cmommt.sim.simulator import simulate
 
-    ctrl, params = VARIANTS[variant]
+    ctrl, params = variant(name)
     n_r, n_t, radius = point
     sc = Scenario(n_robots=n_r, n_targets=n_t, work_radius=radius, steps=steps,
                   seed=run_seed(base, index))
     res = simulate(sc, make_controller(ctrl, params))
     summ = res.summary()
     stats = res.solver_stats()
-    row = {"variant": variant, "point": f"{n_r}x{n_t}@{radius:g}", "index": index,
+    row = {"variant": name, "point": f"{n_r}x{n_t}@{radius:g}", "index": index,
            "seed": sc.seed, "steps": steps, "a": float(res.a_metric),
            "wall": float(res.wall_time), "calls": stats.get("calls", 0),
            "tl_hits": stats.get("time_limit_hits", 0),
@@ -503,7 +531,12 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     if not args.table:
         variants = args.variants.split(",")
-        unknown = [v for v in variants if v not in VARIANTS]
+        unknown = []
+        for v in variants:
+            try:
+                variant(v)
+            except KeyError:
+                unknown.append(v)
         if unknown:
             ap.error(f"unknown variants {unknown}; see --list")
         run(variants, args.points.split(","), args.runs, args.workers, args.out, args.seed,

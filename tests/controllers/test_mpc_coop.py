@@ -7,7 +7,7 @@ import pytest
 from cmommt.cli.main import main as cli_main
 from cmommt.config import Scenario
 from cmommt.controllers import make_controller
-from cmommt.controllers.mpc_coop import Mailbox, PlanMessage
+from cmommt.controllers.mpc_coop import Mailbox, PlanMessage, best_group
 from cmommt.errors import ConfigError
 from cmommt.planning import PlanOutcome
 from cmommt.sim.interface import Observation
@@ -282,6 +282,140 @@ def test_search_seeks_a_lost_target_before_random_movement():
     assert ctrl.decide(gone, [], None, np.random.default_rng(0))[0].role == "random"
 
 
+# --------------------------------------------------------------------------- groups
+def _pair_disc_values(states, eligible, robot, steps, radius, v_max):
+    """Brute force: the value of every pair disc of :func:`best_group`, one by one."""
+    idx = [int(i) for i in np.flatnonzero(eligible)]
+    out = {}
+    for a in idx:
+        for b in idx:
+            if b < a:
+                continue
+            c0 = (states[a, 0:2] + states[b, 0:2]) / 2
+            vc = (states[a, 2:4] + states[b, 2:4]) / 2
+            closing = max(v_max - float(np.hypot(*vc)), v_max / 4)
+            k0 = int(np.ceil(max(float(np.hypot(*(c0 - robot))) - radius, 0.0) / closing - 1e-9))
+            count = 0
+            for k in range(k0, steps + 1):
+                for m in idx:
+                    p = states[m, 0:2] + states[m, 2:4] * k
+                    count += float(np.hypot(*(p - (c0 + vc * k)))) <= radius
+            out[(a, b)] = count
+    return out
+
+
+def test_best_group_against_brute_force():
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        n = int(rng.integers(1, 7))
+        states = np.column_stack([rng.uniform(-4000, 4000, (n, 2)),
+                                  rng.uniform(-150, 150, (n, 2))])
+        eligible = rng.random(n) < 0.8
+        robot = rng.uniform(-3000, 3000, 2)
+        members, value = best_group(states, eligible, robot, 20, 2400.0, 1.0, 200.0)
+        assert not (members & ~eligible).any()
+        brute = _pair_disc_values(states, eligible, robot, 20, 2400.0, 200.0)
+        if not brute:
+            assert value == 0.0 and not members.any()
+            continue
+        # The refinement may only improve on the best pair disc.
+        assert value >= max(brute.values()) and members.any()
+
+
+def test_best_group_keeps_the_slow_pair_and_counts_the_way_there():
+    # Two slow targets side by side and one fast one leaving them: the pair is the group.
+    states = np.array([[0.0, 0.0, 20.0, 0.0], [1500.0, 0.0, 0.0, 20.0],
+                       [-1000.0, 500.0, -150.0, 0.0]])
+    members, _ = best_group(states, np.ones(3, bool), np.zeros(2), 30, 2400.0, 1.0, 200.0)
+    assert members.tolist() == [True, True, False]
+    # A pair 10 km away against one target next to the robot: over 30 steps the way there
+    # (about 38 steps) leaves the pair worthless, over 80 steps it wins.
+    far = np.array([[10000.0, 0.0, 0.0, 0.0], [10500.0, 0.0, 0.0, 0.0], [0.0, 300.0, 0.0, 0.0]])
+    short, v_short = best_group(far, np.ones(3, bool), np.zeros(2), 30, 2400.0, 1.0, 200.0)
+    long_, v_long = best_group(far, np.ones(3, bool), np.zeros(2), 80, 2400.0, 1.0, 200.0)
+    assert short.tolist() == [False, False, True] and v_short == 31
+    assert long_.tolist() == [True, True, False] and v_long == 2 * (80 - 38 + 1)
+
+
+def test_group_selects_and_weighs_the_models_targets():
+    # Robot at the origin sees four targets; two targets near it race apart, a resting pair
+    # 1500 away stays.  With 2 targets per model the closest pair is chosen
+    # without groups, the slow pair with them; outside the group a target weighs less.
+    sc = Scenario(n_robots=1, n_targets=4)
+    robots = np.array([[0.0, 0.0, 0.0, 0.0]])
+    targets = np.array([[300.0, 0.0, 150.0, 0.0], [-300.0, 0.0, -150.0, 0.0],
+                        [0.0, 1500.0, 0.0, 0.0], [0.0, 1800.0, 0.0, 0.0]])
+    view = build_views(sc, robots, targets, 0)[0]
+    plain = _coop(sc, n_targets_max=2).model_data(view, [], None)
+    assert sorted(plain.ids.tolist()) == [0, 1] and not plain.group.any()
+    grouped = _coop(sc, n_targets_max=2, group_steps=60).model_data(view, [], None)
+    assert sorted(grouped.ids.tolist()) == [2, 3]
+    assert sorted(view.target_ids[grouped.group].tolist()) == [2, 3]
+    light = _coop(sc, n_targets_max=4, group_steps=60, group_other_weight=0.25)
+    data = light.model_data(view, [], None)
+    w = dict(zip(data.ids.tolist(), data.weights.count[0].tolist()))
+    assert w == {0: 0.25, 1: 0.25, 2: 1.0, 3: 1.0}
+    _, msg = light.decide(view, [], None, np.random.default_rng(0))
+    assert sorted(msg.group_ids.tolist()) == [2, 3]
+
+
+def test_group_yield_leaves_a_higher_prioritys_group_alone():
+    # Robot 1 sees two pairs, one resting, one moving off together.  Robot 0's message
+    # claims the pair robot 1 would choose as its group (robot 0's plan covers nothing):
+    # with group_yield robot 1 chooses the other pair, without it the same one.
+    sc = Scenario(n_robots=2, n_targets=4)
+    robots = np.zeros((2, 4))
+    targets = np.array([[0.0, -1500.0, 150.0, 0.0], [300.0, -1500.0, 150.0, 0.0],
+                        [0.0, 1500.0, 0.0, 0.0], [0.0, 1800.0, 0.0, 0.0]])
+    view = build_views(sc, robots, targets, 1)[1]
+    N = 5
+
+    def message(sender, group):
+        return PlanMessage(sender, 0, np.tile([-20000.0, 0.0], (N + 1, 1)), np.zeros(0, int),
+                           np.zeros((N + 1, 0), bool), np.zeros(0, int), np.zeros((0, 4)),
+                           np.zeros(0, int), group_ids=np.array(group))
+
+    def group_of(data):
+        return sorted(data.candidates.ids[data.group].tolist())
+
+    first = group_of(_coop(sc, group_steps=60).model_data(view, [], None))
+    assert first in ([0, 1], [2, 3])
+    other = [0, 1] if first == [2, 3] else [2, 3]
+    free = _coop(sc, group_steps=60).model_data(view, [message(0, first)], None)
+    assert group_of(free) == first
+    yields = _coop(sc, group_steps=60, group_yield=True)
+    assert group_of(yields.model_data(view, [message(0, first)], None)) == other
+    # A lower-priority teammate's group does not count.
+    view0 = build_views(sc, robots, targets, 1)[0]
+    assert group_of(yields.model_data(view0, [message(1, first)], None)) == first
+
+
+def test_kept_reports_outlive_the_senders_range():
+    # Robot 1 reports target 1 at step 0; at step 1 no message arrives.  Robot 0 still
+    # knows target 1 (dead-reckoned from the report) with keep_reports, not without.
+    sc = Scenario(n_robots=2, n_targets=2)
+    robots, targets = _scene([(0, 0), (4000, 0)], [(300, 0), (4000, 300)], (0.0, 0.0))
+    N = 5
+    report = PlanMessage(1, 0, np.tile([4000.0, 0.0], (N + 1, 1)), np.zeros(0, int),
+                         np.zeros((N + 1, 0), bool), np.array([1]),
+                         np.array([[6500.0, 0.0, 50.0, 0.0]]), np.array([0]))
+    for keep, known in ((False, [0]), (True, [0, 1])):
+        ctrl = _coop(sc, keep_reports=keep)
+        v0, v1 = (build_views(sc, robots, targets, t)[0] for t in (0, 1))
+        assert sorted(ctrl.candidates(v0, [report]).ids.tolist()) == [0, 1]
+        cand = ctrl.candidates(v1, [])
+        assert sorted(cand.ids.tolist()) == known
+        if keep:
+            j = cand.ids.tolist().index(1)
+            np.testing.assert_allclose(cand.states[j], [6550.0, 0.0, 50.0, 0.0])
+            assert cand.reported[j] and cand.seen[j] == 0
+    # Forgotten once older than max(memory_steps, search_memory_steps).
+    ctrl = _coop(sc, keep_reports=True, memory_steps=2, search_memory_steps=3)
+    ctrl.candidates(build_views(sc, robots, targets, 0)[0], [report])
+    assert ctrl.candidates(build_views(sc, robots, targets, 3)[0], []).ids.tolist() == [0, 1]
+    assert ctrl.candidates(build_views(sc, robots, targets, 4)[0], []).ids.tolist() == [0]
+
+
 # --------------------------------------------------------------------------- bad input
 @pytest.mark.parametrize("params, field", [
     ({"model.input_blocks": [6]}, "controller.model.input_blocks"),
@@ -295,6 +429,11 @@ def test_search_seeks_a_lost_target_before_random_movement():
     ({"reuse_steps": 5}, "controller.reuse_steps"),
     ({"tie_rule": "nearest ", "update": "sequential"}, "controller.tie_rule"),
     ({"message_range": -1.0}, "controller.message_range"),
+    ({"group_steps": -1}, "controller.group_steps"),
+    ({"group_steps": 2.5}, "controller.group_steps"),
+    ({"group_other_weight": 1.5}, "controller.group_other_weight"),
+    ({"group_yield": "yes"}, "controller.group_yield"),
+    ({"keep_reports": 1}, "controller.keep_reports"),
 ])
 def test_bad_parameters_name_the_field(params, field):
     with pytest.raises(ConfigError) as err:

@@ -52,7 +52,7 @@ from cmommt.solvers import SolverOptions, Status
 from cmommt.validation import check_choice, check_int, check_real
 
 __all__ = ["FAST_SOLVER_OPTIONS", "CoopMPC", "CoopMPCParams", "Mailbox", "ModelData", "PlanMessage", "SEARCH_MODES",
-           "TIE_RULES", "UPDATE_SCHEMES"]
+           "TIE_RULES", "UPDATE_SCHEMES", "best_group"]
 
 #: Update schemes, see :attr:`CoopMPCParams.update`.
 UPDATE_SCHEMES = ("simultaneous", "sequential")
@@ -93,6 +93,9 @@ class PlanMessage:
         Their states at ``t`` (dead-reckoned for remembered ones).
     target_seen : (q,) int array
         Step of the sender's last sighting of each.
+    group_ids : (g,) int array
+        Global ids of the targets of the sender's group (``group_steps > 0``; empty
+        otherwise).
     """
 
     sender: int
@@ -103,6 +106,7 @@ class PlanMessage:
     target_ids: np.ndarray
     target_states: np.ndarray
     target_seen: np.ndarray
+    group_ids: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
 
     def positions_at(self, step: int, horizon: int) -> np.ndarray:
         """``(N+1, 2)`` planned positions at ``step + k``; beyond the plan, its last one."""
@@ -241,6 +245,25 @@ class CoopMPCParams(ImprovedMPCParams):
     several-fold), ``{}`` = the backend's own defaults."""
     reuse_tolerance: float = 30.0
     """[units] Largest deviation of a target from the plan's prediction that reuses it."""
+    group_steps: int = 0
+    """[steps] Lookahead ``L`` of the group choice (:func:`best_group`): the model's
+    targets are chosen as the group a disc of the model's R1 can hold longest over the
+    next ``L`` steps (straight-line predictions, teammates' end-of-plan claims left
+    out, the robot's time to get there counted), members first, then the closest.
+    0: the closest targets (no group)."""
+    group_other_weight: float = 1.0
+    """Weight in [0, 1] of both terms (15), (16) of a model target outside the group
+    (``group_steps > 0`` only): below 1, the plan gives up such a target first."""
+    keep_reports: bool = False
+    """Each robot keeps the last report of every target from teammates' messages (as
+    the message gave it: step, state, last sighting) and dead-reckons it while the
+    sighting is at most ``max(memory_steps, search_memory_steps)`` steps old, also after
+    the sender is out of range; off: only this step's inbox counts (``share_targets``
+    only)."""
+    group_yield: bool = False
+    """The targets of the groups that higher-priority teammates broadcast (messages
+    received this step) are left out of the robot's own group choice, so the groups are
+    chosen greedily in priority order (``group_steps > 0`` only)."""
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -263,7 +286,7 @@ class CoopMPCParams(ImprovedMPCParams):
         check_real("coverage_weight", self.coverage_weight, 0.0, 1.0, lo_open=False)
         check_real("goal_weight", self.goal_weight, 0.0, 1e6, lo_open=False)
         for name in ("persist", "share_targets", "sticky", "seek_held", "pull_covered",
-                     "plan_shared"):
+                     "plan_shared", "group_yield", "keep_reports"):
             if not isinstance(getattr(self, name), bool):
                 raise ConfigError(name, f"must be true or false, got {getattr(self, name)!r}")
         check_int("search_memory_steps", self.search_memory_steps, 0, 1_000_000)
@@ -275,6 +298,8 @@ class CoopMPCParams(ImprovedMPCParams):
                                   f"names and values, got {self.solver_options!r}")
             object.__setattr__(self, "solver_options", dict(self.solver_options))
         check_real("reuse_tolerance", self.reuse_tolerance, 0.0, lo_open=False)
+        check_int("group_steps", self.group_steps, 0, 1000)
+        check_real("group_other_weight", self.group_other_weight, 0.0, 1.0, lo_open=False)
 
 
 # --------------------------------------------------------------------------- controller
@@ -300,6 +325,7 @@ class ModelData:
     age: np.ndarray        # (n_cand,) steps since the last sighting
     selected: np.ndarray   # (n_sel,) candidate rows of the model's targets
     goal: int | None       # candidate row of the terminal pull's target
+    group: np.ndarray      # (n_cand,) bool: the robot's group (best_group)
     ids: np.ndarray        # (n_sel [+ 1],) model target ids, the goal last
     targets: np.ndarray    # (n_sel [+ 1], 4) their states
     weights: TargetWeights  # (N+1, n_sel [+ 1]) per-call weights
@@ -316,6 +342,76 @@ class _StoredPlan:
     robot: np.ndarray          # (N+1, 4) planned robot states
     inputs: np.ndarray         # (N, 2)
     claims: np.ndarray         # (N+1, n_sel)
+
+
+def best_group(states: np.ndarray, eligible: np.ndarray, robot: np.ndarray, steps: int,
+               radius: float, dt: float, v_max: float) -> tuple[np.ndarray, float]:
+    """The targets one disc can hold longest over ``steps`` steps ahead, and its value.
+
+    Candidate discs move at constant velocity: for every pair ``i <= j`` of eligible
+    targets, the disc centred between them and moving with their mean velocity; the
+    best one is refined once to the mean position and velocity of its members.  A disc's
+    value is the number of (target, step) pairs ``k = k_0 .. steps`` with an eligible
+    target's straight-line prediction within ``radius`` of the centre, where ``k_0`` is
+    the robot's time to reach the disc (closing at ``v_max`` minus the disc's speed, at
+    least a quarter of ``v_max``).  Members: the targets inside for at least half of the
+    counted steps.
+
+    Parameters
+    ----------
+    states : (n, 4) array
+        Target states (position, velocity) now.
+    eligible : (n,) bool array
+        Targets that may count (known, not held by a teammate).
+    robot : (2,) array
+        The robot's position.
+    steps, radius, dt, v_max
+        Lookahead [steps], disc radius, step length [s], robot speed bound.
+
+    Returns
+    -------
+    members : (n,) bool array
+        The group (all False when no target is eligible).
+    value : float
+        Its value (0 when none).
+    """
+    n = states.shape[0]
+    members = np.zeros(n, dtype=bool)
+    idx = np.flatnonzero(eligible)
+    if idx.size == 0:
+        return members, 0.0
+    k = np.arange(steps + 1) * dt
+    pos, vel = states[idx, 0:2], states[idx, 2:4]
+    pred = pos[:, None, :] + vel[:, None, :] * k[None, :, None]          # (m, K, 2)
+    ii, jj = np.triu_indices(idx.size)
+    c0 = 0.5 * (pos[ii] + pos[jj])
+    vc = 0.5 * (vel[ii] + vel[jj])
+
+    def evaluate(c0: np.ndarray, vc: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        centre = c0[:, None, :] + vc[:, None, :] * k[None, :, None]     # (c, K, 2)
+        gap = pred[None, :, :, :] - centre[:, None, :, :]               # (c, m, K, 2)
+        inside = np.einsum("cmkd,cmkd->cmk", gap, gap) <= radius * radius
+        closing = np.maximum(v_max - np.linalg.norm(vc, axis=1), 0.25 * v_max)
+        far = np.maximum(np.linalg.norm(c0 - robot, axis=1) - radius, 0.0)
+        k0 = np.ceil(far / (closing * dt) - 1e-9)                      # (c,)
+        counted = np.arange(steps + 1)[None, :] >= k0[:, None]          # (c, K)
+        inside &= counted[:, None, :]
+        return inside.sum(axis=(1, 2)).astype(float), inside.sum(axis=2) * 2 >= \
+            np.maximum(counted.sum(axis=1), 1)[:, None]
+
+    value, member = evaluate(c0, vc)
+    best = int(np.argmax(value))
+    v_best, m_best = float(value[best]), member[best]
+    if m_best.any():
+        v2, m2 = evaluate(pos[m_best].mean(axis=0, keepdims=True),
+                          vel[m_best].mean(axis=0, keepdims=True))
+        if v2[0] > v_best:
+            v_best, m_best = float(v2[0]), m2[0]
+    if not m_best.any():  # reached too late to hold anything for half the time
+        m_best = np.zeros(idx.size, dtype=bool)
+        m_best[[ii[best], jj[best]]] = True
+    members[idx[m_best]] = True
+    return members, v_best
 
 
 def _shift(rows: np.ndarray, k: int) -> np.ndarray:
@@ -360,6 +456,8 @@ class CoopMPC(DecentralizedMPC):
         self.mailbox = Mailbox(r3 if p.message_range is None else p.message_range)
         self.delivered: dict[int, tuple[int, ...]] = {}
         self._plans: dict[int, _StoredPlan] = {}
+        # Per robot: target id -> (message step, state then, step last seen).
+        self._reports: dict[int, dict[int, tuple[int, np.ndarray, int]]] = {}
 
     # ------------------------------------------------------------------ step
     def compute(self, obs: Observation) -> Command:
@@ -409,15 +507,18 @@ class CoopMPC(DecentralizedMPC):
         seen = [np.full(view.n_targets, t), lost.seen if lost.seen is not None
                 else np.full(lost.ids.size, t)]
         if p.share_targets:
-            for m in inbox:
-                age_ok = t - m.target_seen <= max_age
-                st = m.target_states.copy()
-                st[:, 0:2] += st[:, 2:4] * ((t - m.step) * sc.dt)
+            reports = [(m.step, m.target_ids, m.target_states, m.target_seen) for m in inbox]
+            if p.keep_reports:
+                reports = self._kept_reports(view.robot, inbox, t - max_age)
+            for step, r_ids, r_states, r_seen in reports:
+                age_ok = t - r_seen <= max_age
+                st = r_states.copy()
+                st[:, 0:2] += st[:, 2:4] * ((t - step) * sc.dt)
                 inside = np.hypot(st[:, 0], st[:, 1]) <= sc.work_radius
                 keep = age_ok & inside
-                ids.append(m.target_ids[keep])
+                ids.append(r_ids[keep])
                 states.append(st[keep])
-                seen.append(m.target_seen[keep])
+                seen.append(r_seen[keep])
         all_ids = np.concatenate(ids).astype(int)
         all_states = np.vstack(states).reshape(-1, 4)
         all_seen = np.concatenate(seen).astype(int)
@@ -431,6 +532,21 @@ class CoopMPC(DecentralizedMPC):
         own = (all_ids[:n_own].copy(), all_states[:n_own].copy(), all_seen[:n_own].copy())
         return Candidates(all_ids[pick], all_states[pick], all_seen[pick], pick < n_view,
                           pick >= n_own, n_own, own)
+
+    def _kept_reports(self, robot: int, inbox: Sequence[PlanMessage], oldest: int
+                      ) -> list[tuple[int, np.ndarray, np.ndarray, np.ndarray]]:
+        """This robot's kept reports after adding ``inbox``: one per target, the freshest
+        sighting (ties: the later message), sightings before ``oldest`` forgotten."""
+        kept = self._reports.setdefault(robot, {})
+        for m in inbox:
+            for tid, st, seen in zip(m.target_ids.tolist(), m.target_states, m.target_seen.tolist()):
+                old = kept.get(tid)
+                if old is None or (seen, m.step) >= (old[2], old[0]):
+                    kept[tid] = (m.step, st.copy(), seen)
+        for tid in [k for k, v in kept.items() if v[2] < oldest]:
+            del kept[tid]
+        return [(step, np.array([tid]), st[None, :], np.array([seen]))
+                for tid, (step, st, seen) in sorted(kept.items())]
 
     def coverage(self, cand: Candidates, view: LocalView, inbox: Sequence[PlanMessage],
                  own: PlanMessage | None) -> np.ndarray:
@@ -477,13 +593,26 @@ class CoopMPC(DecentralizedMPC):
             d_m = np.linalg.norm(cand.states[None, :, 0:2] - view.teammates[:, None, 0:2],
                                  axis=2)
             usable &= ~((dist <= sc.observation_range) & (d_m < dist[None, :]).any(axis=0))
+        group = np.zeros(cand.ids.size, dtype=bool)
+        if p.group_steps > 0 and usable.any():
+            eligible = usable & ~cov[-1]
+            if p.group_yield:
+                for m in inbox:
+                    if m.sender < view.robot:
+                        eligible &= ~np.isin(cand.ids, m.group_ids)
+            group, _ = best_group(cand.states, eligible, view.state[0:2],
+                                  p.group_steps, self.model_params.r1_model, sc.dt,
+                                  sc.robot_max_speed)
+            if group.any() and p.group_other_weight < 1.0:
+                weight = np.where(group[None, :], weight, weight * p.group_other_weight)
+                usable &= weight.max(axis=0, initial=0.0) > 0.0
         # Known targets first, then remembered and reported ones; closest first in each
         # (with ``sticky``, the targets of the robot's last model before all others).
         held = np.zeros(cand.ids.size, dtype=bool)
         last = self._plans.get(view.robot)
         if p.sticky and last is not None:
             held = np.isin(cand.ids, last.target_ids)
-        order = np.lexsort((dist, ~cand.in_view, ~held))
+        order = np.lexsort((dist, ~cand.in_view, ~held, ~group))
         sel = order[usable[order]][: p.n_targets_max]
         goal = self._goal(cand, cov, sel, age, view)
         w = weight[:, sel]
@@ -498,7 +627,7 @@ class CoopMPC(DecentralizedMPC):
             pull = np.zeros(N + 1)
             pull[N] = p.goal_weight
             dist_w = np.column_stack([dist_w, pull])
-        return ModelData(cand, cov, age, sel, goal, cand.ids[rows], cand.states[rows],
+        return ModelData(cand, cov, age, sel, goal, group, cand.ids[rows], cand.states[rows],
                          TargetWeights(count_w, dist_w))
 
     def decide(self, view: LocalView, inbox: Sequence[PlanMessage], own: PlanMessage | None,
@@ -511,10 +640,10 @@ class CoopMPC(DecentralizedMPC):
         if n_sel == 0:
             cmd, positions = self._search(view, cand, data.covered, data.age, inbox, rng)
             return cmd, self._message(view, positions, sel_ids, np.zeros((N + 1, 0), bool),
-                                      cand)
+                                      data)
         reused = self._reuse(view, data.ids, data.weights, data.targets)
         if reused is not None:
-            return reused[0], self._message(view, reused[1], sel_ids, reused[2], cand)
+            return reused[0], self._message(view, reused[1], sel_ids, reused[2], data)
         outcome = self.planner.plan(view.state[None, :], data.targets, N, self.model_params,
                                     weights=data.weights)
         cmd = self._command_from(view.robot, t, view.state, outcome, row=0)
@@ -525,7 +654,7 @@ class CoopMPC(DecentralizedMPC):
             self._plans[view.robot] = _StoredPlan(
                 t, data.ids, data.weights, outcome.plan.target_states,
                 outcome.plan.robot_states[0], outcome.plan.inputs[0], claims)
-        return cmd, self._message(view, positions, sel_ids, claims, cand)
+        return cmd, self._message(view, positions, sel_ids, claims, data)
 
     def _reuse(self, view: LocalView, ids: np.ndarray, weights: TargetWeights,
                targets: np.ndarray) -> tuple[RobotCommand, np.ndarray, np.ndarray] | None:
@@ -637,9 +766,10 @@ class CoopMPC(DecentralizedMPC):
         return plan.robot_states[0, :, 0:2].copy(), claims
 
     def _message(self, view: LocalView, positions: np.ndarray, claim_ids: np.ndarray,
-                 claims: np.ndarray, cand: Candidates) -> PlanMessage:
+                 claims: np.ndarray, data: ModelData) -> PlanMessage:
+        cand = data.candidates
         ids, states, seen = cand.own  # first-hand only: nothing is relayed
         return PlanMessage(sender=view.robot, step=view.step, positions=positions.copy(),
                            claim_ids=np.asarray(claim_ids, dtype=int).copy(),
                            claims=claims.copy(), target_ids=ids, target_states=states,
-                           target_seen=seen)
+                           target_seen=seen, group_ids=cand.ids[data.group].astype(int))
