@@ -158,7 +158,9 @@ register_combos()
 #: The second round's base: the defaults of the first study store, with every option added
 #: since pinned off (so its rows keep their meaning when the defaults change).
 VARIANTS["k0"] = ("mpc-coop", {"group_steps": 0, "group_other_weight": 1.0,
-                               "group_yield": False, "keep_reports": False})
+                               "group_yield": False, "group_covered": True,
+                               "group_goal_weight": 0.0, "merge_radius": 0.0,
+                               "keep_reports": False})
 #: Options of the second round of mpc-coop screens: a variant ``k0+a+b`` is the base plus
 #: the options ``a`` and ``b`` of this table (resolved by :func:`variant`), e.g.
 #: ``k0+g30+w0.3``.
@@ -166,7 +168,13 @@ COOP_OPTIONS: dict[str, dict[str, Any]] = {
     **{f"g{n}": {"group_steps": n} for n in (10, 15, 20, 30, 40, 50, 60)},
     **{f"w{w:g}": {"group_other_weight": w} for w in (0.0, 0.1, 0.3, 0.5, 0.7)},
     "y": {"group_yield": True},
+    "nc": {"group_covered": False},
     "kr": {"keep_reports": True},
+    **{f"gg{w:g}": {"group_goal_weight": w} for w in (0.3, 1.0, 3.0, 10.0)},
+    **{f"m{r}": {"merge_radius": float(r)} for r in (100, 150, 200, 300)},
+    **{f"nT{n}": {"n_targets_max": n} for n in (4, 6, 7, 8, 10)},
+    **{f"N{n}b": {"horizon": n, "model.input_blocks": b}
+       for n, b in ((8, [1, 1, 2, 4]), (10, [1, 1, 2, 2, 4]), (12, [1, 1, 2, 4, 4]))},
 }
 
 

@@ -390,6 +390,69 @@ def test_group_yield_leaves_a_higher_prioritys_group_alone():
     assert group_of(yields.model_data(view0, [message(1, first)], None)) == first
 
 
+def test_merged_targets_share_one_model_row_and_are_claimed_each():
+    # Three targets: 0 and 1 side by side with the same velocity, 2 apart.  With
+    # merge_radius they are one model row (mean state, weights summed); the plan that
+    # observes the row claims both members.
+    sc = Scenario(n_robots=1, n_targets=3)
+    robots = np.array([[0.0, 0.0, 0.0, 0.0]])
+    targets = np.array([[1000.0, 0.0, 50.0, 0.0], [1000.0, 100.0, 50.0, 0.0],
+                        [-1500.0, 0.0, 0.0, 0.0]])
+    view = build_views(sc, robots, targets, 0)[0]
+    plain = _coop(sc).model_data(view, [], None)
+    assert plain.targets.shape[0] == 3 and plain.row_of.tolist() == [0, 1, 2]
+    ctrl = _coop(sc, merge_radius=150.0)
+    data = ctrl.model_data(view, [], None)
+    ids = data.candidates.ids[data.selected].tolist()
+    rows = dict(zip(ids, data.row_of.tolist()))
+    assert data.n_rows == 2 and rows[0] == rows[1] != rows[2]
+    np.testing.assert_allclose(data.targets[rows[0]], [1000.0, 50.0, 50.0, 0.0])
+    np.testing.assert_array_equal(data.weights.count[:, rows[0]], 2.0)
+    np.testing.assert_array_equal(data.weights.count[:, rows[2]], 1.0)
+    _, msg = ctrl.decide(view, [], None, np.random.default_rng(0))
+    assert sorted(msg.claim_ids.tolist()) == [0, 1, 2] and msg.claims.all()
+    # A tighter radius than their distance keeps them apart; one slot holds both.
+    assert _coop(sc, merge_radius=50.0).model_data(view, [], None).n_rows == 3
+    one = _coop(sc, merge_radius=150.0, n_targets_max=1).model_data(view, [], None)
+    assert one.n_rows == 1 and sorted(one.candidates.ids[one.selected].tolist()) == [0, 1]
+
+
+def test_group_goal_pulls_the_plans_end_to_the_group():
+    # The robot saw two resting targets at (0, 0) and (0, 3000) and is now 3500 west of
+    # the first, out of sight of both (remembered).  With one model slot the model holds
+    # the closer one; the terminal row sits at the members' mean (0, 1500), counts
+    # nothing, is charged only at the last step and draws the plan's end north.  It does
+    # not block reuse of a plan.
+    sc = Scenario(n_robots=1, n_targets=2)
+    targets = np.array([[0.0, 0.0, 0.0, 0.0], [0.0, 3000.0, 0.0, 0.0]])
+    seen = build_views(sc, np.array([[0.0, 1500.0, 0.0, 0.0]]), targets, 0)[0]
+    away = np.array([[-3500.0, 0.0, 0.0, 0.0]])
+    view = build_views(sc, away, targets, 1)[0]
+    assert seen.n_targets == 2 and view.n_targets == 0
+    ends = []
+    for wt in (0.0, 10.0):
+        ctrl = _coop(sc, n_targets_max=1, group_steps=20, group_goal_weight=wt)
+        ctrl.candidates(seen, [])
+        data = ctrl.model_data(view, [], None)
+        assert sorted(data.candidates.ids[data.group].tolist()) == [0, 1]
+        if wt:
+            assert data.ids.tolist() == [0, -1] and data.n_rows == 1
+            np.testing.assert_allclose(data.targets[-1], [0.0, 1500.0, 0.0, 0.0])
+            np.testing.assert_array_equal(data.weights.count[:, -1], 0.0)
+            np.testing.assert_array_equal(data.weights.distance[:-1, -1], 0.0)
+            assert data.weights.distance[-1, -1] == wt
+        else:
+            assert data.ids.tolist() == [0]
+        cmd, msg = ctrl.decide(view, [], None, np.random.default_rng(0))
+        assert cmd.role == "mpc" and msg.claim_ids.tolist() == [0]
+        ends.append(msg.positions[-1])
+    assert ends[1][1] > ends[0][1] + 100.0
+    # The next step differs only by the terminal row's moved pull: the plan is reused.
+    moved = ctrl._plans[0].robot[1][None, :]
+    nxt = build_views(sc, moved, targets, 2)[0]
+    assert ctrl.decide(nxt, [], msg, np.random.default_rng(0))[0].role == "reuse"
+
+
 def test_kept_reports_outlive_the_senders_range():
     # Robot 1 reports target 1 at step 0; at step 1 no message arrives.  Robot 0 still
     # knows target 1 (dead-reckoned from the report) with keep_reports, not without.
@@ -434,6 +497,9 @@ def test_kept_reports_outlive_the_senders_range():
     ({"group_other_weight": 1.5}, "controller.group_other_weight"),
     ({"group_yield": "yes"}, "controller.group_yield"),
     ({"keep_reports": 1}, "controller.keep_reports"),
+    ({"merge_radius": -1.0}, "controller.merge_radius"),
+    ({"group_goal_weight": -0.5}, "controller.group_goal_weight"),
+    ({"group_covered": None}, "controller.group_covered"),
 ])
 def test_bad_parameters_name_the_field(params, field):
     with pytest.raises(ConfigError) as err:

@@ -248,18 +248,33 @@ class CoopMPCParams(ImprovedMPCParams):
     group_steps: int = 0
     """[steps] Lookahead ``L`` of the group choice (:func:`best_group`): the model's
     targets are chosen as the group a disc of the model's R1 can hold longest over the
-    next ``L`` steps (straight-line predictions, teammates' end-of-plan claims left
-    out, the robot's time to get there counted), members first, then the closest.
+    next ``L`` steps (straight-line predictions, the robot's time to get there counted;
+    teammates' targets left out as ``group_covered`` and ``group_yield`` say), members
+    first, then the closest.
     0: the closest targets (no group)."""
     group_other_weight: float = 1.0
     """Weight in [0, 1] of both terms (15), (16) of a model target outside the group
     (``group_steps > 0`` only): below 1, the plan gives up such a target first."""
+    group_covered: bool = True
+    """Targets that a teammate's plan observes at the end of its horizon are left out of
+    the group choice; off: only ``group_yield`` leaves teammates' targets out."""
+    merge_radius: float = 0.0
+    """[units] Targets whose predicted positions stay within this distance of a model
+    target's over the whole horizon join it as one model target (their mean state, the
+    sum of their weights), so a dense cluster takes one of the ``n_targets_max`` slots;
+    a plan that observes it claims each member.  0: one model target per target."""
     keep_reports: bool = False
     """Each robot keeps the last report of every target from teammates' messages (as
     the message gave it: step, state, last sighting) and dead-reckons it while the
     sighting is at most ``max(memory_steps, search_memory_steps)`` steps old, also after
     the sender is out of range; off: only this step's inbox counts (``share_targets``
     only)."""
+    group_goal_weight: float = 0.0
+    """[multiple of ``q_z``] Terminal term towards the group (``group_steps > 0``): a
+    model row at the members' mean state (position and velocity) that counts nothing and
+    is charged ``group_goal_weight q_z`` times its distance at the last step (or the
+    centring cost, if cheaper, within R1): the plan ends where the group can be held,
+    not only where its members are observed now.  0: off."""
     group_yield: bool = False
     """The targets of the groups that higher-priority teammates broadcast (messages
     received this step) are left out of the robot's own group choice, so the groups are
@@ -286,7 +301,7 @@ class CoopMPCParams(ImprovedMPCParams):
         check_real("coverage_weight", self.coverage_weight, 0.0, 1.0, lo_open=False)
         check_real("goal_weight", self.goal_weight, 0.0, 1e6, lo_open=False)
         for name in ("persist", "share_targets", "sticky", "seek_held", "pull_covered",
-                     "plan_shared", "group_yield", "keep_reports"):
+                     "plan_shared", "group_yield", "keep_reports", "group_covered"):
             if not isinstance(getattr(self, name), bool):
                 raise ConfigError(name, f"must be true or false, got {getattr(self, name)!r}")
         check_int("search_memory_steps", self.search_memory_steps, 0, 1_000_000)
@@ -299,7 +314,9 @@ class CoopMPCParams(ImprovedMPCParams):
             object.__setattr__(self, "solver_options", dict(self.solver_options))
         check_real("reuse_tolerance", self.reuse_tolerance, 0.0, lo_open=False)
         check_int("group_steps", self.group_steps, 0, 1000)
+        check_real("merge_radius", self.merge_radius, 0.0, lo_open=False)
         check_real("group_other_weight", self.group_other_weight, 0.0, 1.0, lo_open=False)
+        check_real("group_goal_weight", self.group_goal_weight, 0.0, 1e6, lo_open=False)
 
 
 # --------------------------------------------------------------------------- controller
@@ -323,12 +340,19 @@ class ModelData:
     candidates: Candidates
     covered: np.ndarray    # (N+1, n_cand) bool: covered by a teammate's plan
     age: np.ndarray        # (n_cand,) steps since the last sighting
-    selected: np.ndarray   # (n_sel,) candidate rows of the model's targets
+    selected: np.ndarray   # (n_sel,) candidate rows of the targets in the model
     goal: int | None       # candidate row of the terminal pull's target
     group: np.ndarray      # (n_cand,) bool: the robot's group (best_group)
-    ids: np.ndarray        # (n_sel [+ 1],) model target ids, the goal last
-    targets: np.ndarray    # (n_sel [+ 1], 4) their states
-    weights: TargetWeights  # (N+1, n_sel [+ 1]) per-call weights
+    ids: np.ndarray        # (n_rows [+ 1],) model target ids (first member), goal last
+    targets: np.ndarray    # (n_rows [+ 1], 4) their states
+    weights: TargetWeights  # (N+1, n_rows [+ 1]) per-call weights
+    row_of: np.ndarray     # (n_sel,) model row of each selected target (merge_radius)
+    member_weights: np.ndarray  # (N+1, n_sel) count weights of the selected targets
+
+    @property
+    def n_rows(self) -> int:
+        """Model targets, the goal not counted."""
+        return int(self.row_of.max()) + 1 if self.row_of.size else 0
 
 
 @dataclass(frozen=True, eq=False)
@@ -341,7 +365,7 @@ class _StoredPlan:
     targets: np.ndarray        # (n, N+1, 4) predicted target states
     robot: np.ndarray          # (N+1, 4) planned robot states
     inputs: np.ndarray         # (N, 2)
-    claims: np.ndarray         # (N+1, n_sel)
+    claims: np.ndarray         # (N+1, n_rows) per model row
 
 
 def best_group(states: np.ndarray, eligible: np.ndarray, robot: np.ndarray, steps: int,
@@ -382,15 +406,18 @@ def best_group(states: np.ndarray, eligible: np.ndarray, robot: np.ndarray, step
         return members, 0.0
     k = np.arange(steps + 1) * dt
     pos, vel = states[idx, 0:2], states[idx, 2:4]
-    pred = pos[:, None, :] + vel[:, None, :] * k[None, :, None]          # (m, K, 2)
     ii, jj = np.triu_indices(idx.size)
     c0 = 0.5 * (pos[ii] + pos[jj])
     vc = 0.5 * (vel[ii] + vel[jj])
 
     def evaluate(c0: np.ndarray, vc: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        centre = c0[:, None, :] + vc[:, None, :] * k[None, :, None]     # (c, K, 2)
-        gap = pred[None, :, :, :] - centre[:, None, :, :]               # (c, m, K, 2)
-        inside = np.einsum("cmkd,cmkd->cmk", gap, gap) <= radius * radius
+        # |dp + dv k|^2 as a quadratic in k, per (disc, target).
+        dp = pos[None, :, :] - c0[:, None, :]                           # (c, m, 2)
+        dv = vel[None, :, :] - vc[:, None, :]
+        a0 = np.einsum("cmd,cmd->cm", dp, dp)[:, :, None]
+        a1 = 2.0 * np.einsum("cmd,cmd->cm", dp, dv)[:, :, None]
+        a2 = np.einsum("cmd,cmd->cm", dv, dv)[:, :, None]
+        inside = a0 + k * (a1 + k * a2) <= radius * radius               # (c, m, K)
         closing = np.maximum(v_max - np.linalg.norm(vc, axis=1), 0.25 * v_max)
         far = np.maximum(np.linalg.norm(c0 - robot, axis=1) - radius, 0.0)
         k0 = np.ceil(far / (closing * dt) - 1e-9)                      # (c,)
@@ -595,7 +622,7 @@ class CoopMPC(DecentralizedMPC):
             usable &= ~((dist <= sc.observation_range) & (d_m < dist[None, :]).any(axis=0))
         group = np.zeros(cand.ids.size, dtype=bool)
         if p.group_steps > 0 and usable.any():
-            eligible = usable & ~cov[-1]
+            eligible = usable & ~cov[-1] if p.group_covered else usable.copy()
             if p.group_yield:
                 for m in inbox:
                     if m.sender < view.robot:
@@ -613,48 +640,101 @@ class CoopMPC(DecentralizedMPC):
         if p.sticky and last is not None:
             held = np.isin(cand.ids, last.target_ids)
         order = np.lexsort((dist, ~cand.in_view, ~held, ~group))
-        sel = order[usable[order]][: p.n_targets_max]
+        if p.merge_radius > 0.0:
+            sel, row_of = self._merge(cand.states, order[usable[order]])
+        else:
+            sel = order[usable[order]][: p.n_targets_max]
+            row_of = np.arange(sel.size)
         goal = self._goal(cand, cov, sel, age, view)
         w = weight[:, sel]
-        count_w, dist_w, rows = w, w.copy(), sel
+        count_w, dist_w = w, w.copy()
         if not p.pull_covered:
             # A target a teammate holds at some step is that teammate's to keep or hand
             # over: its distance term (16) would only drag this robot towards it.
             dist_w = np.where(cov[:, sel].any(axis=0)[None, :], 0.0, dist_w)
-        if goal is not None:
-            rows = np.append(sel, goal)
+        ids, states = cand.ids[sel], cand.states[sel]
+        if p.merge_radius > 0.0 and sel.size:
+            n_rows = int(row_of.max()) + 1
+            first = np.array([int(np.flatnonzero(row_of == r)[0]) for r in range(n_rows)])
+            ids = ids[first]
+            states = np.stack([states[row_of == r].mean(axis=0) for r in range(n_rows)])
+            count_w = np.stack([count_w[:, row_of == r].sum(axis=1) for r in range(n_rows)], 1)
+            dist_w = np.stack([dist_w[:, row_of == r].sum(axis=1) for r in range(n_rows)], 1)
+        extra = [] if goal is None else [(cand.ids[goal], cand.states[goal], p.goal_weight)]
+        if p.group_goal_weight > 0.0 and group.any() and sel.size:
+            # The group's disc: its members' mean state (an id no target has).
+            extra.append((-1, cand.states[group].mean(axis=0), p.group_goal_weight))
+        for tid, state, wt in extra:
+            ids = np.append(ids, tid)
+            states = np.vstack([states.reshape(-1, 4), state[None, :]])
             count_w = np.column_stack([count_w, np.zeros(N + 1)])
             pull = np.zeros(N + 1)
-            pull[N] = p.goal_weight
+            pull[N] = wt
             dist_w = np.column_stack([dist_w, pull])
-        return ModelData(cand, cov, age, sel, goal, group, cand.ids[rows], cand.states[rows],
-                         TargetWeights(count_w, dist_w))
+        return ModelData(cand, cov, age, sel, goal, group, ids, states,
+                         TargetWeights(count_w, dist_w), row_of, w)
+
+    def _merge(self, states: np.ndarray, order: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Greedy merge of the usable candidates ``order`` (best first) into at most
+        ``n_targets_max`` model targets: a candidate joins the first model target whose
+        first member's prediction stays within ``merge_radius`` of its own over the
+        horizon, else opens a new one while slots are left (else it is left out).
+        Returns the selected candidate rows and the model row of each."""
+        p = self.params
+        pred = np.stack([self._predicted(states[order], k) for k in range(p.horizon + 1)], 1)
+        leaders: list[int] = []
+        sel: list[int] = []
+        row_of: list[int] = []
+        r2 = p.merge_radius * p.merge_radius
+        for j in range(order.size):
+            row = -1
+            if leaders:
+                gap = pred[leaders] - pred[j][None, :, :]
+                near = np.einsum("lkd,lkd->lk", gap, gap).max(axis=1) <= r2
+                if near.any():
+                    row = int(np.argmax(near))
+            if row < 0 and len(leaders) < p.n_targets_max:
+                row = len(leaders)
+                leaders.append(j)
+            if row >= 0:
+                sel.append(int(order[j]))
+                row_of.append(row)
+        return np.array(sel, dtype=int), np.array(row_of, dtype=int)
 
     def decide(self, view: LocalView, inbox: Sequence[PlanMessage], own: PlanMessage | None,
                rng: np.random.Generator) -> tuple[RobotCommand, PlanMessage]:
         """One robot's command and the message it broadcasts."""
         N, t = self.params.horizon, view.step
         data = self.model_data(view, inbox, own)
-        cand, n_sel = data.candidates, data.selected.size
-        sel_ids = data.ids[:n_sel]
+        cand, n_sel = data.candidates, data.n_rows
+        sel_ids = cand.ids[data.selected]
         if n_sel == 0:
             cmd, positions = self._search(view, cand, data.covered, data.age, inbox, rng)
             return cmd, self._message(view, positions, sel_ids, np.zeros((N + 1, 0), bool),
                                       data)
         reused = self._reuse(view, data.ids, data.weights, data.targets)
         if reused is not None:
-            return reused[0], self._message(view, reused[1], sel_ids, reused[2], data)
+            return reused[0], self._message(view, reused[1], sel_ids,
+                                            self._member_claims(reused[2], data), data)
         outcome = self.planner.plan(view.state[None, :], data.targets, N, self.model_params,
                                     weights=data.weights)
         cmd = self._command_from(view.robot, t, view.state, outcome, row=0)
-        w = data.weights.count[:, :n_sel] if data.goal is None else data.weights.count[:, :-1]
+        w = data.weights.count[:, :n_sel]
         positions, claims = self._plan_claims(view, outcome, w)
         self._plans.pop(view.robot, None)
         if outcome.plan is not None and outcome.status is Status.OPTIMAL:
             self._plans[view.robot] = _StoredPlan(
                 t, data.ids, data.weights, outcome.plan.target_states,
                 outcome.plan.robot_states[0], outcome.plan.inputs[0], claims)
-        return cmd, self._message(view, positions, sel_ids, claims, data)
+        return cmd, self._message(view, positions, sel_ids, self._member_claims(claims, data),
+                                  data)
+
+    def _member_claims(self, claims: np.ndarray, data: ModelData) -> np.ndarray:
+        """``(N+1, n_sel)`` claims per selected target from the claims per model row (a
+        merged row claims the members that are worth something at the step)."""
+        if self.params.merge_radius == 0.0:
+            return claims
+        return claims[:, data.row_of] & (data.member_weights > 0.0)
 
     def _reuse(self, view: LocalView, ids: np.ndarray, weights: TargetWeights,
                targets: np.ndarray) -> tuple[RobotCommand, np.ndarray, np.ndarray] | None:
@@ -671,11 +751,15 @@ class CoopMPC(DecentralizedMPC):
             return None
         # The same targets, perhaps in another order (the goal, if any, stays last).
         perm = np.argsort(old.target_ids, kind="stable")[np.argsort(np.argsort(ids))]
-        if not np.array_equal(weights.count[:n], old.weights.count[k:, perm]) \
-                or not np.array_equal(weights.distance[:n], old.weights.distance[k:, perm]):
+        # The group's terminal row (id -1) is a direction, not a target: its pull moves
+        # with the horizon and its state with the members, so it does not block reuse.
+        real = ids != -1
+        if not np.array_equal(weights.count[:n, real], old.weights.count[k:, perm[real]]) \
+                or not np.array_equal(weights.distance[:n, real],
+                                      old.weights.distance[k:, perm[real]]):
             return None
         tol = p.reuse_tolerance
-        if np.abs(targets[:, 0:2] - old.targets[perm, k, 0:2]).max() > tol \
+        if np.abs(targets[real, 0:2] - old.targets[perm[real], k, 0:2]).max(initial=0.0) > tol \
                 or np.abs(view.state - old.robot[k]).max() > 1e-6 * (1.0 + tol):
             return None
         sc = self.scenario
