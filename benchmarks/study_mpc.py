@@ -160,6 +160,7 @@ register_combos()
 VARIANTS["k0"] = ("mpc-coop", {"group_steps": 0, "group_other_weight": 1.0,
                                "group_yield": False, "group_covered": True,
                                "group_goal_weight": 0.0, "merge_radius": 0.0,
+                               "group_reports": False, "claim_radius": 0.0,
                                "keep_reports": False})
 #: Options of the second round of mpc-coop screens: a variant ``k0+a+b`` is the base plus
 #: the options ``a`` and ``b`` of this table (resolved by :func:`variant`), e.g.
@@ -169,6 +170,8 @@ COOP_OPTIONS: dict[str, dict[str, Any]] = {
     **{f"w{w:g}": {"group_other_weight": w} for w in (0.0, 0.1, 0.3, 0.5, 0.7)},
     "y": {"group_yield": True},
     "nc": {"group_covered": False},
+    "gr": {"group_reports": True},
+    **{f"ca{f:g}": {"claim_radius": f} for f in (0.5, 0.7, 0.85, 1.0)},
     "kr": {"keep_reports": True},
     **{f"gg{w:g}": {"group_goal_weight": w} for w in (0.3, 1.0, 3.0, 10.0)},
     **{f"m{r}": {"merge_radius": float(r)} for r in (100, 150, 200, 300)},

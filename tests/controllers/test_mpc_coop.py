@@ -453,6 +453,57 @@ def test_group_goal_pulls_the_plans_end_to_the_group():
     assert ctrl.decide(nxt, [], msg, np.random.default_rng(0))[0].role == "reuse"
 
 
+def test_claim_radius_claims_the_core_of_a_cluster_beyond_the_model():
+    # One model slot, three resting targets around the robot (300, 900, 2000 away):
+    # with claim_radius the message also claims those within that fraction of R1 of the
+    # planned positions (not the one at 2000 for 0.5 R1), never one a teammate covers.
+    sc = Scenario(n_robots=2, n_targets=3)
+    robots = np.array([[0.0, 0.0, 0.0, 0.0], [-4000.0, 0.0, 0.0, 0.0]])
+    targets = np.array([[300.0, 0.0, 0.0, 0.0], [0.0, 900.0, 0.0, 0.0],
+                        [0.0, -2000.0, 0.0, 0.0]])
+    view = build_views(sc, robots, targets, 1)[0]
+    N = 5
+
+    def claimed(msg):
+        return sorted(int(t) for t, c in zip(msg.claim_ids, msg.claims.T) if c.any())
+
+    _, plain = _coop(sc, n_targets_max=1).decide(view, [], None, np.random.default_rng(0))
+    assert claimed(plain) == [0]
+    _, half = _coop(sc, n_targets_max=1, claim_radius=0.5).decide(
+        view, [], None, np.random.default_rng(0))
+    assert claimed(half) == [0, 1] and half.claims.shape == (N + 1, 2)
+    ctrl = _coop(sc, n_targets_max=1, claim_radius=1.0)
+    _, full = ctrl.decide(view, [], None, np.random.default_rng(0))
+    assert claimed(full) == [0, 1, 2]
+    # Robot 1's plan observes target 1 at every step (and is nearer to it: the tie rule
+    # keeps its claim), so robot 0 does not claim it.
+    msg1 = PlanMessage(1, 0, np.tile([0.0, 900.0], (N + 1, 1)), np.array([1]),
+                       np.ones((N + 1, 1), dtype=bool), np.zeros(0, int), np.zeros((0, 4)),
+                       np.zeros(0, int))
+    _, other = ctrl.decide(view, [msg1], None, np.random.default_rng(0))
+    assert claimed(other) == [0, 2]
+
+
+def test_group_reports_let_a_reported_cluster_be_the_group():
+    # Robot 0 sees one target racing off; robot 1 reports three resting targets 3500
+    # away.  Only with group_reports is the reported cluster robot 0's group; the MILP
+    # still holds only what robot 0 knows first-hand.
+    sc = Scenario(n_robots=2, n_targets=4)
+    robots = np.array([[0.0, 0.0, 0.0, 0.0], [3500.0, 0.0, 0.0, 0.0]])
+    targets = np.array([[500.0, 0.0, -150.0, 0.0], [3500.0, 500.0, 0.0, 0.0],
+                        [3500.0, -500.0, 0.0, 0.0], [3900.0, 0.0, 0.0, 0.0]])
+    view = build_views(sc, robots, targets, 1)[0]
+    assert view.target_ids.tolist() == [0]
+    N = 5
+    report = PlanMessage(1, 0, np.tile([3500.0, 0.0], (N + 1, 1)), np.zeros(0, int),
+                         np.zeros((N + 1, 0), bool), np.array([1, 2, 3]), targets[1:],
+                         np.array([0, 0, 0]))
+    for on, group in ((False, [0]), (True, [1, 2, 3])):
+        data = _coop(sc, group_steps=40, group_reports=on).model_data(view, [report], None)
+        assert sorted(data.candidates.ids[data.group].tolist()) == group
+        assert data.ids.tolist() == [0]
+
+
 def test_kept_reports_outlive_the_senders_range():
     # Robot 1 reports target 1 at step 0; at step 1 no message arrives.  Robot 0 still
     # knows target 1 (dead-reckoned from the report) with keep_reports, not without.
@@ -500,6 +551,8 @@ def test_kept_reports_outlive_the_senders_range():
     ({"merge_radius": -1.0}, "controller.merge_radius"),
     ({"group_goal_weight": -0.5}, "controller.group_goal_weight"),
     ({"group_covered": None}, "controller.group_covered"),
+    ({"claim_radius": 1.2}, "controller.claim_radius"),
+    ({"group_reports": "no"}, "controller.group_reports"),
 ])
 def test_bad_parameters_name_the_field(params, field):
     with pytest.raises(ConfigError) as err:

@@ -263,6 +263,16 @@ class CoopMPCParams(ImprovedMPCParams):
     target's over the whole horizon join it as one model target (their mean state, the
     sum of their weights), so a dense cluster takes one of the ``n_targets_max`` slots;
     a plan that observes it claims each member.  0: one model target per target."""
+    group_reports: bool = False
+    """Targets known only from teammates' reports may be members of the group (they
+    still stay out of the MILP unless ``plan_shared``): with ``group_goal_weight`` the
+    robot may leave what it holds for a larger group a teammate reports."""
+    claim_radius: float = 0.0
+    """[fraction of the model's R1] A message claims, besides the model's observed
+    targets, every target the robot knows first-hand whose prediction lies within this
+    fraction of R1 of its planned position at a step no teammate covers: a robot sitting
+    on a cluster larger than its model claims its core, so a second robot does not stay
+    for the rest.  0: off (only the model's targets)."""
     keep_reports: bool = False
     """Each robot keeps the last report of every target from teammates' messages (as
     the message gave it: step, state, last sighting) and dead-reckons it while the
@@ -301,7 +311,8 @@ class CoopMPCParams(ImprovedMPCParams):
         check_real("coverage_weight", self.coverage_weight, 0.0, 1.0, lo_open=False)
         check_real("goal_weight", self.goal_weight, 0.0, 1e6, lo_open=False)
         for name in ("persist", "share_targets", "sticky", "seek_held", "pull_covered",
-                     "plan_shared", "group_yield", "keep_reports", "group_covered"):
+                     "plan_shared", "group_yield", "keep_reports", "group_covered",
+                     "group_reports"):
             if not isinstance(getattr(self, name), bool):
                 raise ConfigError(name, f"must be true or false, got {getattr(self, name)!r}")
         check_int("search_memory_steps", self.search_memory_steps, 0, 1_000_000)
@@ -315,6 +326,7 @@ class CoopMPCParams(ImprovedMPCParams):
         check_real("reuse_tolerance", self.reuse_tolerance, 0.0, lo_open=False)
         check_int("group_steps", self.group_steps, 0, 1000)
         check_real("merge_radius", self.merge_radius, 0.0, lo_open=False)
+        check_real("claim_radius", self.claim_radius, 0.0, 1.0, lo_open=False)
         check_real("group_other_weight", self.group_other_weight, 0.0, 1.0, lo_open=False)
         check_real("group_goal_weight", self.group_goal_weight, 0.0, 1e6, lo_open=False)
 
@@ -622,7 +634,12 @@ class CoopMPC(DecentralizedMPC):
             usable &= ~((dist <= sc.observation_range) & (d_m < dist[None, :]).any(axis=0))
         group = np.zeros(cand.ids.size, dtype=bool)
         if p.group_steps > 0 and usable.any():
-            eligible = usable & ~cov[-1] if p.group_covered else usable.copy()
+            eligible = usable.copy()
+            if p.group_reports:
+                eligible |= cand.reported & (age <= p.memory_steps) & \
+                    (weight.max(axis=0, initial=0.0) > 0.0)
+            if p.group_covered:
+                eligible &= ~cov[-1]
             if p.group_yield:
                 for m in inbox:
                     if m.sender < view.robot:
@@ -849,10 +866,33 @@ class CoopMPC(DecentralizedMPC):
         claims = (plan.b[:, 0, :n_sel] > 0.5) & (weight > 0.0)
         return plan.robot_states[0, :, 0:2].copy(), claims
 
+    def _claim_all(self, positions: np.ndarray, claim_ids: np.ndarray, claims: np.ndarray,
+                   data: ModelData) -> tuple[np.ndarray, np.ndarray]:
+        """The claims plus every own-known candidate whose prediction lies within
+        ``claim_radius`` R1 of the planned position at a step no teammate covers it."""
+        cand = data.candidates
+        own = ~cand.reported
+        pred = np.stack([self._predicted(cand.states[own], k)
+                         for k in range(positions.shape[0])])          # (N+1, n, 2)
+        gap = pred - positions[:, None, :]
+        r = self.params.claim_radius * self.model_params.r1_model
+        geo = (np.einsum("knd,knd->kn", gap, gap) <= r * r) \
+            & ~data.covered[:, own]
+        ids = cand.ids[own]
+        extra = geo.any(axis=0) & ~np.isin(ids, claim_ids)
+        out = np.concatenate([claims, geo[:, extra]], axis=1)
+        known = {int(t): j for j, t in enumerate(np.asarray(claim_ids).tolist())}
+        for j, tid in enumerate(ids.tolist()):
+            if tid in known:
+                out[:, known[tid]] |= geo[:, j]
+        return np.concatenate([np.asarray(claim_ids, dtype=int), ids[extra]]), out
+
     def _message(self, view: LocalView, positions: np.ndarray, claim_ids: np.ndarray,
                  claims: np.ndarray, data: ModelData) -> PlanMessage:
         cand = data.candidates
         ids, states, seen = cand.own  # first-hand only: nothing is relayed
+        if self.params.claim_radius > 0.0 and cand.ids.size:
+            claim_ids, claims = self._claim_all(positions, claim_ids, claims, data)
         return PlanMessage(sender=view.robot, step=view.step, positions=positions.copy(),
                            claim_ids=np.asarray(claim_ids, dtype=int).copy(),
                            claims=claims.copy(), target_ids=ids, target_states=states,
