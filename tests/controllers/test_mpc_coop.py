@@ -346,7 +346,7 @@ def test_group_selects_and_weighs_the_models_targets():
     targets = np.array([[300.0, 0.0, 150.0, 0.0], [-300.0, 0.0, -150.0, 0.0],
                         [0.0, 1500.0, 0.0, 0.0], [0.0, 1800.0, 0.0, 0.0]])
     view = build_views(sc, robots, targets, 0)[0]
-    plain = _coop(sc, n_targets_max=2).model_data(view, [], None)
+    plain = _coop(sc, n_targets_max=2, group_steps=0).model_data(view, [], None)
     assert sorted(plain.ids.tolist()) == [0, 1] and not plain.group.any()
     grouped = _coop(sc, n_targets_max=2, group_steps=60).model_data(view, [], None)
     assert sorted(grouped.ids.tolist()) == [2, 3]

@@ -245,14 +245,14 @@ class CoopMPCParams(ImprovedMPCParams):
     several-fold), ``{}`` = the backend's own defaults."""
     reuse_tolerance: float = 30.0
     """[units] Largest deviation of a target from the plan's prediction that reuses it."""
-    group_steps: int = 0
+    group_steps: int = 30
     """[steps] Lookahead ``L`` of the group choice (:func:`best_group`): the model's
     targets are chosen as the group a disc of the model's R1 can hold longest over the
     next ``L`` steps (straight-line predictions, the robot's time to get there counted;
     teammates' targets left out as ``group_covered`` and ``group_yield`` say), members
     first, then the closest.
     0: the closest targets (no group)."""
-    group_other_weight: float = 1.0
+    group_other_weight: float = 0.3
     """Weight in [0, 1] of both terms (15), (16) of a model target outside the group
     (``group_steps > 0`` only): below 1, the plan gives up such a target first."""
     group_covered: bool = True
