@@ -22,6 +22,7 @@ import time
 import numpy as np
 
 from cmommt.config import Scenario
+from cmommt.controllers import make_controller
 from cmommt.experiments.seeding import run_seed
 from cmommt.sim.simulator import simulate
 
@@ -57,7 +58,7 @@ def main(argv: list[str] | None = None) -> int:
                           steps=args.steps, seed=run_seed(args.seed, i))
             for name, ctrl, params in variants:
                 t0 = time.perf_counter()
-                r = simulate(sc, ctrl, params)
+                r = simulate(sc, make_controller(ctrl, params))
                 wall = time.perf_counter() - t0
                 st = r.solve_times[np.isfinite(r.solve_times)] if r.solve_times is not None \
                     else np.zeros(0)

@@ -668,7 +668,8 @@ class CoopMPC(DecentralizedMPC):
         if not p.pull_covered:
             # A target a teammate holds at some step is that teammate's to keep or hand
             # over: its distance term (16) would only drag this robot towards it.
-            dist_w = np.where(cov[:, sel].any(axis=0)[None, :], 0.0, dist_w)
+            held_by_other = np.asarray(cov[:, sel].any(axis=0), dtype=bool)
+            dist_w = np.where(held_by_other[None, :], 0.0, dist_w)
         ids, states = cand.ids[sel], cand.states[sel]
         if p.merge_radius > 0.0 and sel.size:
             n_rows = int(row_of.max()) + 1
