@@ -7,7 +7,7 @@ import pytest
 from cmommt.cli.main import main as cli_main
 from cmommt.config import Scenario
 from cmommt.controllers import make_controller
-from cmommt.controllers.mpc_coop import Mailbox, PlanMessage
+from cmommt.controllers.mpc_coop import Mailbox, PlanMessage, best_group
 from cmommt.errors import ConfigError
 from cmommt.planning import PlanOutcome
 from cmommt.sim.interface import Observation
@@ -282,6 +282,254 @@ def test_search_seeks_a_lost_target_before_random_movement():
     assert ctrl.decide(gone, [], None, np.random.default_rng(0))[0].role == "random"
 
 
+# --------------------------------------------------------------------------- groups
+def _pair_disc_values(states, eligible, robot, steps, radius, v_max):
+    """Brute force: the value of every pair disc of :func:`best_group`, one by one."""
+    idx = [int(i) for i in np.flatnonzero(eligible)]
+    out = {}
+    for a in idx:
+        for b in idx:
+            if b < a:
+                continue
+            c0 = (states[a, 0:2] + states[b, 0:2]) / 2
+            vc = (states[a, 2:4] + states[b, 2:4]) / 2
+            closing = max(v_max - float(np.hypot(*vc)), v_max / 4)
+            k0 = int(np.ceil(max(float(np.hypot(*(c0 - robot))) - radius, 0.0) / closing - 1e-9))
+            count = 0
+            for k in range(k0, steps + 1):
+                for m in idx:
+                    p = states[m, 0:2] + states[m, 2:4] * k
+                    count += float(np.hypot(*(p - (c0 + vc * k)))) <= radius
+            out[(a, b)] = count
+    return out
+
+
+def test_best_group_against_brute_force():
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        n = int(rng.integers(1, 7))
+        states = np.column_stack([rng.uniform(-4000, 4000, (n, 2)),
+                                  rng.uniform(-150, 150, (n, 2))])
+        eligible = rng.random(n) < 0.8
+        robot = rng.uniform(-3000, 3000, 2)
+        members, value = best_group(states, eligible, robot, 20, 2400.0, 1.0, 200.0)
+        assert not (members & ~eligible).any()
+        brute = _pair_disc_values(states, eligible, robot, 20, 2400.0, 200.0)
+        if not brute:
+            assert value == 0.0 and not members.any()
+            continue
+        # The refinement may only improve on the best pair disc.
+        assert value >= max(brute.values()) and members.any()
+
+
+def test_best_group_keeps_the_slow_pair_and_counts_the_way_there():
+    # Two slow targets side by side and one fast one leaving them: the pair is the group.
+    states = np.array([[0.0, 0.0, 20.0, 0.0], [1500.0, 0.0, 0.0, 20.0],
+                       [-1000.0, 500.0, -150.0, 0.0]])
+    members, _ = best_group(states, np.ones(3, bool), np.zeros(2), 30, 2400.0, 1.0, 200.0)
+    assert members.tolist() == [True, True, False]
+    # A pair 10 km away against one target next to the robot: over 30 steps the way there
+    # (about 38 steps) leaves the pair worthless, over 80 steps it wins.
+    far = np.array([[10000.0, 0.0, 0.0, 0.0], [10500.0, 0.0, 0.0, 0.0], [0.0, 300.0, 0.0, 0.0]])
+    short, v_short = best_group(far, np.ones(3, bool), np.zeros(2), 30, 2400.0, 1.0, 200.0)
+    long_, v_long = best_group(far, np.ones(3, bool), np.zeros(2), 80, 2400.0, 1.0, 200.0)
+    assert short.tolist() == [False, False, True] and v_short == 31
+    assert long_.tolist() == [True, True, False] and v_long == 2 * (80 - 38 + 1)
+
+
+def test_group_selects_and_weighs_the_models_targets():
+    # Robot at the origin sees four targets; two targets near it race apart, a resting pair
+    # 1500 away stays.  With 2 targets per model the closest pair is chosen
+    # without groups, the slow pair with them; outside the group a target weighs less.
+    sc = Scenario(n_robots=1, n_targets=4)
+    robots = np.array([[0.0, 0.0, 0.0, 0.0]])
+    targets = np.array([[300.0, 0.0, 150.0, 0.0], [-300.0, 0.0, -150.0, 0.0],
+                        [0.0, 1500.0, 0.0, 0.0], [0.0, 1800.0, 0.0, 0.0]])
+    view = build_views(sc, robots, targets, 0)[0]
+    plain = _coop(sc, n_targets_max=2, group_steps=0).model_data(view, [], None)
+    assert sorted(plain.ids.tolist()) == [0, 1] and not plain.group.any()
+    grouped = _coop(sc, n_targets_max=2, group_steps=60).model_data(view, [], None)
+    assert sorted(grouped.ids.tolist()) == [2, 3]
+    assert sorted(view.target_ids[grouped.group].tolist()) == [2, 3]
+    light = _coop(sc, n_targets_max=4, group_steps=60, group_other_weight=0.25)
+    data = light.model_data(view, [], None)
+    w = dict(zip(data.ids.tolist(), data.weights.count[0].tolist()))
+    assert w == {0: 0.25, 1: 0.25, 2: 1.0, 3: 1.0}
+    _, msg = light.decide(view, [], None, np.random.default_rng(0))
+    assert sorted(msg.group_ids.tolist()) == [2, 3]
+
+
+def test_group_yield_leaves_a_higher_prioritys_group_alone():
+    # Robot 1 sees two pairs, one resting, one moving off together.  Robot 0's message
+    # claims the pair robot 1 would choose as its group (robot 0's plan covers nothing):
+    # with group_yield robot 1 chooses the other pair, without it the same one.
+    sc = Scenario(n_robots=2, n_targets=4)
+    robots = np.zeros((2, 4))
+    targets = np.array([[0.0, -1500.0, 150.0, 0.0], [300.0, -1500.0, 150.0, 0.0],
+                        [0.0, 1500.0, 0.0, 0.0], [0.0, 1800.0, 0.0, 0.0]])
+    view = build_views(sc, robots, targets, 1)[1]
+    N = 5
+
+    def message(sender, group):
+        return PlanMessage(sender, 0, np.tile([-20000.0, 0.0], (N + 1, 1)), np.zeros(0, int),
+                           np.zeros((N + 1, 0), bool), np.zeros(0, int), np.zeros((0, 4)),
+                           np.zeros(0, int), group_ids=np.array(group))
+
+    def group_of(data):
+        return sorted(data.candidates.ids[data.group].tolist())
+
+    first = group_of(_coop(sc, group_steps=60).model_data(view, [], None))
+    assert first in ([0, 1], [2, 3])
+    other = [0, 1] if first == [2, 3] else [2, 3]
+    free = _coop(sc, group_steps=60).model_data(view, [message(0, first)], None)
+    assert group_of(free) == first
+    yields = _coop(sc, group_steps=60, group_yield=True)
+    assert group_of(yields.model_data(view, [message(0, first)], None)) == other
+    # A lower-priority teammate's group does not count.
+    view0 = build_views(sc, robots, targets, 1)[0]
+    assert group_of(yields.model_data(view0, [message(1, first)], None)) == first
+
+
+def test_merged_targets_share_one_model_row_and_are_claimed_each():
+    # Three targets: 0 and 1 side by side with the same velocity, 2 apart.  With
+    # merge_radius they are one model row (mean state, weights summed); the plan that
+    # observes the row claims both members.
+    sc = Scenario(n_robots=1, n_targets=3)
+    robots = np.array([[0.0, 0.0, 0.0, 0.0]])
+    targets = np.array([[1000.0, 0.0, 50.0, 0.0], [1000.0, 100.0, 50.0, 0.0],
+                        [-1500.0, 0.0, 0.0, 0.0]])
+    view = build_views(sc, robots, targets, 0)[0]
+    plain = _coop(sc).model_data(view, [], None)
+    assert plain.targets.shape[0] == 3 and plain.row_of.tolist() == [0, 1, 2]
+    ctrl = _coop(sc, merge_radius=150.0)
+    data = ctrl.model_data(view, [], None)
+    ids = data.candidates.ids[data.selected].tolist()
+    rows = dict(zip(ids, data.row_of.tolist()))
+    assert data.n_rows == 2 and rows[0] == rows[1] != rows[2]
+    np.testing.assert_allclose(data.targets[rows[0]], [1000.0, 50.0, 50.0, 0.0])
+    np.testing.assert_array_equal(data.weights.count[:, rows[0]], 2.0)
+    np.testing.assert_array_equal(data.weights.count[:, rows[2]], 1.0)
+    _, msg = ctrl.decide(view, [], None, np.random.default_rng(0))
+    assert sorted(msg.claim_ids.tolist()) == [0, 1, 2] and msg.claims.all()
+    # A tighter radius than their distance keeps them apart; one slot holds both.
+    assert _coop(sc, merge_radius=50.0).model_data(view, [], None).n_rows == 3
+    one = _coop(sc, merge_radius=150.0, n_targets_max=1).model_data(view, [], None)
+    assert one.n_rows == 1 and sorted(one.candidates.ids[one.selected].tolist()) == [0, 1]
+
+
+def test_group_goal_pulls_the_plans_end_to_the_group():
+    # The robot saw two resting targets at (0, 0) and (0, 3000) and is now 3500 west of
+    # the first, out of sight of both (remembered).  With one model slot the model holds
+    # the closer one; the terminal row sits at the members' mean (0, 1500), counts
+    # nothing, is charged only at the last step and draws the plan's end north.  It does
+    # not block reuse of a plan.
+    sc = Scenario(n_robots=1, n_targets=2)
+    targets = np.array([[0.0, 0.0, 0.0, 0.0], [0.0, 3000.0, 0.0, 0.0]])
+    seen = build_views(sc, np.array([[0.0, 1500.0, 0.0, 0.0]]), targets, 0)[0]
+    away = np.array([[-3500.0, 0.0, 0.0, 0.0]])
+    view = build_views(sc, away, targets, 1)[0]
+    assert seen.n_targets == 2 and view.n_targets == 0
+    ends = []
+    for wt in (0.0, 10.0):
+        ctrl = _coop(sc, n_targets_max=1, group_steps=20, group_goal_weight=wt)
+        ctrl.candidates(seen, [])
+        data = ctrl.model_data(view, [], None)
+        assert sorted(data.candidates.ids[data.group].tolist()) == [0, 1]
+        if wt:
+            assert data.ids.tolist() == [0, -1] and data.n_rows == 1
+            np.testing.assert_allclose(data.targets[-1], [0.0, 1500.0, 0.0, 0.0])
+            np.testing.assert_array_equal(data.weights.count[:, -1], 0.0)
+            np.testing.assert_array_equal(data.weights.distance[:-1, -1], 0.0)
+            assert data.weights.distance[-1, -1] == wt
+        else:
+            assert data.ids.tolist() == [0]
+        cmd, msg = ctrl.decide(view, [], None, np.random.default_rng(0))
+        assert cmd.role == "mpc" and msg.claim_ids.tolist() == [0]
+        ends.append(msg.positions[-1])
+    assert ends[1][1] > ends[0][1] + 100.0
+    # The next step differs only by the terminal row's moved pull: the plan is reused.
+    moved = ctrl._plans[0].robot[1][None, :]
+    nxt = build_views(sc, moved, targets, 2)[0]
+    assert ctrl.decide(nxt, [], msg, np.random.default_rng(0))[0].role == "reuse"
+
+
+def test_claim_radius_claims_the_core_of_a_cluster_beyond_the_model():
+    # One model slot, three resting targets around the robot (300, 900, 2000 away):
+    # with claim_radius the message also claims those within that fraction of R1 of the
+    # planned positions (not the one at 2000 for 0.5 R1), never one a teammate covers.
+    sc = Scenario(n_robots=2, n_targets=3)
+    robots = np.array([[0.0, 0.0, 0.0, 0.0], [-4000.0, 0.0, 0.0, 0.0]])
+    targets = np.array([[300.0, 0.0, 0.0, 0.0], [0.0, 900.0, 0.0, 0.0],
+                        [0.0, -2000.0, 0.0, 0.0]])
+    view = build_views(sc, robots, targets, 1)[0]
+    N = 5
+
+    def claimed(msg):
+        return sorted(int(t) for t, c in zip(msg.claim_ids, msg.claims.T) if c.any())
+
+    _, plain = _coop(sc, n_targets_max=1).decide(view, [], None, np.random.default_rng(0))
+    assert claimed(plain) == [0]
+    _, half = _coop(sc, n_targets_max=1, claim_radius=0.5).decide(
+        view, [], None, np.random.default_rng(0))
+    assert claimed(half) == [0, 1] and half.claims.shape == (N + 1, 2)
+    ctrl = _coop(sc, n_targets_max=1, claim_radius=1.0)
+    _, full = ctrl.decide(view, [], None, np.random.default_rng(0))
+    assert claimed(full) == [0, 1, 2]
+    # Robot 1's plan observes target 1 at every step (and is nearer to it: the tie rule
+    # keeps its claim), so robot 0 does not claim it.
+    msg1 = PlanMessage(1, 0, np.tile([0.0, 900.0], (N + 1, 1)), np.array([1]),
+                       np.ones((N + 1, 1), dtype=bool), np.zeros(0, int), np.zeros((0, 4)),
+                       np.zeros(0, int))
+    _, other = ctrl.decide(view, [msg1], None, np.random.default_rng(0))
+    assert claimed(other) == [0, 2]
+
+
+def test_group_reports_let_a_reported_cluster_be_the_group():
+    # Robot 0 sees one target racing off; robot 1 reports three resting targets 3500
+    # away.  Only with group_reports is the reported cluster robot 0's group; the MILP
+    # still holds only what robot 0 knows first-hand.
+    sc = Scenario(n_robots=2, n_targets=4)
+    robots = np.array([[0.0, 0.0, 0.0, 0.0], [3500.0, 0.0, 0.0, 0.0]])
+    targets = np.array([[500.0, 0.0, -150.0, 0.0], [3500.0, 500.0, 0.0, 0.0],
+                        [3500.0, -500.0, 0.0, 0.0], [3900.0, 0.0, 0.0, 0.0]])
+    view = build_views(sc, robots, targets, 1)[0]
+    assert view.target_ids.tolist() == [0]
+    N = 5
+    report = PlanMessage(1, 0, np.tile([3500.0, 0.0], (N + 1, 1)), np.zeros(0, int),
+                         np.zeros((N + 1, 0), bool), np.array([1, 2, 3]), targets[1:],
+                         np.array([0, 0, 0]))
+    for on, group in ((False, [0]), (True, [1, 2, 3])):
+        data = _coop(sc, group_steps=40, group_reports=on).model_data(view, [report], None)
+        assert sorted(data.candidates.ids[data.group].tolist()) == group
+        assert data.ids.tolist() == [0]
+
+
+def test_kept_reports_outlive_the_senders_range():
+    # Robot 1 reports target 1 at step 0; at step 1 no message arrives.  Robot 0 still
+    # knows target 1 (dead-reckoned from the report) with keep_reports, not without.
+    sc = Scenario(n_robots=2, n_targets=2)
+    robots, targets = _scene([(0, 0), (4000, 0)], [(300, 0), (4000, 300)], (0.0, 0.0))
+    N = 5
+    report = PlanMessage(1, 0, np.tile([4000.0, 0.0], (N + 1, 1)), np.zeros(0, int),
+                         np.zeros((N + 1, 0), bool), np.array([1]),
+                         np.array([[6500.0, 0.0, 50.0, 0.0]]), np.array([0]))
+    for keep, known in ((False, [0]), (True, [0, 1])):
+        ctrl = _coop(sc, keep_reports=keep)
+        v0, v1 = (build_views(sc, robots, targets, t)[0] for t in (0, 1))
+        assert sorted(ctrl.candidates(v0, [report]).ids.tolist()) == [0, 1]
+        cand = ctrl.candidates(v1, [])
+        assert sorted(cand.ids.tolist()) == known
+        if keep:
+            j = cand.ids.tolist().index(1)
+            np.testing.assert_allclose(cand.states[j], [6550.0, 0.0, 50.0, 0.0])
+            assert cand.reported[j] and cand.seen[j] == 0
+    # Forgotten once older than max(memory_steps, search_memory_steps).
+    ctrl = _coop(sc, keep_reports=True, memory_steps=2, search_memory_steps=3)
+    ctrl.candidates(build_views(sc, robots, targets, 0)[0], [report])
+    assert ctrl.candidates(build_views(sc, robots, targets, 3)[0], []).ids.tolist() == [0, 1]
+    assert ctrl.candidates(build_views(sc, robots, targets, 4)[0], []).ids.tolist() == [0]
+
+
 # --------------------------------------------------------------------------- bad input
 @pytest.mark.parametrize("params, field", [
     ({"model.input_blocks": [6]}, "controller.model.input_blocks"),
@@ -295,6 +543,16 @@ def test_search_seeks_a_lost_target_before_random_movement():
     ({"reuse_steps": 5}, "controller.reuse_steps"),
     ({"tie_rule": "nearest ", "update": "sequential"}, "controller.tie_rule"),
     ({"message_range": -1.0}, "controller.message_range"),
+    ({"group_steps": -1}, "controller.group_steps"),
+    ({"group_steps": 2.5}, "controller.group_steps"),
+    ({"group_other_weight": 1.5}, "controller.group_other_weight"),
+    ({"group_yield": "yes"}, "controller.group_yield"),
+    ({"keep_reports": 1}, "controller.keep_reports"),
+    ({"merge_radius": -1.0}, "controller.merge_radius"),
+    ({"group_goal_weight": -0.5}, "controller.group_goal_weight"),
+    ({"group_covered": None}, "controller.group_covered"),
+    ({"claim_radius": 1.2}, "controller.claim_radius"),
+    ({"group_reports": "no"}, "controller.group_reports"),
 ])
 def test_bad_parameters_name_the_field(params, field):
     with pytest.raises(ConfigError) as err:

@@ -52,7 +52,7 @@ from cmommt.solvers import SolverOptions, Status
 from cmommt.validation import check_choice, check_int, check_real
 
 __all__ = ["FAST_SOLVER_OPTIONS", "CoopMPC", "CoopMPCParams", "Mailbox", "ModelData", "PlanMessage", "SEARCH_MODES",
-           "TIE_RULES", "UPDATE_SCHEMES"]
+           "TIE_RULES", "UPDATE_SCHEMES", "best_group"]
 
 #: Update schemes, see :attr:`CoopMPCParams.update`.
 UPDATE_SCHEMES = ("simultaneous", "sequential")
@@ -93,6 +93,9 @@ class PlanMessage:
         Their states at ``t`` (dead-reckoned for remembered ones).
     target_seen : (q,) int array
         Step of the sender's last sighting of each.
+    group_ids : (g,) int array
+        Global ids of the targets of the sender's group (``group_steps > 0``; empty
+        otherwise).
     """
 
     sender: int
@@ -103,6 +106,7 @@ class PlanMessage:
     target_ids: np.ndarray
     target_states: np.ndarray
     target_seen: np.ndarray
+    group_ids: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
 
     def positions_at(self, step: int, horizon: int) -> np.ndarray:
         """``(N+1, 2)`` planned positions at ``step + k``; beyond the plan, its last one."""
@@ -241,6 +245,50 @@ class CoopMPCParams(ImprovedMPCParams):
     several-fold), ``{}`` = the backend's own defaults."""
     reuse_tolerance: float = 30.0
     """[units] Largest deviation of a target from the plan's prediction that reuses it."""
+    group_steps: int = 30
+    """[steps] Lookahead ``L`` of the group choice (:func:`best_group`): the model's
+    targets are chosen as the group a disc of the model's R1 can hold longest over the
+    next ``L`` steps (straight-line predictions, the robot's time to get there counted;
+    teammates' targets left out as ``group_covered`` and ``group_yield`` say), members
+    first, then the closest.
+    0: the closest targets (no group)."""
+    group_other_weight: float = 0.3
+    """Weight in [0, 1] of both terms (15), (16) of a model target outside the group
+    (``group_steps > 0`` only): below 1, the plan gives up such a target first."""
+    group_covered: bool = True
+    """Targets that a teammate's plan observes at the end of its horizon are left out of
+    the group choice; off: only ``group_yield`` leaves teammates' targets out."""
+    merge_radius: float = 0.0
+    """[units] Targets whose predicted positions stay within this distance of a model
+    target's over the whole horizon join it as one model target (their mean state, the
+    sum of their weights), so a dense cluster takes one of the ``n_targets_max`` slots;
+    a plan that observes it claims each member.  0: one model target per target."""
+    group_reports: bool = False
+    """Targets known only from teammates' reports may be members of the group (they
+    still stay out of the MILP unless ``plan_shared``): with ``group_goal_weight`` the
+    robot may leave what it holds for a larger group a teammate reports."""
+    claim_radius: float = 0.0
+    """[fraction of the model's R1] A message claims, besides the model's observed
+    targets, every target the robot knows first-hand whose prediction lies within this
+    fraction of R1 of its planned position at a step no teammate covers: a robot sitting
+    on a cluster larger than its model claims its core, so a second robot does not stay
+    for the rest.  0: off (only the model's targets)."""
+    keep_reports: bool = False
+    """Each robot keeps the last report of every target from teammates' messages (as
+    the message gave it: step, state, last sighting) and dead-reckons it while the
+    sighting is at most ``max(memory_steps, search_memory_steps)`` steps old, also after
+    the sender is out of range; off: only this step's inbox counts (``share_targets``
+    only)."""
+    group_goal_weight: float = 0.0
+    """[multiple of ``q_z``] Terminal term towards the group (``group_steps > 0``): a
+    model row at the members' mean state (position and velocity) that counts nothing and
+    is charged ``group_goal_weight q_z`` times its distance at the last step (or the
+    centring cost, if cheaper, within R1): the plan ends where the group can be held,
+    not only where its members are observed now.  0: off."""
+    group_yield: bool = False
+    """The targets of the groups that higher-priority teammates broadcast (messages
+    received this step) are left out of the robot's own group choice, so the groups are
+    chosen greedily in priority order (``group_steps > 0`` only)."""
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -263,7 +311,8 @@ class CoopMPCParams(ImprovedMPCParams):
         check_real("coverage_weight", self.coverage_weight, 0.0, 1.0, lo_open=False)
         check_real("goal_weight", self.goal_weight, 0.0, 1e6, lo_open=False)
         for name in ("persist", "share_targets", "sticky", "seek_held", "pull_covered",
-                     "plan_shared"):
+                     "plan_shared", "group_yield", "keep_reports", "group_covered",
+                     "group_reports"):
             if not isinstance(getattr(self, name), bool):
                 raise ConfigError(name, f"must be true or false, got {getattr(self, name)!r}")
         check_int("search_memory_steps", self.search_memory_steps, 0, 1_000_000)
@@ -275,6 +324,11 @@ class CoopMPCParams(ImprovedMPCParams):
                                   f"names and values, got {self.solver_options!r}")
             object.__setattr__(self, "solver_options", dict(self.solver_options))
         check_real("reuse_tolerance", self.reuse_tolerance, 0.0, lo_open=False)
+        check_int("group_steps", self.group_steps, 0, 1000)
+        check_real("merge_radius", self.merge_radius, 0.0, lo_open=False)
+        check_real("claim_radius", self.claim_radius, 0.0, 1.0, lo_open=False)
+        check_real("group_other_weight", self.group_other_weight, 0.0, 1.0, lo_open=False)
+        check_real("group_goal_weight", self.group_goal_weight, 0.0, 1e6, lo_open=False)
 
 
 # --------------------------------------------------------------------------- controller
@@ -298,11 +352,19 @@ class ModelData:
     candidates: Candidates
     covered: np.ndarray    # (N+1, n_cand) bool: covered by a teammate's plan
     age: np.ndarray        # (n_cand,) steps since the last sighting
-    selected: np.ndarray   # (n_sel,) candidate rows of the model's targets
+    selected: np.ndarray   # (n_sel,) candidate rows of the targets in the model
     goal: int | None       # candidate row of the terminal pull's target
-    ids: np.ndarray        # (n_sel [+ 1],) model target ids, the goal last
-    targets: np.ndarray    # (n_sel [+ 1], 4) their states
-    weights: TargetWeights  # (N+1, n_sel [+ 1]) per-call weights
+    group: np.ndarray      # (n_cand,) bool: the robot's group (best_group)
+    ids: np.ndarray        # (n_rows [+ 1],) model target ids (first member), goal last
+    targets: np.ndarray    # (n_rows [+ 1], 4) their states
+    weights: TargetWeights  # (N+1, n_rows [+ 1]) per-call weights
+    row_of: np.ndarray     # (n_sel,) model row of each selected target (merge_radius)
+    member_weights: np.ndarray  # (N+1, n_sel) count weights of the selected targets
+
+    @property
+    def n_rows(self) -> int:
+        """Model targets, the goal not counted."""
+        return int(self.row_of.max()) + 1 if self.row_of.size else 0
 
 
 @dataclass(frozen=True, eq=False)
@@ -315,7 +377,80 @@ class _StoredPlan:
     targets: np.ndarray        # (n, N+1, 4) predicted target states
     robot: np.ndarray          # (N+1, 4) planned robot states
     inputs: np.ndarray         # (N, 2)
-    claims: np.ndarray         # (N+1, n_sel)
+    claims: np.ndarray         # (N+1, n_rows) per model row
+
+
+def best_group(states: np.ndarray, eligible: np.ndarray, robot: np.ndarray, steps: int,
+               radius: float, dt: float, v_max: float) -> tuple[np.ndarray, float]:
+    """The targets one disc can hold longest over ``steps`` steps ahead, and its value.
+
+    Candidate discs move at constant velocity: for every pair ``i <= j`` of eligible
+    targets, the disc centred between them and moving with their mean velocity; the
+    best one is refined once to the mean position and velocity of its members.  A disc's
+    value is the number of (target, step) pairs ``k = k_0 .. steps`` with an eligible
+    target's straight-line prediction within ``radius`` of the centre, where ``k_0`` is
+    the robot's time to reach the disc (closing at ``v_max`` minus the disc's speed, at
+    least a quarter of ``v_max``).  Members: the targets inside for at least half of the
+    counted steps.
+
+    Parameters
+    ----------
+    states : (n, 4) array
+        Target states (position, velocity) now.
+    eligible : (n,) bool array
+        Targets that may count (known, not held by a teammate).
+    robot : (2,) array
+        The robot's position.
+    steps, radius, dt, v_max
+        Lookahead [steps], disc radius, step length [s], robot speed bound.
+
+    Returns
+    -------
+    members : (n,) bool array
+        The group (all False when no target is eligible).
+    value : float
+        Its value (0 when none).
+    """
+    n = states.shape[0]
+    members = np.zeros(n, dtype=bool)
+    idx = np.flatnonzero(eligible)
+    if idx.size == 0:
+        return members, 0.0
+    k = np.arange(steps + 1) * dt
+    pos, vel = states[idx, 0:2], states[idx, 2:4]
+    ii, jj = np.triu_indices(idx.size)
+    c0 = 0.5 * (pos[ii] + pos[jj])
+    vc = 0.5 * (vel[ii] + vel[jj])
+
+    def evaluate(c0: np.ndarray, vc: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        # |dp + dv k|^2 as a quadratic in k, per (disc, target).
+        dp = pos[None, :, :] - c0[:, None, :]                           # (c, m, 2)
+        dv = vel[None, :, :] - vc[:, None, :]
+        a0 = np.einsum("cmd,cmd->cm", dp, dp)[:, :, None]
+        a1 = 2.0 * np.einsum("cmd,cmd->cm", dp, dv)[:, :, None]
+        a2 = np.einsum("cmd,cmd->cm", dv, dv)[:, :, None]
+        inside = a0 + k * (a1 + k * a2) <= radius * radius               # (c, m, K)
+        closing = np.maximum(v_max - np.linalg.norm(vc, axis=1), 0.25 * v_max)
+        far = np.maximum(np.linalg.norm(c0 - robot, axis=1) - radius, 0.0)
+        k0 = np.ceil(far / (closing * dt) - 1e-9)                      # (c,)
+        counted = np.arange(steps + 1)[None, :] >= k0[:, None]          # (c, K)
+        inside &= counted[:, None, :]
+        return inside.sum(axis=(1, 2)).astype(float), inside.sum(axis=2) * 2 >= \
+            np.maximum(counted.sum(axis=1), 1)[:, None]
+
+    value, member = evaluate(c0, vc)
+    best = int(np.argmax(value))
+    v_best, m_best = float(value[best]), member[best]
+    if m_best.any():
+        v2, m2 = evaluate(pos[m_best].mean(axis=0, keepdims=True),
+                          vel[m_best].mean(axis=0, keepdims=True))
+        if v2[0] > v_best:
+            v_best, m_best = float(v2[0]), m2[0]
+    if not m_best.any():  # reached too late to hold anything for half the time
+        m_best = np.zeros(idx.size, dtype=bool)
+        m_best[[ii[best], jj[best]]] = True
+    members[idx[m_best]] = True
+    return members, v_best
 
 
 def _shift(rows: np.ndarray, k: int) -> np.ndarray:
@@ -360,6 +495,8 @@ class CoopMPC(DecentralizedMPC):
         self.mailbox = Mailbox(r3 if p.message_range is None else p.message_range)
         self.delivered: dict[int, tuple[int, ...]] = {}
         self._plans: dict[int, _StoredPlan] = {}
+        # Per robot: target id -> (message step, state then, step last seen).
+        self._reports: dict[int, dict[int, tuple[int, np.ndarray, int]]] = {}
 
     # ------------------------------------------------------------------ step
     def compute(self, obs: Observation) -> Command:
@@ -409,15 +546,18 @@ class CoopMPC(DecentralizedMPC):
         seen = [np.full(view.n_targets, t), lost.seen if lost.seen is not None
                 else np.full(lost.ids.size, t)]
         if p.share_targets:
-            for m in inbox:
-                age_ok = t - m.target_seen <= max_age
-                st = m.target_states.copy()
-                st[:, 0:2] += st[:, 2:4] * ((t - m.step) * sc.dt)
+            reports = [(m.step, m.target_ids, m.target_states, m.target_seen) for m in inbox]
+            if p.keep_reports:
+                reports = self._kept_reports(view.robot, inbox, t - max_age)
+            for step, r_ids, r_states, r_seen in reports:
+                age_ok = t - r_seen <= max_age
+                st = r_states.copy()
+                st[:, 0:2] += st[:, 2:4] * ((t - step) * sc.dt)
                 inside = np.hypot(st[:, 0], st[:, 1]) <= sc.work_radius
                 keep = age_ok & inside
-                ids.append(m.target_ids[keep])
+                ids.append(r_ids[keep])
                 states.append(st[keep])
-                seen.append(m.target_seen[keep])
+                seen.append(r_seen[keep])
         all_ids = np.concatenate(ids).astype(int)
         all_states = np.vstack(states).reshape(-1, 4)
         all_seen = np.concatenate(seen).astype(int)
@@ -431,6 +571,21 @@ class CoopMPC(DecentralizedMPC):
         own = (all_ids[:n_own].copy(), all_states[:n_own].copy(), all_seen[:n_own].copy())
         return Candidates(all_ids[pick], all_states[pick], all_seen[pick], pick < n_view,
                           pick >= n_own, n_own, own)
+
+    def _kept_reports(self, robot: int, inbox: Sequence[PlanMessage], oldest: int
+                      ) -> list[tuple[int, np.ndarray, np.ndarray, np.ndarray]]:
+        """This robot's kept reports after adding ``inbox``: one per target, the freshest
+        sighting (ties: the later message), sightings before ``oldest`` forgotten."""
+        kept = self._reports.setdefault(robot, {})
+        for m in inbox:
+            for tid, st, seen in zip(m.target_ids.tolist(), m.target_states, m.target_seen.tolist()):
+                old = kept.get(tid)
+                if old is None or (seen, m.step) >= (old[2], old[0]):
+                    kept[tid] = (m.step, st.copy(), seen)
+        for tid in [k for k, v in kept.items() if v[2] < oldest]:
+            del kept[tid]
+        return [(step, np.array([tid]), st[None, :], np.array([seen]))
+                for tid, (step, st, seen) in sorted(kept.items())]
 
     def coverage(self, cand: Candidates, view: LocalView, inbox: Sequence[PlanMessage],
                  own: PlanMessage | None) -> np.ndarray:
@@ -477,55 +632,127 @@ class CoopMPC(DecentralizedMPC):
             d_m = np.linalg.norm(cand.states[None, :, 0:2] - view.teammates[:, None, 0:2],
                                  axis=2)
             usable &= ~((dist <= sc.observation_range) & (d_m < dist[None, :]).any(axis=0))
+        group = np.zeros(cand.ids.size, dtype=bool)
+        if p.group_steps > 0 and usable.any():
+            eligible = usable.copy()
+            if p.group_reports:
+                eligible |= cand.reported & (age <= p.memory_steps) & \
+                    (weight.max(axis=0, initial=0.0) > 0.0)
+            if p.group_covered:
+                eligible &= ~cov[-1]
+            if p.group_yield:
+                for m in inbox:
+                    if m.sender < view.robot:
+                        eligible &= ~np.isin(cand.ids, m.group_ids)
+            group, _ = best_group(cand.states, eligible, view.state[0:2],
+                                  p.group_steps, self.model_params.r1_model, sc.dt,
+                                  sc.robot_max_speed)
+            if group.any() and p.group_other_weight < 1.0:
+                weight = np.where(group[None, :], weight, weight * p.group_other_weight)
+                usable &= weight.max(axis=0, initial=0.0) > 0.0
         # Known targets first, then remembered and reported ones; closest first in each
         # (with ``sticky``, the targets of the robot's last model before all others).
         held = np.zeros(cand.ids.size, dtype=bool)
         last = self._plans.get(view.robot)
         if p.sticky and last is not None:
             held = np.isin(cand.ids, last.target_ids)
-        order = np.lexsort((dist, ~cand.in_view, ~held))
-        sel = order[usable[order]][: p.n_targets_max]
+        order = np.lexsort((dist, ~cand.in_view, ~held, ~group))
+        if p.merge_radius > 0.0:
+            sel, row_of = self._merge(cand.states, order[usable[order]])
+        else:
+            sel = order[usable[order]][: p.n_targets_max]
+            row_of = np.arange(sel.size)
         goal = self._goal(cand, cov, sel, age, view)
         w = weight[:, sel]
-        count_w, dist_w, rows = w, w.copy(), sel
+        count_w, dist_w = w, w.copy()
         if not p.pull_covered:
             # A target a teammate holds at some step is that teammate's to keep or hand
             # over: its distance term (16) would only drag this robot towards it.
-            dist_w = np.where(cov[:, sel].any(axis=0)[None, :], 0.0, dist_w)
-        if goal is not None:
-            rows = np.append(sel, goal)
+            held_by_other = np.asarray(cov[:, sel].any(axis=0), dtype=bool)
+            dist_w = np.where(held_by_other[None, :], 0.0, dist_w)
+        ids, states = cand.ids[sel], cand.states[sel]
+        if p.merge_radius > 0.0 and sel.size:
+            n_rows = int(row_of.max()) + 1
+            first = np.array([int(np.flatnonzero(row_of == r)[0]) for r in range(n_rows)])
+            ids = ids[first]
+            states = np.stack([states[row_of == r].mean(axis=0) for r in range(n_rows)])
+            count_w = np.stack([count_w[:, row_of == r].sum(axis=1) for r in range(n_rows)], 1)
+            dist_w = np.stack([dist_w[:, row_of == r].sum(axis=1) for r in range(n_rows)], 1)
+        extra = [] if goal is None else [(cand.ids[goal], cand.states[goal], p.goal_weight)]
+        if p.group_goal_weight > 0.0 and group.any() and sel.size:
+            # The group's disc: its members' mean state (an id no target has).
+            extra.append((-1, cand.states[group].mean(axis=0), p.group_goal_weight))
+        for tid, state, wt in extra:
+            ids = np.append(ids, tid)
+            states = np.vstack([states.reshape(-1, 4), state[None, :]])
             count_w = np.column_stack([count_w, np.zeros(N + 1)])
             pull = np.zeros(N + 1)
-            pull[N] = p.goal_weight
+            pull[N] = wt
             dist_w = np.column_stack([dist_w, pull])
-        return ModelData(cand, cov, age, sel, goal, cand.ids[rows], cand.states[rows],
-                         TargetWeights(count_w, dist_w))
+        return ModelData(cand, cov, age, sel, goal, group, ids, states,
+                         TargetWeights(count_w, dist_w), row_of, w)
+
+    def _merge(self, states: np.ndarray, order: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Greedy merge of the usable candidates ``order`` (best first) into at most
+        ``n_targets_max`` model targets: a candidate joins the first model target whose
+        first member's prediction stays within ``merge_radius`` of its own over the
+        horizon, else opens a new one while slots are left (else it is left out).
+        Returns the selected candidate rows and the model row of each."""
+        p = self.params
+        pred = np.stack([self._predicted(states[order], k) for k in range(p.horizon + 1)], 1)
+        leaders: list[int] = []
+        sel: list[int] = []
+        row_of: list[int] = []
+        r2 = p.merge_radius * p.merge_radius
+        for j in range(order.size):
+            row = -1
+            if leaders:
+                gap = pred[leaders] - pred[j][None, :, :]
+                near = np.einsum("lkd,lkd->lk", gap, gap).max(axis=1) <= r2
+                if near.any():
+                    row = int(np.argmax(near))
+            if row < 0 and len(leaders) < p.n_targets_max:
+                row = len(leaders)
+                leaders.append(j)
+            if row >= 0:
+                sel.append(int(order[j]))
+                row_of.append(row)
+        return np.array(sel, dtype=int), np.array(row_of, dtype=int)
 
     def decide(self, view: LocalView, inbox: Sequence[PlanMessage], own: PlanMessage | None,
                rng: np.random.Generator) -> tuple[RobotCommand, PlanMessage]:
         """One robot's command and the message it broadcasts."""
         N, t = self.params.horizon, view.step
         data = self.model_data(view, inbox, own)
-        cand, n_sel = data.candidates, data.selected.size
-        sel_ids = data.ids[:n_sel]
+        cand, n_sel = data.candidates, data.n_rows
+        sel_ids = cand.ids[data.selected]
         if n_sel == 0:
             cmd, positions = self._search(view, cand, data.covered, data.age, inbox, rng)
             return cmd, self._message(view, positions, sel_ids, np.zeros((N + 1, 0), bool),
-                                      cand)
+                                      data)
         reused = self._reuse(view, data.ids, data.weights, data.targets)
         if reused is not None:
-            return reused[0], self._message(view, reused[1], sel_ids, reused[2], cand)
+            return reused[0], self._message(view, reused[1], sel_ids,
+                                            self._member_claims(reused[2], data), data)
         outcome = self.planner.plan(view.state[None, :], data.targets, N, self.model_params,
                                     weights=data.weights)
         cmd = self._command_from(view.robot, t, view.state, outcome, row=0)
-        w = data.weights.count[:, :n_sel] if data.goal is None else data.weights.count[:, :-1]
+        w = data.weights.count[:, :n_sel]
         positions, claims = self._plan_claims(view, outcome, w)
         self._plans.pop(view.robot, None)
         if outcome.plan is not None and outcome.status is Status.OPTIMAL:
             self._plans[view.robot] = _StoredPlan(
                 t, data.ids, data.weights, outcome.plan.target_states,
                 outcome.plan.robot_states[0], outcome.plan.inputs[0], claims)
-        return cmd, self._message(view, positions, sel_ids, claims, cand)
+        return cmd, self._message(view, positions, sel_ids, self._member_claims(claims, data),
+                                  data)
+
+    def _member_claims(self, claims: np.ndarray, data: ModelData) -> np.ndarray:
+        """``(N+1, n_sel)`` claims per selected target from the claims per model row (a
+        merged row claims the members that are worth something at the step)."""
+        if self.params.merge_radius == 0.0:
+            return claims
+        return claims[:, data.row_of] & (data.member_weights > 0.0)
 
     def _reuse(self, view: LocalView, ids: np.ndarray, weights: TargetWeights,
                targets: np.ndarray) -> tuple[RobotCommand, np.ndarray, np.ndarray] | None:
@@ -542,11 +769,15 @@ class CoopMPC(DecentralizedMPC):
             return None
         # The same targets, perhaps in another order (the goal, if any, stays last).
         perm = np.argsort(old.target_ids, kind="stable")[np.argsort(np.argsort(ids))]
-        if not np.array_equal(weights.count[:n], old.weights.count[k:, perm]) \
-                or not np.array_equal(weights.distance[:n], old.weights.distance[k:, perm]):
+        # The group's terminal row (id -1) is a direction, not a target: its pull moves
+        # with the horizon and its state with the members, so it does not block reuse.
+        real = ids != -1
+        if not np.array_equal(weights.count[:n, real], old.weights.count[k:, perm[real]]) \
+                or not np.array_equal(weights.distance[:n, real],
+                                      old.weights.distance[k:, perm[real]]):
             return None
         tol = p.reuse_tolerance
-        if np.abs(targets[:, 0:2] - old.targets[perm, k, 0:2]).max() > tol \
+        if np.abs(targets[real, 0:2] - old.targets[perm[real], k, 0:2]).max(initial=0.0) > tol \
                 or np.abs(view.state - old.robot[k]).max() > 1e-6 * (1.0 + tol):
             return None
         sc = self.scenario
@@ -636,10 +867,34 @@ class CoopMPC(DecentralizedMPC):
         claims = (plan.b[:, 0, :n_sel] > 0.5) & (weight > 0.0)
         return plan.robot_states[0, :, 0:2].copy(), claims
 
+    def _claim_all(self, positions: np.ndarray, claim_ids: np.ndarray, claims: np.ndarray,
+                   data: ModelData) -> tuple[np.ndarray, np.ndarray]:
+        """The claims plus every own-known candidate whose prediction lies within
+        ``claim_radius`` R1 of the planned position at a step no teammate covers it."""
+        cand = data.candidates
+        own = ~cand.reported
+        pred = np.stack([self._predicted(cand.states[own], k)
+                         for k in range(positions.shape[0])])          # (N+1, n, 2)
+        gap = pred - positions[:, None, :]
+        r = self.params.claim_radius * self.model_params.r1_model
+        geo = (np.einsum("knd,knd->kn", gap, gap) <= r * r) \
+            & ~data.covered[:, own]
+        ids = cand.ids[own]
+        extra = geo.any(axis=0) & ~np.isin(ids, claim_ids)
+        out = np.concatenate([claims, geo[:, extra]], axis=1)
+        known = {int(t): j for j, t in enumerate(np.asarray(claim_ids).tolist())}
+        for j, tid in enumerate(ids.tolist()):
+            if tid in known:
+                out[:, known[tid]] |= geo[:, j]
+        return np.concatenate([np.asarray(claim_ids, dtype=int), ids[extra]]), out
+
     def _message(self, view: LocalView, positions: np.ndarray, claim_ids: np.ndarray,
-                 claims: np.ndarray, cand: Candidates) -> PlanMessage:
+                 claims: np.ndarray, data: ModelData) -> PlanMessage:
+        cand = data.candidates
         ids, states, seen = cand.own  # first-hand only: nothing is relayed
+        if self.params.claim_radius > 0.0 and cand.ids.size:
+            claim_ids, claims = self._claim_all(positions, claim_ids, claims, data)
         return PlanMessage(sender=view.robot, step=view.step, positions=positions.copy(),
                            claim_ids=np.asarray(claim_ids, dtype=int).copy(),
                            claims=claims.copy(), target_ids=ids, target_states=states,
-                           target_seen=seen)
+                           target_seen=seen, group_ids=cand.ids[data.group].astype(int))
