@@ -22,7 +22,6 @@ from typing import Any
 from cmommt._version import __version__
 from cmommt.config import Scenario
 from cmommt.errors import ConfigError, UsageError
-from cmommt.validation import short
 from cmommt.experiments import bounds as bounds_mod
 from cmommt.experiments import estimate, report
 from cmommt.experiments import fig2 as fig2_mod
@@ -159,39 +158,42 @@ def check_stored_params(defn: Definition, grid: Grid, rows: list[dict[str, Any]]
     """Refuse to resume runs whose stored parameters differ from what would run now.
 
     The definition hash pins only the parameters given on the command line, so a changed
-    default would silently mix two controllers in one store.  Each stored row holds the
-    effective parameters of its run; a field missing from an older row is taken to have
-    today's default.
+    default would silently mix two controllers in one store.  Each stored row holds what
+    its controller reported of itself (``params_dict``: the effective parameters, and for
+    ``learned`` the fingerprint of its policy); a field missing from an older row is
+    taken to have today's default.
     """
-    import dataclasses
     import json
 
-    from cmommt.controllers import get_controller, parse_params
+    from cmommt.controllers import get_controller, make_controller
+    from cmommt.controllers.base import normalize_params
 
+    current: dict[str, dict[str, Any]] = {}
     seen: set[tuple[str, str]] = set()
     for row in rows:
         ctrl, text = str(row.get("controller")), str(row.get("controller_params"))
         if ctrl not in grid.controllers or (ctrl, text) in seen:
             continue
         seen.add((ctrl, text))
-        cls = get_controller(ctrl)
-        now = _flat(dataclasses.asdict(parse_params(cls, defn.controller_params.get(ctrl, {}))))
-        try:
-            stored = _flat(dataclasses.asdict(parse_params(cls, json.loads(text))))
-        except (ConfigError, ValueError, TypeError):
-            raise ConfigError(f"param.{ctrl}", f"the store's runs of {ctrl} have parameters "
-                              f"this cmommt does not know ({short(text)}); write to "
-                              f"a new --out") from None
-        for key in sorted(now):
-            if stored.get(key) != now[key]:
+        if ctrl not in current:
+            made = make_controller(ctrl, defn.controller_params.get(ctrl, {})).params_dict()
+            current[ctrl] = _flat(json.loads(json.dumps(made, default=str)))
+        now = current[ctrl]
+        stored = _flat(normalize_params(get_controller(ctrl), json.loads(text)))
+        for key in sorted(stored):
+            if key not in now:
+                raise ConfigError(f"param.{ctrl}", f"the store's runs of {ctrl} have a "
+                                  f"parameter {key!r} this cmommt does not know; write to "
+                                  f"a new --out")
+            if stored[key] != now[key]:
                 raise ConfigError(
                     f"param.{ctrl}.{key}",
                     f"the store's runs of {ctrl} were made with {key} = "
-                    f"{json.dumps(stored.get(key), default=str)}, this run would use "
+                    f"{json.dumps(stored[key], default=str)}, this run would use "
                     f"{json.dumps(now[key], default=str)} (a changed default); resume "
                     f"with the cmommt that made them (version "
-                    f"{row.get('package_version', '?')}, {row.get('finished_at', '?')}) or write "
-                    f"to a new --out")
+                    f"{row.get('package_version', '?')}, {row.get('finished_at', '?')}) "
+                    f"or write to a new --out")
 
 
 def _trajectory_path(out: Path, spec: RunSpec) -> Path:
