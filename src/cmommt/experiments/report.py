@@ -485,6 +485,10 @@ def _series_colour(k: int) -> Any:
     return matplotlib.colormaps["tab10"](k % 10)
 
 
+def _runs_title(controller: str, runs: str) -> str:
+    return f"{controller}\n{runs} {'run' if runs == '1' else 'runs'} per point"
+
+
 def _runs_per_point(stats: Sequence[Mapping[str, Any]], controller: str,
                     team: tuple[int, int] | None = None) -> str:
     """``"250"`` or ``"3-4"``: the runs per point of a controller (at one team)."""
@@ -544,7 +548,7 @@ def plot_sweep(stats: Sequence[Mapping[str, Any]], out: Path, name: str) -> list
     paths = []
     layouts = (("", controllers, lambda c: [(c, t) for t in teams],
                 lambda c, t: f"$n_R$={t[0]}, $n_T$={t[1]}",
-                lambda c: f"{c}\n{_runs_per_point(stats, controller=c)} runs per point"),
+                lambda c: _runs_title(c, _runs_per_point(stats, controller=c))),
                ("_by_team", teams, lambda t: [(c, t) for c in controllers],
                 lambda c, t: c, lambda t: f"$n_R$={t[0]}, $n_T$={t[1]}\nruns per point: "
                 + ", ".join(f"{c} {_runs_per_point(stats, c, t)}" for c in controllers
