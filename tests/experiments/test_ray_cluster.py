@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import os
 import shutil
+import signal
 import socket
 import subprocess
 import sys
@@ -48,6 +49,44 @@ def _alive_nodes(address: str, env: dict[str, str]) -> int:
     return int(json.loads(out.stdout.strip().splitlines()[-1]))
 
 
+def _cluster_pids(temp_dir: str) -> set[int]:
+    """Processes of the cluster whose nodes share ``temp_dir``, with their descendants.
+
+    Every node of the cluster (the worker node too) runs with the head's session folder on
+    its command line; the agents a raylet starts rename themselves, so children count.
+    """
+    procs: dict[int, tuple[bytes, int]] = {}
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit():
+            try:
+                cmd = (d / "cmdline").read_bytes()
+                ppid = int((d / "stat").read_text().rsplit(")", 1)[1].split()[1])
+            except (OSError, ValueError, IndexError):
+                continue
+            procs[int(d.name)] = (cmd, ppid)
+    found = {p for p, (cmd, _) in procs.items() if temp_dir.encode() in cmd}
+    while kids := {p for p, (_, pp) in procs.items() if pp in found} - found:
+        found |= kids
+    found.discard(os.getpid())
+    return found
+
+
+def _stop_cluster(temp_dir: str) -> None:
+    """Stop this test's nodes only (``ray stop`` would stop every Ray on the machine)."""
+    pids = _cluster_pids(temp_dir)
+    for sig, wait in ((signal.SIGTERM, 15.0), (signal.SIGKILL, 5.0)):
+        for pid in pids:
+            try:
+                os.kill(pid, sig)
+            except ProcessLookupError:
+                pass
+        deadline = time.monotonic() + wait
+        while (pids := _cluster_pids(temp_dir) & pids) and time.monotonic() < deadline:
+            time.sleep(0.2)
+        if not pids:
+            return
+
+
 @pytest.fixture
 def cluster() -> Iterator[tuple[str, dict[str, str]]]:
     """A head node and one more worker node on 127.0.0.1; yields (address, environment)."""
@@ -70,7 +109,8 @@ def cluster() -> Iterator[tuple[str, dict[str, str]]]:
             time.sleep(1.0)
         yield address, env
     finally:
-        subprocess.run([RAY, "stop", "--force"], capture_output=True, timeout=120, env=env)
+        _stop_cluster(tmp)
+        assert not _cluster_pids(tmp), "the test's Ray nodes did not stop"
         shutil.rmtree(tmp, ignore_errors=True)
 
 
