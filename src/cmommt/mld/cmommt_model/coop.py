@@ -24,16 +24,14 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Protocol
+from typing import Protocol
 
 import numpy as np
 import scipy.sparse as sp
 
 from cmommt.errors import ConfigError
+from cmommt.mld.cmommt_model.layout import ModelLayout
 from cmommt.solvers.milp import MILP
-
-if TYPE_CHECKING:  # pragma: no cover - params imports this module
-    from cmommt.mld.cmommt_model.params import CmommtModelParams
 
 __all__ = ["TargetWeights", "block_starts", "check_input_blocks", "with_input_blocks"]
 
@@ -141,16 +139,8 @@ class ObjectiveSession(Protocol):
     def set_objective(self, idx: np.ndarray, coeffs: np.ndarray) -> None: ...
 
 
-class TargetWeighting:
+class TargetWeighting(ModelLayout):
     """Writing :class:`TargetWeights` into a live session (mixed into the model)."""
-
-    # Provided by CmommtMILPModel.
-    params: CmommtModelParams
-    horizon: int
-    n_robots: int
-    n_targets: int
-    _s_cols: np.ndarray
-    _h_cols: np.ndarray
 
     def weight_objective(self, weights: TargetWeights | None) -> tuple[np.ndarray, np.ndarray]:
         """``(col_idx, coeffs)``: the objective coefficients of ``s`` and ``h`` for ``weights``.

@@ -6,32 +6,12 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from cmommt.mld.cftoc import CFTOCProblem
-from cmommt.mld.cmommt_model.params import BigM, CmommtModelParams
+from cmommt.mld.cmommt_model.layout import ModelLayout
 from cmommt.mld.cmommt_model.update import StateUpdate
-from cmommt.solvers.milp import MILP
 
 
-class ModelStarts:
+class ModelStarts(ModelLayout):
     """Feasible MILP vectors built from planned inputs: MIP starts and solve-free optima."""
-
-    # Provided by CmommtMILPModel.
-    params: CmommtModelParams
-    horizon: int
-    n_robots: int
-    n_targets: int
-    milp: MILP
-    cftoc: CFTOCProblem
-    big_m: BigM
-    _dirs_d: np.ndarray
-    _A_r: np.ndarray
-    _B_r: np.ndarray
-    _b_cols: np.ndarray
-    _s_cols: np.ndarray
-    _d_cols: np.ndarray
-    _h_cols: np.ndarray
-    _g_cols: np.ndarray
-    _g_weights: np.ndarray
 
     if TYPE_CHECKING:  # pragma: no cover
         def initial_state(self, robots: np.ndarray, targets: np.ndarray) -> np.ndarray: ...
