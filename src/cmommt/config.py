@@ -154,12 +154,12 @@ class RunConfig:
         object.__setattr__(self, "controller_params", dict(self.controller_params))
 
 
-def load_toml(path: str | Path) -> RunConfig:
-    """Read a run configuration from a TOML file (see the module docstring)."""
+def read_toml(path: str | Path) -> dict[str, Any]:
+    """The table of a TOML file; every way of failing is one :class:`ConfigError` (``config``)."""
     path = Path(path)
     try:
         with path.open("rb") as fh:
-            data = tomllib.load(fh)
+            return tomllib.load(fh)
     except FileNotFoundError:
         raise ConfigError("config", f"file not found: {path}") from None
     except OSError as exc:
@@ -169,7 +169,11 @@ def load_toml(path: str | Path) -> RunConfig:
     except UnicodeDecodeError as exc:
         raise ConfigError("config", f"{path} is not UTF-8 text (TOML files are UTF-8): "
                           f"byte 0x{exc.object[exc.start]:02x} at offset {exc.start}") from None
-    return run_config_from_dict(data)
+
+
+def load_toml(path: str | Path) -> RunConfig:
+    """Read a run configuration from a TOML file (see the module docstring)."""
+    return run_config_from_dict(read_toml(path))
 
 
 def run_config_from_dict(data: Mapping[str, Any]) -> RunConfig:

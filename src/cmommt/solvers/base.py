@@ -295,19 +295,9 @@ class Backend(ABC):
         if not type(self).is_installed():
             raise UsageError(f"backend '{self.name}' needs {self.module_name}, which is not installed; "
                              f"{self.install_hint()}")
-        self.milp = milp
         self.options = options
-        # Mirrors of the native model's data: the objective of a returned x and the
-        # trivially-infeasible check are computed from them, identically for every solver.
-        self._c = milp.c.copy()
-        self._col_lower = milp.col_lower.copy()
-        self._col_upper = milp.col_upper.copy()
-        self._row_lower = milp.row_lower.copy()
-        self._row_upper = milp.row_upper.copy()
-        self._A = milp.A.tocsr(copy=True)
-        self._A.sort_indices()
-        self._A_keys: np.ndarray | None = None  # row * n + col of each stored entry, on demand
-        self._broken: str = ""
+        self._A_keys: np.ndarray | None = None
+        self._mirror(milp)
         self._param_defaults: dict[str, Any] = {}
         self._param_current: dict[str, Any] = {}
         self._last_verbose = False
@@ -322,6 +312,23 @@ class Backend(ABC):
             self._apply_options(options)
             self._last_verbose = options.verbose
 
+    def _mirror(self, milp: MILP) -> None:
+        """Take ``milp`` as the session's model and mirror its data.
+
+        The objective of a returned x and the trivially-infeasible check are computed from
+        the mirrors, identically for every solver.
+        """
+        self.milp = milp
+        self._c = milp.c.copy()
+        self._col_lower = milp.col_lower.copy()
+        self._col_upper = milp.col_upper.copy()
+        self._row_lower = milp.row_lower.copy()
+        self._row_upper = milp.row_upper.copy()
+        self._A = milp.A.tocsr(copy=True)
+        self._A.sort_indices()
+        self._A_keys = None  # row * n + col of each stored entry, on demand
+        self._broken = ""
+
     # ------------------------------------------------------------------ lifetime
     def reload(self, milp: MILP) -> None:
         """Replace the session's model by ``milp`` (of any size), keeping the options.
@@ -335,16 +342,7 @@ class Backend(ABC):
             raise TypeError(f"milp must be a cmommt.solvers.milp.MILP, got {type(milp).__name__}")
         if self._broken.endswith("session is closed"):
             return
-        self.milp = milp
-        self._c = milp.c.copy()
-        self._col_lower = milp.col_lower.copy()
-        self._col_upper = milp.col_upper.copy()
-        self._row_lower = milp.row_lower.copy()
-        self._row_upper = milp.row_upper.copy()
-        self._A = milp.A.tocsr(copy=True)
-        self._A.sort_indices()
-        self._A_keys = None
-        self._broken = ""
+        self._mirror(milp)
         with stdout_to_stderr():
             try:
                 keeps_params = self._native_reload()

@@ -21,7 +21,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -29,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from cmommt.config import KNOWLEDGE_RULES, Scenario
+from cmommt.config import KNOWLEDGE_RULES, Scenario, read_toml
 from cmommt.controllers.learned import PolicySpec
 from cmommt.errors import ConfigError
 from cmommt.experiments.seeding import run_seed
@@ -228,18 +227,4 @@ def train_config_from_dict(data: Mapping[str, Any]) -> TrainConfig:
 
 def load_train_config(path: str | Path) -> TrainConfig:
     """Read a training configuration file (see the module docstring)."""
-    p = Path(path)
-    try:
-        with p.open("rb") as fh:
-            data = tomllib.load(fh)
-    except FileNotFoundError:
-        raise ConfigError("config", f"file not found: {p}") from None
-    except IsADirectoryError:
-        raise ConfigError("config", f"{p} is a directory; give a TOML file") from None
-    except OSError as exc:
-        raise ConfigError("config", f"cannot read {p}: {exc.strerror}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError("config", f"malformed TOML in {p}: {exc}") from None
-    except UnicodeDecodeError:
-        raise ConfigError("config", f"{p} is not UTF-8 text (TOML files are UTF-8)") from None
-    return train_config_from_dict(data)
+    return train_config_from_dict(read_toml(path))
