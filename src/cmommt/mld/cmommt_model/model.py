@@ -178,11 +178,12 @@ class CmommtMILPModel(ModelStarts, ModelChecks, TargetWeighting):
             raise ValueError(f"robot {r} is at radius {r_rob[r]:.6g}, outside the model domain "
                              f"(radius {bm.target_radius:.6g})")
         pos_r = np.hypot(targets[:, 0], targets[:, 1])
-        scale = np.minimum(1.0, bm.robot_radius / np.maximum(pos_r, 1e-300))
+        # Dividing by max(|p|, R) gives min(1, R/|p|) without an overflow near the origin.
+        scale = bm.robot_radius / np.maximum(pos_r, max(bm.robot_radius, 1e-300))
         targets[:, 0:2] *= scale[:, None]
         speed = np.hypot(targets[:, 2], targets[:, 3])
         vmax_t = self.params.target_speed
-        targets[:, 2:4] *= np.minimum(1.0, vmax_t / np.maximum(speed, 1e-300))[:, None]
+        targets[:, 2:4] *= (vmax_t / np.maximum(speed, max(vmax_t, 1e-300)))[:, None]
         return np.concatenate([robots.ravel(), targets.ravel()])
 
     def predict_targets(self, x0: np.ndarray) -> np.ndarray:
