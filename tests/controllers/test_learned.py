@@ -266,8 +266,22 @@ def test_bad_weights_on_the_command_line(tmp_path: Path):
 def test_weights_parameter_type():
     with pytest.raises(ConfigError, match=r"^controller\.weights: must be a path"):
         make_controller("learned", {"weights": 3})
-    with pytest.raises(ConfigError, match=r"^controller\.policy: unknown key"):
+    with pytest.raises(ConfigError, match=r"^controller\.policy: must be 16 lowercase hex"):
         make_controller("learned", {"policy": "x"})
+
+
+def test_stored_parameters_rerun_the_run_and_check_the_policy(tmp_path: Path):
+    sc = Scenario(n_robots=2, n_targets=4, steps=30, seed=7)
+    first = simulate(sc, make_controller("learned"))
+    stored = first.config["controller_params"]
+    again = simulate(sc, make_controller("learned", stored))
+    assert np.array_equal(first.robots, again.robots)
+    assert again.config["controller_params"] == stored
+    other = tmp_path / "other.npz"
+    random_policy(seed=3).save(other)
+    with pytest.raises(ConfigError, match=r"^controller\.policy: the weights have "
+                       r"fingerprint [0-9a-f]{16}, not " + stored["policy"]):
+        make_controller("learned", {"weights": str(other), "policy": stored["policy"]})
 
 
 def test_cache_follows_the_file(tmp_path: Path):

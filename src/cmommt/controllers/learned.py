@@ -404,11 +404,23 @@ class LearnedParams:
     weights: str | None = None
     """Policy file (.npz written by `cmommt train`); None uses the one shipped with cmommt."""
 
+    policy: str | None = None
+    """Fingerprint the policy file must have (16 hex digits, what a stored run records);
+    None: no check.  Lets stored parameters be fed back to rerun a run exactly."""
+
     def __post_init__(self) -> None:
         if self.weights is not None and (not isinstance(self.weights, str) or not self.weights):
             raise ConfigError("weights", f"must be a path to a .npz policy file or null, "
                               f"got {self.weights!r}")
-        policy_from_file(self.weights)  # a bad file fails here, before any run
+        loaded = policy_from_file(self.weights)  # a bad file fails here, before any run
+        if self.policy is not None:
+            if not (isinstance(self.policy, str) and len(self.policy) == 16
+                    and all(c in "0123456789abcdef" for c in self.policy)):
+                raise ConfigError("policy", "must be 16 lowercase hex digits (a policy "
+                                  f"fingerprint) or null, got {self.policy!r}")
+            if loaded.digest() != self.policy:
+                raise ConfigError("policy", f"the weights have fingerprint {loaded.digest()}, "
+                                  f"not {self.policy} (a different policy file)")
 
 
 @register_controller
