@@ -68,7 +68,8 @@ def enumerate_pwa(x0: np.ndarray, N: int) -> float:
                     b_ub.append(-EPS)
                 A_ub.append(row)
 
-        def abs_rows(t_col: int, coeffs: np.ndarray, cols: np.ndarray) -> None:
+        def abs_rows(t_col: int, coeffs: np.ndarray, cols: np.ndarray,
+                     A_ub: list = A_ub, b_ub: list = b_ub) -> None:
             for sgn in (1.0, -1.0):  # sgn * coeffs @ v - t <= 0
                 row = np.zeros(nv)
                 row[cols] = sgn * coeffs
