@@ -109,6 +109,17 @@ def test_sweep_plots_one_legend_below_units_and_ticks(tmp_path, figures):
     assert by_team.axes[1].get_title().endswith("runs per point: acmommt 250, mpc-seed 4")
 
 
+def test_many_controllers_keep_panel_titles_apart(tmp_path, figures):
+    # Five controllers with three-digit run counts: the by-team titles wrap, not collide.
+    runs = {"acmommt": 250, "mpc-seed": 125, "mpc-coop": 110, "mpc": 20, "learned": 250}
+    report.plot_sweep(_stats(runs), tmp_path, "fig3")
+    for fig in figures.values():
+        _no_collisions(_drawn(fig))
+    title = figures["fig3_by_team.png"].axes[0].get_title()
+    assert title.replace("\n", " ").endswith(
+        "runs per point: acmommt 250, learned 250, mpc 20, mpc-coop 110, mpc-seed 125")
+
+
 def test_solve_time_plot_from_the_csv(tmp_path, figures):
     rows = [{"experiment": "fig2", "backend": b, "horizon": h, "n_robots": n,
              "n_targets": 2 * n, "sample_index": i, "status": status, "solve_time": t}

@@ -16,6 +16,7 @@ from __future__ import annotations
 import csv
 import io
 import math
+import textwrap
 from collections import defaultdict
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
@@ -550,9 +551,10 @@ def plot_sweep(stats: Sequence[Mapping[str, Any]], out: Path, name: str) -> list
                 lambda c, t: f"$n_R$={t[0]}, $n_T$={t[1]}",
                 lambda c: _runs_title(c, _runs_per_point(stats, controller=c))),
                ("_by_team", teams, lambda t: [(c, t) for c in controllers],
-                lambda c, t: c, lambda t: f"$n_R$={t[0]}, $n_T$={t[1]}\nruns per point: "
-                + ", ".join(f"{c} {_runs_per_point(stats, c, t)}" for c in controllers
-                            if (c, *t) in by)))
+                lambda c, t: c, lambda t: f"$n_R$={t[0]}, $n_T$={t[1]}\n" + textwrap.fill(
+                    "runs per point: " + ", ".join(f"{c} {_runs_per_point(stats, c, t)}"
+                                                   for c in controllers if (c, *t) in by),
+                    width=44, break_on_hyphens=False)))
     for suffix, panels, members, label, title in layouts:
         fig, axes = plt.subplots(1, len(panels), figsize=(4.2 * len(panels), 3.6),
                                  sharey=True, squeeze=False)
