@@ -178,6 +178,11 @@ COOP_OPTIONS: dict[str, dict[str, Any]] = {
     **{f"nT{n}": {"n_targets_max": n} for n in (4, 6, 7, 8, 10)},
     **{f"N{n}b": {"horizon": n, "model.input_blocks": b}
        for n, b in ((8, [1, 1, 2, 4]), (10, [1, 1, 2, 2, 4]), (12, [1, 1, 2, 4, 4]))},
+    # third round (on top of "coop", the registered defaults)
+    **{f"keep{r:g}": {"group_keep": r} for r in (0.6, 0.7, 0.8, 0.9, 0.95)},
+    **{f"disc{g:g}": {"group_discount": g} for g in (0.9, 0.93, 0.95, 0.97)},
+    **{f"mem{n}": {"memory_steps": n} for n in (10, 30, 40, 60)},
+    "as": {"group_assign": True},
 }
 
 

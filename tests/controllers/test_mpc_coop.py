@@ -337,6 +337,116 @@ def test_best_group_keeps_the_slow_pair_and_counts_the_way_there():
     assert long_.tolist() == [True, True, False] and v_long == 2 * (80 - 38 + 1)
 
 
+def test_best_group_discount_against_brute_force():
+    # With a discount a pair at step k counts discount**k: the brute-force value of every
+    # pair disc, weighted so, is never above the returned value.
+    rng = np.random.default_rng(5)
+    for _ in range(10):
+        n = int(rng.integers(2, 6))
+        states = np.column_stack([rng.uniform(-4000, 4000, (n, 2)),
+                                  rng.uniform(-150, 150, (n, 2))])
+        robot = rng.uniform(-3000, 3000, 2)
+        _, value = best_group(states, np.ones(n, bool), robot, 20, 2400.0, 1.0, 200.0,
+                              discount=0.9)
+        best = 0.0
+        for a in range(n):
+            for b in range(a, n):
+                c0, vc = (states[a, :2] + states[b, :2]) / 2, (states[a, 2:] + states[b, 2:]) / 2
+                closing = max(200.0 - float(np.hypot(*vc)), 50.0)
+                k0 = int(np.ceil(max(float(np.hypot(*(c0 - robot))) - 2400.0, 0.0) / closing
+                                 - 1e-9))
+                v = sum(0.9**k for k in range(k0, 21) for m in range(n)
+                        if np.hypot(*(states[m, :2] + states[m, 2:] * k - c0 - vc * k)) <= 2400)
+                best = max(best, v)
+        assert value >= best - 1e-9
+    # A resting pair reached at step 15 against one resting target at the robot: over 30
+    # steps the pair is worth 2 x 16 = 32 pairs against 31; discounted 0.9 per step, the
+    # target now is worth more than the pair later.
+    states = np.array([[5400.0, -200.0, 0.0, 0.0], [5400.0, 200.0, 0.0, 0.0],
+                       [0.0, 300.0, 0.0, 0.0]])
+    m1, v1 = best_group(states, np.ones(3, bool), np.zeros(2), 30, 2400.0, 1.0, 200.0)
+    m2, v2 = best_group(states, np.ones(3, bool), np.zeros(2), 30, 2400.0, 1.0, 200.0,
+                        discount=0.9)
+    assert m1.tolist() == [True, True, False] and v1 == 32
+    assert m2.tolist() == [False, False, True]
+    assert v2 == pytest.approx(sum(0.9**k for k in range(31)))
+
+
+def test_best_group_keeps_the_last_group_unless_clearly_worse():
+    # Two resting clusters near the robot: a pair and a triple.  The triple is the best
+    # disc (value 3 per step against 2); the pair, kept from the last step, stays the group
+    # while its value (2/3 of the best) reaches keep_ratio.
+    states = np.array([[0.0, 0.0, 0.0, 0.0], [500.0, 0.0, 0.0, 0.0],
+                       [0.0, 8000.0, 0.0, 0.0], [500.0, 8000.0, 0.0, 0.0],
+                       [250.0, 8300.0, 0.0, 0.0]])
+    robot = np.array([250.0, 4000.0])   # 1600 from both discs' rims: counted from k = 8
+    pair = np.array([True, True, False, False, False])
+    best, v_best = best_group(states, np.ones(5, bool), robot, 30, 2400.0, 1.0, 200.0)
+    assert best.tolist() == [False, False, True, True, True] and v_best == 3 * 23
+    kept, v_kept = best_group(states, np.ones(5, bool), robot, 30, 2400.0, 1.0, 200.0,
+                              keep=pair, keep_ratio=0.6)
+    assert kept.tolist() == pair.tolist() and v_kept == pytest.approx(2 / 3 * v_best)
+    left, _ = best_group(states, np.ones(5, bool), robot, 30, 2400.0, 1.0, 200.0,
+                         keep=pair, keep_ratio=0.7)
+    assert left.tolist() == best.tolist()
+    # A kept member no longer eligible does not count; with none left the best disc wins.
+    gone, _ = best_group(states, np.array([False, False, True, True, True]), robot, 30,
+                         2400.0, 1.0, 200.0, keep=pair, keep_ratio=0.1)
+    assert gone.tolist() == best.tolist()
+
+
+def test_group_keep_holds_the_robots_last_group():
+    # Step 0: the robot sees a resting pair alone, its group.  Step 1: it has moved 3500
+    # east, remembers the pair (3500 away) and sees a resting triple 2250 away, a disc
+    # worth 93 against the pair's 52.  With group_keep 0.5 it keeps the pair (52 >= 0.5 x
+    # 93), without commitment (or with 0.6) it takes the triple.
+    sc = Scenario(n_robots=1, n_targets=5)
+    pair = [[-6650.0, 0.0, 0.0, 0.0], [-6350.0, 0.0, 0.0, 0.0]]
+    triple = [[-900.0, 0.0, 0.0, 0.0], [-600.0, 0.0, 0.0, 0.0], [-750.0, 300.0, 0.0, 0.0]]
+    far = [[1500.0, 15000.0, 0.0, 0.0]] * 3
+    groups = []
+    for keep in (0.0, 0.5, 0.6):
+        ctrl = _coop(sc, group_steps=30, group_keep=keep, n_targets_max=5)
+        at0 = build_views(sc, np.array([[-6500.0, 0.0, 0.0, 0.0]]), np.array(pair + far), 0)
+        first = ctrl.model_data(at0[0], [], None)
+        assert sorted(first.candidates.ids[first.group].tolist()) == [0, 1]
+        at1 = build_views(sc, np.array([[-3000.0, 0.0, 0.0, 0.0]]), np.array(pair + triple), 1)
+        data = ctrl.model_data(at1[0], [], None)
+        assert at1[0].n_targets == 3 and data.candidates.ids.size == 5
+        groups.append(sorted(data.candidates.ids[data.group].tolist()))
+    assert groups == [[2, 3, 4], [0, 1], [2, 3, 4]]
+
+
+def test_group_assign_leaves_the_better_placed_teammate_its_disc():
+    # As above, robot 1 remembers a resting pair 3500 away and sees a resting triple 2250
+    # away; its own best disc is the triple.  Robot 0's message (no claims) puts it right
+    # at the triple: in the greedy assignment robot 0 takes the triple (value 93, equal to
+    # robot 1's, priority first), robot 1 the pair.  With robot 0 4000 north the triple
+    # is worth less to it (63), so robot 1 takes it first.
+    sc = Scenario(n_robots=2, n_targets=5)
+    pair = [[-6650.0, 0.0, 0.0, 0.0], [-6350.0, 0.0, 0.0, 0.0]]
+    triple = [[-900.0, 0.0, 0.0, 0.0], [-600.0, 0.0, 0.0, 0.0], [-750.0, 300.0, 0.0, 0.0]]
+    far = [[1500.0, 15000.0, 0.0, 0.0]] * 3
+    N = 5
+
+    def message(at):
+        return PlanMessage(0, 0, np.tile(at, (N + 1, 1)), np.zeros(0, int),
+                           np.zeros((N + 1, 0), bool), np.zeros(0, int), np.zeros((0, 4)),
+                           np.zeros(0, int))
+
+    groups = []
+    for assign, at in ((False, [-750.0, 1000.0]), (True, [-750.0, 1000.0]),
+                       (True, [-3000.0, 4000.0])):
+        ctrl = _coop(sc, group_steps=30, group_assign=assign)
+        robots0 = np.array([[0.0, 15000.0, 0.0, 0.0], [-6500.0, 0.0, 0.0, 0.0]])
+        ctrl.model_data(build_views(sc, robots0, np.array(pair + far), 0)[1], [], None)
+        robots1 = np.array([[*at, 0.0, 0.0], [-3000.0, 0.0, 0.0, 0.0]])
+        data = ctrl.model_data(build_views(sc, robots1, np.array(pair + triple), 1)[1],
+                               [message(at)], None)
+        groups.append(sorted(data.candidates.ids[data.group].tolist()))
+    assert groups == [[2, 3, 4], [0, 1], [2, 3, 4]]
+
+
 def test_group_selects_and_weighs_the_models_targets():
     # Robot at the origin sees four targets; two targets near it race apart, a resting pair
     # 1500 away stays.  With 2 targets per model the closest pair is chosen
@@ -553,6 +663,10 @@ def test_kept_reports_outlive_the_senders_range():
     ({"group_covered": None}, "controller.group_covered"),
     ({"claim_radius": 1.2}, "controller.claim_radius"),
     ({"group_reports": "no"}, "controller.group_reports"),
+    ({"group_keep": 1.5}, "controller.group_keep"),
+    ({"group_assign": 1}, "controller.group_assign"),
+    ({"group_discount": 0.0}, "controller.group_discount"),
+    ({"group_discount": 1.1}, "controller.group_discount"),
 ])
 def test_bad_parameters_name_the_field(params, field):
     with pytest.raises(ConfigError) as err:

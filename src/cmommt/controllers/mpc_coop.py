@@ -289,6 +289,22 @@ class CoopMPCParams(ImprovedMPCParams):
     """The targets of the groups that higher-priority teammates broadcast (messages
     received this step) are left out of the robot's own group choice, so the groups are
     chosen greedily in priority order (``group_steps > 0`` only)."""
+    group_keep: float = 0.0
+    """Commitment of the group choice, in [0, 1]: the robot keeps last step's group (its
+    members it still knows, their disc) while that disc's value is at least
+    ``group_keep`` times the best disc's, so it leaves a group only for a clearly better
+    one.  0: off (the best disc at every step)."""
+    group_assign: bool = False
+    """The group comes from a greedy assignment of discs to the robot and the teammates
+    whose messages it has (at their planned positions, over every target it knows of,
+    own or reported, teammates' targets included): the most valuable (robot, disc) first,
+    its members taken out, until the robot itself is assigned; its members it may plan
+    for are its group (else the choice without teammates).  Off: each robot chooses
+    its own best disc among the targets no teammate's plan holds (``group_covered``)."""
+    group_discount: float = 1.0
+    """Weight factor in (0, 1] per step ahead of a (target, step) pair in the group's
+    value (:func:`best_group`): below 1, pairs soon count more than pairs late, when
+    the straight-line predictions are less sure.  1: every step counts the same."""
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -312,7 +328,7 @@ class CoopMPCParams(ImprovedMPCParams):
         check_real("goal_weight", self.goal_weight, 0.0, 1e6, lo_open=False)
         for name in ("persist", "share_targets", "sticky", "seek_held", "pull_covered",
                      "plan_shared", "group_yield", "keep_reports", "group_covered",
-                     "group_reports"):
+                     "group_reports", "group_assign"):
             if not isinstance(getattr(self, name), bool):
                 raise ConfigError(name, f"must be true or false, got {getattr(self, name)!r}")
         check_int("search_memory_steps", self.search_memory_steps, 0, 1_000_000)
@@ -329,6 +345,8 @@ class CoopMPCParams(ImprovedMPCParams):
         check_real("claim_radius", self.claim_radius, 0.0, 1.0, lo_open=False)
         check_real("group_other_weight", self.group_other_weight, 0.0, 1.0, lo_open=False)
         check_real("group_goal_weight", self.group_goal_weight, 0.0, 1e6, lo_open=False)
+        check_real("group_keep", self.group_keep, 0.0, 1.0, lo_open=False)
+        check_real("group_discount", self.group_discount, 0.0, 1.0)
 
 
 # --------------------------------------------------------------------------- controller
@@ -381,7 +399,9 @@ class _StoredPlan:
 
 
 def best_group(states: np.ndarray, eligible: np.ndarray, robot: np.ndarray, steps: int,
-               radius: float, dt: float, v_max: float) -> tuple[np.ndarray, float]:
+               radius: float, dt: float, v_max: float, *, discount: float = 1.0,
+               keep: np.ndarray | None = None, keep_ratio: float = 1.0
+               ) -> tuple[np.ndarray, float]:
     """The targets one disc can hold longest over ``steps`` steps ahead, and its value.
 
     Candidate discs move at constant velocity: for every pair ``i <= j`` of eligible
@@ -393,6 +413,12 @@ def best_group(states: np.ndarray, eligible: np.ndarray, robot: np.ndarray, step
     least a quarter of ``v_max``).  Members: the targets inside for at least half of the
     counted steps.
 
+    With ``discount`` below 1 a pair at step ``k`` counts ``discount**k`` (near steps
+    first).  With ``keep`` (the previous group), the disc of the eligible ``keep`` members
+    (their mean state) replaces the best one while its value is at least ``keep_ratio``
+    times the best and it has members (commitment: a group is let go only for a clearly
+    better one).
+
     Parameters
     ----------
     states : (n, 4) array
@@ -403,6 +429,12 @@ def best_group(states: np.ndarray, eligible: np.ndarray, robot: np.ndarray, step
         The robot's position.
     steps, radius, dt, v_max
         Lookahead [steps], disc radius, step length [s], robot speed bound.
+    discount : float
+        Weight factor per step ahead, in (0, 1].
+    keep : (n,) bool array, optional
+        The group to keep if it is nearly as good.
+    keep_ratio : float
+        Share of the best value the kept group must reach.
 
     Returns
     -------
@@ -435,8 +467,10 @@ def best_group(states: np.ndarray, eligible: np.ndarray, robot: np.ndarray, step
         k0 = np.ceil(far / (closing * dt) - 1e-9)                      # (c,)
         counted = np.arange(steps + 1)[None, :] >= k0[:, None]          # (c, K)
         inside &= counted[:, None, :]
-        return inside.sum(axis=(1, 2)).astype(float), inside.sum(axis=2) * 2 >= \
-            np.maximum(counted.sum(axis=1), 1)[:, None]
+        member = inside.sum(axis=2) * 2 >= np.maximum(counted.sum(axis=1), 1)[:, None]
+        if discount < 1.0:
+            return (inside * discount ** np.arange(steps + 1)).sum(axis=(1, 2)), member
+        return inside.sum(axis=(1, 2)).astype(float), member
 
     value, member = evaluate(c0, vc)
     best = int(np.argmax(value))
@@ -446,6 +480,12 @@ def best_group(states: np.ndarray, eligible: np.ndarray, robot: np.ndarray, step
                           vel[m_best].mean(axis=0, keepdims=True))
         if v2[0] > v_best:
             v_best, m_best = float(v2[0]), m2[0]
+    kept = np.zeros(idx.size, dtype=bool) if keep is None else keep[idx]
+    if kept.any():
+        v3, m3 = evaluate(pos[kept].mean(axis=0, keepdims=True),
+                          vel[kept].mean(axis=0, keepdims=True))
+        if m3[0].any() and v3[0] >= keep_ratio * v_best:
+            v_best, m_best = float(v3[0]), m3[0]
     if not m_best.any():  # reached too late to hold anything for half the time
         m_best = np.zeros(idx.size, dtype=bool)
         m_best[[ii[best], jj[best]]] = True
@@ -495,6 +535,7 @@ class CoopMPC(DecentralizedMPC):
         self.mailbox = Mailbox(r3 if p.message_range is None else p.message_range)
         self.delivered: dict[int, tuple[int, ...]] = {}
         self._plans: dict[int, _StoredPlan] = {}
+        self._groups: dict[int, np.ndarray] = {}  # each robot's last group (target ids)
         # Per robot: target id -> (message step, state then, step last seen).
         self._reports: dict[int, dict[int, tuple[int, np.ndarray, int]]] = {}
 
@@ -646,7 +687,12 @@ class CoopMPC(DecentralizedMPC):
                         eligible &= ~np.isin(cand.ids, m.group_ids)
             group, _ = best_group(cand.states, eligible, view.state[0:2],
                                   p.group_steps, self.model_params.r1_model, sc.dt,
-                                  sc.robot_max_speed)
+                                  sc.robot_max_speed, **self._group_options(view, cand))
+            if p.group_assign and inbox:
+                assigned = self._assigned_group(view, cand, age <= p.memory_steps, inbox)
+                if (assigned & usable).any():
+                    group = assigned & usable
+            self._groups[view.robot] = cand.ids[group]
             if group.any() and p.group_other_weight < 1.0:
                 weight = np.where(group[None, :], weight, weight * p.group_other_weight)
                 usable &= weight.max(axis=0, initial=0.0) > 0.0
@@ -691,6 +737,45 @@ class CoopMPC(DecentralizedMPC):
             dist_w = np.column_stack([dist_w, pull])
         return ModelData(cand, cov, age, sel, goal, group, ids, states,
                          TargetWeights(count_w, dist_w), row_of, w)
+
+    def _group_options(self, view: LocalView, cand: Candidates) -> dict[str, Any]:
+        """Keyword options of :func:`best_group`: ``group_discount`` and, with
+        ``group_keep``, the robot's last group (the ids it still knows)."""
+        p = self.params
+        out: dict[str, Any] = {"discount": p.group_discount}
+        last = self._groups.get(view.robot)
+        if p.group_keep > 0.0 and last is not None and last.size:
+            out["keep"], out["keep_ratio"] = np.isin(cand.ids, last), p.group_keep
+        return out
+
+    def _assigned_group(self, view: LocalView, cand: Candidates, pool: np.ndarray,
+                        inbox: Sequence[PlanMessage]) -> np.ndarray:
+        """``group_assign``: this robot's group in a greedy assignment of discs to itself
+        and the senders of ``inbox`` (at their planned positions now), over the targets
+        of ``pool``: the (robot, disc) of the highest value (:func:`best_group`; ties:
+        priority) is assigned first, its members leave the pool, and so on until this
+        robot is assigned.  Empty when the pool runs out first."""
+        p, sc = self.params, self.scenario
+        pos = {view.robot: view.state[0:2]}
+        for m in inbox:
+            pos[m.sender] = m.positions_at(view.step, p.horizon)[0]
+        free = pool.copy()
+        best: dict[int, tuple[np.ndarray, float]] = {}
+        while free.any():
+            for r in sorted(pos):
+                if r not in best:
+                    best[r] = best_group(cand.states, free, pos[r], p.group_steps,
+                                         self.model_params.r1_model, sc.dt,
+                                         sc.robot_max_speed, discount=p.group_discount)
+            r = max(sorted(best), key=lambda j: best[j][1])  # first maximum: priority
+            members = best[r][0]
+            if r == view.robot:
+                return members
+            free &= ~members
+            del pos[r], best[r]
+            # Only a robot whose disc lost members must choose again.
+            best = {j: b for j, b in best.items() if not (b[0] & members).any()}
+        return np.zeros(cand.ids.size, dtype=bool)
 
     def _merge(self, states: np.ndarray, order: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Greedy merge of the usable candidates ``order`` (best first) into at most
