@@ -183,6 +183,7 @@ COOP_OPTIONS: dict[str, dict[str, Any]] = {
     **{f"disc{g:g}": {"group_discount": g} for g in (0.9, 0.93, 0.95, 0.97)},
     **{f"mem{n}": {"memory_steps": n} for n in (10, 30, 40, 60)},
     "as": {"group_assign": True},
+    "rel": {"release_others": True},
 }
 
 

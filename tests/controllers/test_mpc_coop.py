@@ -130,6 +130,31 @@ def test_target_covered_by_a_teammate_is_not_rewarded():
     np.testing.assert_array_equal(data.weights.count[:, j], [0, 0, 0, 1, 1, 1])
 
 
+def test_release_others_covers_only_the_senders_group():
+    # Robot 0 sits between A and B and its plan observes both at every step, but only A
+    # is in its group.  By default both are covered for robot 1; with release_others
+    # only A is, so B keeps its full weight (and the nearest rule may hand it over).
+    sc = Scenario(n_robots=2, n_targets=2, communication_range=5000.0)
+    robots, targets = _scene([(0, 0), (1500, 0)], [(-1000, 0), (1000, 0)], (0.0, 0.0))
+    view = build_views(sc, robots, targets, 1)[1]
+    N = 5
+    msg0 = PlanMessage(0, 0, np.tile([-3000.0, 0.0], (N + 1, 1)), np.array([0, 1]),
+                       np.ones((N + 1, 2), dtype=bool), np.array([0, 1]), targets,
+                       np.array([0, 0]), group_ids=np.array([0]))
+    for release, covered in ((False, [True, True]), (True, [True, False])):
+        ctrl = _coop(sc, release_others=release, tie_rule="priority")
+        cand = ctrl.candidates(view, [msg0])
+        cov = ctrl.coverage(cand, view, [msg0], None)[:, np.argsort(cand.ids)]
+        assert sorted(cand.ids.tolist()) == [0, 1]
+        assert cov.all(axis=0).tolist() == covered and cov.any(axis=0).tolist() == covered
+    # A sender without a group (group_steps = 0) covers all it claims.
+    plain = PlanMessage(0, 0, msg0.positions, msg0.claim_ids, msg0.claims, msg0.target_ids,
+                        msg0.target_states, msg0.target_seen)
+    ctrl = _coop(sc, release_others=True, tie_rule="priority")
+    cand = ctrl.candidates(view, [plain])
+    assert ctrl.coverage(cand, view, [plain], None).all()
+
+
 def test_reported_targets_guide_the_search_not_the_plan():
     # Robot 1 holds target 0; robot 0 knows target 1 only from robot 1's report (its
     # memory).  By default the report does not enter robot 0's MILP; it may with
@@ -665,6 +690,7 @@ def test_kept_reports_outlive_the_senders_range():
     ({"group_reports": "no"}, "controller.group_reports"),
     ({"group_keep": 1.5}, "controller.group_keep"),
     ({"group_assign": 1}, "controller.group_assign"),
+    ({"release_others": "on"}, "controller.release_others"),
     ({"group_discount": 0.0}, "controller.group_discount"),
     ({"group_discount": 1.1}, "controller.group_discount"),
 ])

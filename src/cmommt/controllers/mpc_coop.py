@@ -301,6 +301,11 @@ class CoopMPCParams(ImprovedMPCParams):
     its members taken out, until the robot itself is assigned; its members it may plan
     for are its group (else the choice without teammates).  Off: each robot chooses
     its own best disc among the targets no teammate's plan holds (``group_covered``)."""
+    release_others: bool = False
+    """A teammate's claim covers only the targets of its group (when it broadcasts one):
+    the targets its plan holds outside its group, the first it gives up, stay worth
+    their full weight to the robot, which may take them over before they are lost (the
+    tie rule then decides who keeps them).  Off: every claim covers."""
     group_discount: float = 1.0
     """Weight factor in (0, 1] per step ahead of a (target, step) pair in the group's
     value (:func:`best_group`): below 1, pairs soon count more than pairs late, when
@@ -328,7 +333,7 @@ class CoopMPCParams(ImprovedMPCParams):
         check_real("goal_weight", self.goal_weight, 0.0, 1e6, lo_open=False)
         for name in ("persist", "share_targets", "sticky", "seek_held", "pull_covered",
                      "plan_shared", "group_yield", "keep_reports", "group_covered",
-                     "group_reports", "group_assign"):
+                     "group_reports", "group_assign", "release_others"):
             if not isinstance(getattr(self, name), bool):
                 raise ConfigError(name, f"must be true or false, got {getattr(self, name)!r}")
         check_int("search_memory_steps", self.search_memory_steps, 0, 1_000_000)
@@ -648,6 +653,8 @@ class CoopMPC(DecentralizedMPC):
             d_me = np.linalg.norm(pred - my_pos[:, None, :], axis=2)
         for m in inbox:
             c = m.claims_at(ids, step, N, p.persist)
+            if p.release_others and m.group_ids.size:
+                c &= np.isin(ids, m.group_ids)[None, :]  # the sender lets the rest go first
             if p.tie_rule == "priority" and m.sender > robot:
                 c &= ~mine  # a lower-priority teammate's claim on what I hold yields
             elif p.tie_rule == "nearest":
