@@ -780,7 +780,8 @@ class CoopMPC(DecentralizedMPC):
                 return members
             free &= ~members
             del pos[r], best[r]
-            # Only a robot whose disc lost members must choose again.
+            # Only a robot whose disc lost members chooses again (a kept value may still
+            # count a few steps of a taken non-member: cheap, slightly optimistic).
             best = {j: b for j, b in best.items() if not (b[0] & members).any()}
         return np.zeros(cand.ids.size, dtype=bool)
 
