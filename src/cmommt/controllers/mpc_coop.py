@@ -33,6 +33,7 @@ roles and the per-call solver statistics are those of :mod:`cmommt.controllers.m
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -124,14 +125,24 @@ class PlanMessage:
             return out
         n_own = self.claims.shape[0] - 1
         k = np.arange(horizon + 1) + (step - self.step)
-        valid = k <= n_own if not persist else np.ones(k.size, dtype=bool)
         k = np.minimum(k, n_own)
-        col = {int(t): j for j, t in enumerate(self.claim_ids.tolist())}
-        for j, tid in enumerate(np.asarray(ids).tolist()):
-            c = col.get(int(tid))
-            if c is not None:
-                out[:, j] = self.claims[k, c] & valid
+        col = _columns(self.claim_ids, np.asarray(ids))
+        hit = col >= 0
+        claimed = self.claims[k][:, col[hit]]
+        if not persist:
+            claimed &= (np.arange(horizon + 1) + (step - self.step) <= n_own)[:, None]
+        out[:, hit] = claimed
         return out
+
+
+def _columns(keys: np.ndarray, ids: np.ndarray) -> np.ndarray:
+    """``(len(ids),)`` position of each id in ``keys`` (its last one), -1 where absent."""
+    order = np.argsort(keys, kind="stable")
+    ordered = np.asarray(keys)[order]
+    pos = np.searchsorted(ordered, ids, side="right") - 1
+    found = pos >= 0
+    found[found] = ordered[pos[found]] == ids[found]
+    return np.where(found, order[np.maximum(pos, 0)], -1)
 
 
 class Mailbox:
@@ -416,41 +427,69 @@ def best_group(states: np.ndarray, eligible: np.ndarray, robot: np.ndarray, step
     idx = np.flatnonzero(eligible)
     if idx.size == 0:
         return members, 0.0
-    k = np.arange(steps + 1) * dt
-    pos, vel = states[idx, 0:2], states[idx, 2:4]
-    ii, jj = np.triu_indices(idx.size)
+    kk, k = _group_steps(steps, dt)
+    sub = states[idx]
+    pos, vel = sub[:, 0:2], sub[:, 2:4]
+    ii, jj = _pairs(idx.size)
     c0 = 0.5 * (pos[ii] + pos[jj])
     vc = 0.5 * (vel[ii] + vel[jj])
+    r2 = radius * radius
 
     def evaluate(c0: np.ndarray, vc: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        # |dp + dv k|^2 as a quadratic in k, per (disc, target).
+        # |dp + dv k|^2 as a quadratic in k, per (disc, target): inside (c, m, K) and the
+        # steps counted (c, K).  In place, in the order a0 + k (a1 + k a2).
         dp = pos[None, :, :] - c0[:, None, :]                           # (c, m, 2)
         dv = vel[None, :, :] - vc[:, None, :]
-        a0 = np.einsum("cmd,cmd->cm", dp, dp)[:, :, None]
-        a1 = 2.0 * np.einsum("cmd,cmd->cm", dp, dv)[:, :, None]
-        a2 = np.einsum("cmd,cmd->cm", dv, dv)[:, :, None]
-        inside = a0 + k * (a1 + k * a2) <= radius * radius               # (c, m, K)
+        a0 = np.einsum("cmd,cmd->cm", dp, dp)
+        a1 = 2.0 * np.einsum("cmd,cmd->cm", dp, dv)
+        q = np.einsum("cmd,cmd->cm", dv, dv)[:, :, None] * k
+        q += a1[:, :, None]
+        q *= k
+        q += a0[:, :, None]
+        inside = q <= r2
         closing = np.maximum(v_max - np.linalg.norm(vc, axis=1), 0.25 * v_max)
         far = np.maximum(np.linalg.norm(c0 - robot, axis=1) - radius, 0.0)
         k0 = np.ceil(far / (closing * dt) - 1e-9)                      # (c,)
-        counted = np.arange(steps + 1)[None, :] >= k0[:, None]          # (c, K)
+        counted = kk >= k0[:, None]                                     # (c, K)
         inside &= counted[:, None, :]
-        return inside.sum(axis=(1, 2)).astype(float), inside.sum(axis=2) * 2 >= \
-            np.maximum(counted.sum(axis=1), 1)[:, None]
+        return inside, counted
 
-    value, member = evaluate(c0, vc)
+    def held(inside: np.ndarray, counted: np.ndarray) -> np.ndarray:
+        # Members of one disc: inside for at least half of its counted steps.
+        return inside.sum(axis=1) * 2 >= max(int(counted.sum()), 1)
+
+    inside, counted = evaluate(c0, vc)
+    value = inside.sum(axis=(1, 2))
     best = int(np.argmax(value))
-    v_best, m_best = float(value[best]), member[best]
+    v_best, m_best = float(value[best]), held(inside[best], counted[best])
     if m_best.any():
-        v2, m2 = evaluate(pos[m_best].mean(axis=0, keepdims=True),
-                          vel[m_best].mean(axis=0, keepdims=True))
-        if v2[0] > v_best:
-            v_best, m_best = float(v2[0]), m2[0]
+        in2, cnt2 = evaluate(pos[m_best].mean(axis=0, keepdims=True),
+                             vel[m_best].mean(axis=0, keepdims=True))
+        v2 = float(in2[0].sum())
+        if v2 > v_best:
+            v_best, m_best = v2, held(in2[0], cnt2[0])
     if not m_best.any():  # reached too late to hold anything for half the time
         m_best = np.zeros(idx.size, dtype=bool)
         m_best[[ii[best], jj[best]]] = True
     members[idx[m_best]] = True
     return members, v_best
+
+
+@functools.lru_cache(maxsize=256)
+def _pairs(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """``np.triu_indices(n)``, read-only and cached (the group choice asks for it often)."""
+    ii, jj = np.triu_indices(n)
+    ii.flags.writeable = jj.flags.writeable = False
+    return ii, jj
+
+
+@functools.lru_cache(maxsize=64)
+def _group_steps(steps: int, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """``(k, k dt)`` for ``k = 0..steps``, read-only and cached."""
+    kk = np.arange(steps + 1)
+    k = kk * dt
+    kk.flags.writeable = k.flags.writeable = False
+    return kk, k
 
 
 def _shift(rows: np.ndarray, k: int) -> np.ndarray:
@@ -495,6 +534,7 @@ class CoopMPC(DecentralizedMPC):
         self.mailbox = Mailbox(r3 if p.message_range is None else p.message_range)
         self.delivered: dict[int, tuple[int, ...]] = {}
         self._plans: dict[int, _StoredPlan] = {}
+        self._travels: dict[int, float] = {}
         # Per robot: target id -> (message step, state then, step last seen).
         self._reports: dict[int, dict[int, tuple[int, np.ndarray, int]]] = {}
 
@@ -603,7 +643,7 @@ class CoopMPC(DecentralizedMPC):
                 my_pos = own.positions_at(step, N)
             else:
                 my_pos = view.state[0:2] + view.state[2:4] * (np.arange(N + 1)[:, None] * sc.dt)
-            pred = np.stack([self._predicted(cand.states, k) for k in range(N + 1)])
+            pred = self._predicted_steps(cand.states, N + 1)
             d_me = np.linalg.norm(pred - my_pos[:, None, :], axis=2)
         for m in inbox:
             c = m.claims_at(ids, step, N, p.persist)
@@ -808,9 +848,20 @@ class CoopMPC(DecentralizedMPC):
 
     def _predicted(self, states: np.ndarray, k: int) -> np.ndarray:
         """Positions ``k`` steps ahead under the model's damped prediction (3)."""
-        rho, dt = self.model_params.rho, self.scenario.dt
-        travel = dt * (sum(rho**i for i in range(k)))
-        return states[:, 0:2] + states[:, 2:4] * travel
+        return states[:, 0:2] + states[:, 2:4] * self._travel(k)
+
+    def _travel(self, k: int) -> float:
+        """``dt sum_{i<k} rho^i``: the distance factor of the prediction (3), cached."""
+        travel = self._travels.get(k)
+        if travel is None:
+            rho, dt = self.model_params.rho, self.scenario.dt
+            travel = self._travels[k] = dt * (sum(rho**i for i in range(k)))
+        return travel
+
+    def _predicted_steps(self, states: np.ndarray, n: int) -> np.ndarray:
+        """``(n, len(states), 2)``: :meth:`_predicted` for ``k = 0..n-1`` at once."""
+        travel = np.array([self._travel(k) for k in range(n)])
+        return states[None, :, 0:2] + states[None, :, 2:4] * travel[:, None, None]
 
     def _search(self, view: LocalView, cand: Candidates, cov: np.ndarray, age: np.ndarray,
                 inbox: Sequence[PlanMessage], rng: np.random.Generator
