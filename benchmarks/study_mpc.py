@@ -143,6 +143,8 @@ def register_coop() -> None:
                         "noshare": {"share_targets": False},
                         "tol30": {"reuse_tolerance": 30.0},
                         "tol50": {"reuse_tolerance": 50.0},
+                        "tol75": {"reuse_tolerance": 75.0},
+                        "tol100": {"reuse_tolerance": 100.0},
                         "r2+tol30": {"reuse_steps": 2, "reuse_tolerance": 30.0},
                         "r1": {"reuse_steps": 1}, "r2": {"reuse_steps": 2},
                         "r0": {"reuse_steps": 0}, "r3": {"reuse_steps": 3}}.items():

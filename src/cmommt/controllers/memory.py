@@ -115,21 +115,17 @@ class TargetMemory:
         """
         mem = self._mem.setdefault(view.robot, {})
         seen = set(view.target_ids.tolist())
-        ids, states, shared, seen_steps = [], [], [], []
-        for tid in list(mem):
-            if tid in seen:
-                continue
-            m = mem[tid]
-            age = view.step - m.step
-            pred = m.state[0:2] + m.state[2:4] * (age * dt)
-            off = pred if center is None else pred - center
-            if age > max_age or np.hypot(off[0], off[1]) > radius:
+        tids = [tid for tid in mem if tid not in seen]
+        sights = [mem[tid] for tid in tids]
+        last = np.array([m.state for m in sights], dtype=float).reshape(-1, 4)
+        steps = np.array([m.step for m in sights], dtype=int)
+        age = view.step - steps
+        pred = last[:, 0:2] + last[:, 2:4] * (age * dt)[:, None]
+        off = pred if center is None else pred - center
+        keep = ~((age > max_age) | (np.hypot(off[:, 0], off[:, 1]) > radius))
+        for tid, kept in zip(tids, keep.tolist()):
+            if not kept:
                 del mem[tid]
-                continue
-            ids.append(tid)
-            states.append(np.concatenate([pred, m.state[2:4]]))
-            shared.append(m.shared)
-            seen_steps.append(m.step)
-        return LostTargets(np.array(ids, dtype=int),
-                           np.array(states, dtype=float).reshape(-1, 4),
-                           np.array(shared, dtype=bool), np.array(seen_steps, dtype=int))
+        return LostTargets(np.array(tids, dtype=int)[keep],
+                           np.concatenate([pred, last[:, 2:4]], axis=1)[keep],
+                           np.array([m.shared for m in sights], dtype=bool)[keep], steps[keep])

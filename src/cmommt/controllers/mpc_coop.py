@@ -589,12 +589,13 @@ class CoopMPC(DecentralizedMPC):
             reports = [(m.step, m.target_ids, m.target_states, m.target_seen) for m in inbox]
             if p.keep_reports:
                 reports = self._kept_reports(view.robot, inbox, t - max_age)
-            for step, r_ids, r_states, r_seen in reports:
-                age_ok = t - r_seen <= max_age
-                st = r_states.copy()
-                st[:, 0:2] += st[:, 2:4] * ((t - step) * sc.dt)
-                inside = np.hypot(st[:, 0], st[:, 1]) <= sc.work_radius
-                keep = age_ok & inside
+            if reports:  # all messages at once, row by row as one message at a time
+                r_step = np.concatenate([np.full(r[1].size, r[0]) for r in reports])
+                r_ids = np.concatenate([r[1] for r in reports])
+                st = np.concatenate([r[2] for r in reports]).reshape(-1, 4)
+                r_seen = np.concatenate([r[3] for r in reports])
+                st[:, 0:2] += st[:, 2:4] * ((t - r_step) * sc.dt)[:, None]
+                keep = (t - r_seen <= max_age) & (np.hypot(st[:, 0], st[:, 1]) <= sc.work_radius)
                 ids.append(r_ids[keep])
                 states.append(st[keep])
                 seen.append(r_seen[keep])

@@ -233,7 +233,8 @@ def _index_array(idx: np.ndarray, size: int, what: str, unique: bool = True) -> 
     arr = arr.astype(np.int64, copy=False)
     if arr.size and (arr.min() < 0 or arr.max() >= size):
         raise IndexError(f"{what} indices must lie in [0, {size}), got range [{arr.min()}, {arr.max()}]")
-    if unique and np.unique(arr).size != arr.size:
+    # A count per index (all in [0, size) now) finds repeats without sorting.
+    if unique and arr.size > 1 and np.bincount(arr).max() > 1:
         raise ValueError(f"{what} indices must not repeat")
     return arr
 

@@ -160,7 +160,11 @@ class TargetWeighting(ModelLayout):
         if w.count.shape != shape:
             raise ValueError(f"target weights have shape {w.count.shape}, expected {shape}")
         dist = np.broadcast_to(w.distance[:, None, :], (shape[0], self.n_robots, shape[1]))
-        idx = np.concatenate([self._s_cols.ravel(), self._h_cols.ravel()])
+        idx = getattr(self, "_weight_cols", None)
+        if idx is None:  # the same columns at every call: built once, read-only
+            idx = np.concatenate([self._s_cols.ravel(), self._h_cols.ravel()])
+            idx.flags.writeable = False
+            self._weight_cols = idx
         coeffs = np.concatenate([p.q_delta * w.count.ravel(),
                                  p.q_z * dist.reshape(shape[0], -1).ravel()])
         return idx, coeffs
