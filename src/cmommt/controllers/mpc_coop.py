@@ -137,6 +137,8 @@ class PlanMessage:
 
 def _columns(keys: np.ndarray, ids: np.ndarray) -> np.ndarray:
     """``(len(ids),)`` position of each id in ``keys`` (its last one), -1 where absent."""
+    if len(keys) == 0:
+        return np.full(len(ids), -1, dtype=int)
     order = np.argsort(keys, kind="stable")
     ordered = np.asarray(keys)[order]
     pos = np.searchsorted(ordered, ids, side="right") - 1
