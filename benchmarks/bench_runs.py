@@ -4,7 +4,9 @@ Each variant is a controller with parameter overrides; run ``i`` of every varian
 same scenario seed, and the variants of one seed run one after another (interleaved), so
 load from other processes hits them alike.  Prints, per point and variant, the mean
 A-metric, the mean paired difference against the first variant, the wall time per run and
-the median/p90/p99/max of all solver calls together.
+the median/p90/p99/max of all solver calls together; "solve s" is the median over runs of
+the run's summed per-call solve times (state writing plus the solver: the part of s/run
+that fewer or cheaper MILP calls would save).
 
 Usage::
 
@@ -69,23 +71,26 @@ def main(argv: list[str] | None = None) -> int:
                 res[name]["t"].append(st)
                 res[name]["hits"].append(hits)
                 record.append({"point": point, "run": i, "variant": name, "a": r.a_metric,
-                               "wall": wall, "calls": int(st.size), "hits": hits,
+                               "wall": wall, "solve": float(st.sum()), "calls": int(st.size),
+                               "hits": hits,
                                "median": float(np.median(st)) if st.size else None,
                                "p99": float(np.percentile(st, 99)) if st.size else None})
             print(f"  {point} run {i + 1}/{args.runs}", file=sys.stderr, flush=True)
         ref = np.asarray(res[variants[0][0]]["a"])
         print(f"\n{point}, R_work {args.work_radius:g}, {args.runs} paired runs, "
               f"T = {args.steps}\n")
-        print("| variant | A | Δ A vs first | s/run | calls | med ms | p90 | p99 | max "
-              "| hits |")
-        print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+        print("| variant | A | Δ A vs first | s/run | solve s | calls | med ms | p90 | p99 "
+              "| max | hits |")
+        print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
         for name, _, _ in variants:
             a = np.asarray(res[name]["a"])
             d = a - ref
             se = d.std(ddof=1) / np.sqrt(d.size) if d.size > 1 else 0.0
             t = np.concatenate(res[name]["t"]) * 1e3
             print(f"| {name} | {a.mean():.3f} | {d.mean():+.3f} ± {se:.3f} "
-                  f"| {np.median(res[name]['wall']):.1f} | {t.size} | {np.median(t):.1f} "
+                  f"| {np.median(res[name]['wall']):.1f} "
+                  f"| {np.median([x.sum() for x in res[name]['t']]):.1f} "
+                  f"| {t.size} | {np.median(t):.1f} "
                   f"| {np.percentile(t, 90):.1f} | {np.percentile(t, 99):.0f} | {t.max():.0f} "
                   f"| {sum(res[name]['hits'])} |")
     if args.json:
