@@ -189,8 +189,21 @@ COOP_OPTIONS: dict[str, dict[str, Any]] = {
 }
 
 
+def knowledge_of(name: str) -> tuple[str, str]:
+    """``"coop~global"`` -> ``("coop", "global")``: a variant run under another knowledge
+    rule (``cmommt.config.KNOWLEDGE_RULES``; default ``seed-4.2``)."""
+    from cmommt.config import KNOWLEDGE_RULES
+
+    base, sep, rule = name.partition("~")
+    if sep and rule not in KNOWLEDGE_RULES:
+        raise KeyError(name)
+    return base, rule or "seed-4.2"
+
+
 def variant(name: str) -> tuple[str, dict[str, Any]]:
-    """A registered variant, or ``base+opt+...`` with options of :data:`COOP_OPTIONS`."""
+    """A registered variant, or ``base+opt+...`` with options of :data:`COOP_OPTIONS`,
+    optionally ``~RULE`` for a knowledge rule (:func:`knowledge_of`)."""
+    name = knowledge_of(name)[0]
     if name in VARIANTS:
         return VARIANTS[name]
     base, *opts = name.split("+")
@@ -220,7 +233,7 @@ def run_one(name: str, point: tuple[int, int, float], index: int, base: int,
     ctrl, params = variant(name)
     n_r, n_t, radius = point
     sc = Scenario(n_robots=n_r, n_targets=n_t, work_radius=radius, steps=steps,
-                  seed=run_seed(base, index))
+                  knowledge=knowledge_of(name)[1], seed=run_seed(base, index))
     res = simulate(sc, make_controller(ctrl, params))
     summ = res.summary()
     stats = res.solver_stats()

@@ -30,7 +30,7 @@ from cmommt.errors import ConfigError
 from cmommt.validation import check_int, check_real, key_text, unknown_key_message
 
 #: Knowledge rules: what a robot knows about targets (see :mod:`cmommt.sim.views`).
-KNOWLEDGE_RULES = ("seed-4.2", "sensing")
+KNOWLEDGE_RULES = ("seed-4.2", "sensing", "global")
 
 
 

@@ -56,6 +56,20 @@ def test_sensing_rule():
     assert list(v2.target_ids) == [4]
 
 
+def test_global_rule_knows_every_target_and_keeps_the_rest():
+    local = build_views(Scenario(n_robots=3, n_targets=5), ROBOTS, TARGETS)
+    views = build_views(Scenario(n_robots=3, n_targets=5, knowledge="global"), ROBOTS, TARGETS)
+    for v, lv in zip(views, local):
+        assert sorted(v.target_ids) == [0, 1, 2, 3, 4]
+        d = np.linalg.norm(TARGETS[v.target_ids, :2] - v.state[:2], axis=1)
+        assert np.all(np.diff(d) >= 0)  # closest first
+        np.testing.assert_array_equal(v.observed_by_self, d <= 2600.0)
+        # Teammates, and the observation flags of the targets both rules know, are the same.
+        np.testing.assert_array_equal(v.teammate_ids, lv.teammate_ids)
+        both = np.isin(v.target_ids, lv.target_ids)
+        np.testing.assert_array_equal(v.observed_by_teammate[both], lv.observed_by_teammate)
+
+
 def test_a_metric_hand_built():
     observed = np.array([[True, True], [True, False], [False, False], [True, True]])
     # Step 0 is excluded: (1 + 0 + 2) / (3 * 2).

@@ -1,6 +1,6 @@
 """What each robot knows: local views built by the simulator from the global state.
 
-Two knowledge rules (``Scenario.knowledge``):
+Three knowledge rules (``Scenario.knowledge``):
 
 ``"sensing"`` (seed section 2.1/2.2)
     A robot knows the targets within its own sensing range R2, plus the targets sensed
@@ -11,6 +11,9 @@ Two knowledge rules (``Scenario.knowledge``):
     say how the robot learns that another robot observes a target; information travels by
     communication, so we count only observers within R3 (with the default ranges,
     R1 + R2 = 5600 > R3 = 5000, so this matters only at the rim).
+``"global"`` (not in the seed; an oracle for analysis)
+    Every robot knows every target.  It measures how much of a controller's distance to
+    the static bound is owed to what the robots cannot know under the other rules.
 
 Under both rules a robot knows the states (position and velocity) of its teammates
 within R3 and, for each teammate, how many targets that teammate observes (which the
@@ -106,6 +109,8 @@ def knowledge_matrix(scenario: Scenario, geometry: Geometry) -> tuple[np.ndarray
     comm_i = comm.astype(np.int32)
     if scenario.knowledge == "sensing":
         known = senses | ((comm_i @ senses.astype(np.int32)) > 0)
+    elif scenario.knowledge == "global":
+        known = np.ones_like(observes)
     else:  # "seed-4.2"
         observed_by_other = (comm_i @ observes.astype(np.int32)) > 0
         known = observes | (senses & observed_by_other)
