@@ -109,6 +109,40 @@ def test_resume_refuses_runs_of_other_parameters(
     assert _digest(db) == before and stored_rows(db) == rows
 
 
+def test_a_field_an_old_row_lacks_is_read_as_what_its_absence_meant(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """Rows stored before ``solver_tuning`` existed ran untuned; ``mpc`` tunes by default
+    now, so resuming them must be refused, and their parameters rerun them untuned."""
+    from cmommt.controllers import get_controller
+    from cmommt.controllers.base import stored_params
+
+    mpc, seed = get_controller("mpc"), get_controller("mpc-seed")
+    assert stored_params(mpc, {"horizon": 5})["solver_tuning"] is False
+    assert stored_params(mpc, {"solver_tuning": True})["solver_tuning"] is True
+    assert stored_params(seed, {})["solver_tuning"] is False
+    assert "solver_tuning" not in stored_params(get_controller("random"), {})
+    out = tmp_path / "s"
+    args = ["experiment", "fig3", "--controllers", "mpc", "--robots", "1", "--work-radius",
+            "1000", "--runs", "1", "--steps", "5", "--out", str(out), "--no-progress",
+            "--workers", "1"]
+    assert cli(capsys, *args)[0] == 0
+    db = out / "results.sqlite"
+    conn = sqlite3.connect(db)
+    with conn:
+        for rid, text in conn.execute("SELECT id, controller_params FROM runs").fetchall():
+            old = {k: v for k, v in json.loads(text).items()
+                   if k not in ("solver_tuning", "warm_start")}
+            conn.execute("UPDATE runs SET controller_params = ? WHERE id = ?",
+                         (json.dumps(old), rid))
+    conn.close()
+    before = _digest(db)
+    args[args.index("--runs") + 1] = "2"
+    code, err = cli(capsys, *args)
+    line = _one_line(err)
+    assert code == 2 and "param.mpc.solver_tuning" in line and "false" in line, line
+    assert _digest(db) == before
+
+
 def test_unreachable_ray_address(made_store: Path, capsys: pytest.CaptureFixture[str],
                                  monkeypatch: pytest.MonkeyPatch) -> None:
     pytest.importorskip("ray")

@@ -142,6 +142,20 @@ def normalize_params(cls: type[Controller], params: Mapping[str, Any] | None) ->
     return flat
 
 
+def stored_params(cls: type[Controller], params: Mapping[str, Any] | None) -> dict[str, Any]:
+    """The parameters a stored run was made with, from the ``params_dict`` it recorded.
+
+    As :func:`normalize_params`, and a field the record does not name takes the value
+    listed for it in the Params class's ``absent_means`` (fields added, or whose default
+    changed, after runs of an older cmommt were stored without them); any other missing
+    field had today's default.  Feeding the result to :func:`make_controller` reruns the
+    stored run.
+    """
+    flat = normalize_params(cls, params)
+    absent: Mapping[str, Any] = getattr(cls.Params, "absent_means", {})
+    return {**{k: v for k, v in absent.items() if k not in flat}, **flat}
+
+
 def parse_params(cls: type[Controller], params: Mapping[str, Any] | None) -> Any:
     """Validate a mapping of parameters against ``cls.Params``.
 

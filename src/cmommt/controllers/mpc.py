@@ -112,6 +112,8 @@ class MPCParams:
     (:attr:`~cmommt.solvers.SolverOptions.tuned`).  Changes only the search.  Seed: off."""
 
     legacy_names: ClassVar[Mapping[str, tuple[str, ...]]] = LEGACY_NAMES
+    # Stored runs from before these fields existed ran without them (see stored_params).
+    absent_means: ClassVar[Mapping[str, Any]] = {"warm_start": False, "solver_tuning": False}
 
     def __post_init__(self) -> None:
         check_int("horizon", self.horizon, 1, 100)

@@ -161,12 +161,13 @@ def check_stored_params(defn: Definition, grid: Grid, rows: list[dict[str, Any]]
     default would silently mix two controllers in one store.  Each stored row holds what
     its controller reported of itself (``params_dict``: the effective parameters, and for
     ``learned`` the fingerprint of its policy); a field missing from an older row is
-    taken to have today's default.
+    read as :func:`~cmommt.controllers.base.stored_params` says (what its absence meant
+    when the row was made, else today's default).
     """
     import json
 
     from cmommt.controllers import get_controller, make_controller
-    from cmommt.controllers.base import normalize_params
+    from cmommt.controllers.base import stored_params
 
     current: dict[str, dict[str, Any]] = {}
     seen: set[tuple[str, str]] = set()
@@ -179,7 +180,7 @@ def check_stored_params(defn: Definition, grid: Grid, rows: list[dict[str, Any]]
             made = make_controller(ctrl, defn.controller_params.get(ctrl, {})).params_dict()
             current[ctrl] = _flat(json.loads(json.dumps(made, default=str)))
         now = current[ctrl]
-        stored = _flat(normalize_params(get_controller(ctrl), json.loads(text)))
+        stored = _flat(stored_params(get_controller(ctrl), json.loads(text)))
         for key in sorted(stored):
             if key not in now:
                 raise ConfigError(f"param.{ctrl}", f"the store's runs of {ctrl} have a "
