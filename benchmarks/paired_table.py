@@ -25,13 +25,13 @@ def main(argv: list[str] | None = None) -> int:
     with open(path, newline="") as fh:
         rows = [r for r in csv.DictReader(fh) if float(r["work_radius"]) in radii]
     rows.sort(key=lambda r: (r["controller"], int(r["n_robots"]), float(r["work_radius"])))
-    print("| controller | n_R/n_T | R_work | runs | A | A-CMOMMT | diff ± s.e. | gap closed |")
+    print("| controller | team | R_work | runs | A | A-CMOMMT | diff ± s.e. | gap closed |")
     print("|---|---|---:|---:|---:|---:|---:|---:|")
     for r in rows:
         if r["gap_closed"] in ("", "nan") or r["gap_closed_se"] in ("", "nan"):
             gap = "-"
         else:
-            gap = f"{100 * float(r['gap_closed']):+.0f} ± {100 * float(r['gap_closed_se']):.0f} %"
+            gap = f"{100 * float(r['gap_closed']):+.0f} ± {100 * float(r['gap_closed_se']):.0f}%"
         print(f"| {r['controller']} | {r['n_robots']}/{r['n_targets']} | "
               f"{float(r['work_radius']):.0f} | {r['n']} | {_num(r['a_mean'], '.3f')} | "
               f"{_num(r['baseline_mean'], '.3f')} | {_num(r['diff_mean'], '+.3f')} ± "
