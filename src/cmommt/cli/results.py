@@ -15,7 +15,8 @@ examples:
   cmommt experiment fig3 --controllers acmommt,random --robots 1 --runs 2
   cmommt results results/fig3/results.sqlite
   cmommt results results/fig3/results.sqlite --paired acmommt
-  cmommt results results/fig3/results.sqlite --csv points.csv --raw"""
+  cmommt results results/fig3/results.sqlite --csv points.csv --raw
+  cmommt results results/fig3/results.sqlite --verify 2"""
 
 
 def add_parser(sub: Any) -> None:
@@ -36,7 +37,40 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--bound", action="store_true",
                    help="compute the bounds the store lacks (stores made before bounds "
                         "were stored) and add them to it")
+    p.add_argument("--verify", metavar="N", type=int,
+                   help="rerun N stored runs per controller (spread over its points; runs "
+                        "with time-limit hits skipped) and check each gives its stored "
+                        "A-metric bit for bit; exit status 1 if one differs")
     p.set_defaults(func=run)
+
+
+def _verify(db: Path, runs: list[dict[str, Any]], meta: dict[str, Any], n: int) -> int:
+    """``--verify N``: rerun stored runs, print the comparison, fail if one differs."""
+    import json
+
+    from cmommt.cli.common import DelayedProgress
+    from cmommt.errors import CmommtError
+    from cmommt.experiments import report
+    from cmommt.experiments.verify import verify
+
+    knowledge = json.loads(meta.get("definition") or "{}").get("knowledge", "seed-4.2")
+    with DelayedProgress("reruns") as bar:
+        rows = verify(runs, knowledge, n, progress=bar)
+    head = ["controller", "n_R", "n_T", "R_work", "run", "stored A", "rerun A", "same"]
+    body = [[r["controller"], str(r["n_robots"]), str(r["n_targets"]),
+             f"{r['work_radius']:.0f}", str(r["run_index"]), repr(r["stored"]),
+             repr(r["rerun"]), "yes" if r["equal"] else
+             ("no (rerun hit a time limit)" if r["hits"] else "no")] for r in rows]
+    report.print_table(f"stored runs rerun ({knowledge})", head, body)
+    differ = [r for r in rows if not r["equal"] and not r["hits"]]
+    skipped = sum(1 for r in runs if r.get("time_limit_hits"))
+    print(f"{db}: {len(rows) - len(differ)} of {len(rows)} rerun(s) equal the store"
+          + (f"; {skipped} stored run(s) with time-limit hits not eligible" if skipped else ""),
+          file=sys.stderr)
+    if differ:
+        raise CmommtError(f"verify: {len(differ)} of {len(rows)} rerun(s) differ from the "
+                          "store (other code or dependencies than those that made them)")
+    return 0
 
 
 def _add_missing_bounds(db: Path, runs: list[dict[str, Any]]) -> int:
@@ -65,11 +99,17 @@ def run(args: argparse.Namespace) -> int:
 
     if args.raw and not args.csv:
         raise UsageError("raw: needs --csv FILE")
+    if args.verify is not None and not 1 <= args.verify <= 1000:
+        raise UsageError(f"verify: must be an integer in [1, 1000], got {args.verify}")
     if args.csv is not None:
         check_suffix(args.csv, "csv", (".csv",))
     with ResultStore.read(args.db) as store:
         runs, solves = store.rows("runs"), store.rows("solves")
         meta = store.meta
+    if args.verify is not None:
+        if solves or not runs:
+            raise UsageError(f"verify: {args.db} holds no runs of a sweep to rerun")
+        return _verify(args.db, runs, meta, args.verify)
     if solves:
         # fig2 stores time single MILPs; there is no A-metric to pair.
         if args.paired:
