@@ -146,3 +146,63 @@ def test_block_parser_on_a_small_document(tmp_path: Path) -> None:
     assert [(b.lang, b.markers) for b in got] == [("bash", {"parse-only": "", "file": "a.txt"}),
                                                   ("python", {})]
     assert shell_lines_of(got[0]) == ["cmommt x  " + "  --y"]
+
+
+#: Machine-written reports: their tables are generated, not edited by hand.
+GENERATED = {Path("docs/results/bench_solve.md")}
+#: Tables that a script writes between ``<!-- NAME: begin -->`` and ``<!-- NAME: end -->``
+#: (docs/mpc.md: ``benchmarks/study_mpc.py --table``); hand edits would be overwritten.
+GENERATED_BLOCKS = {"study table"}
+#: (file, heading of the section holding the table) of prose tables left wider than 80
+#: columns because splitting them would read clearly worse.
+WIDE_PROSE_TABLES: set[tuple[str, str]] = set()
+
+
+def wide_table_rows(path: Path) -> list[tuple[int, str, int]]:
+    """``(line, section heading, length)`` of each table row longer than 80 characters.
+
+    A table row is a line outside fenced and generated blocks that starts with ``|``; its
+    length is counted in characters, so ``±`` and ``−`` count one column each, as a terminal
+    shows them.
+    """
+    wide, heading, fence, generated = [], "", None, None
+    for i, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1):
+        stripped = line.lstrip()
+        if generated is not None:
+            if stripped == f"<!-- {generated}: end -->":
+                generated = None
+        elif any(stripped == f"<!-- {name}: begin -->" for name in GENERATED_BLOCKS):
+            generated = stripped[5:-len(": begin -->")]
+        elif fence is None and stripped.startswith(("```", "~~~")):
+            fence = stripped[:3]
+        elif fence is not None:
+            if stripped.startswith(fence):
+                fence = None
+        elif stripped.startswith("#"):
+            heading = stripped.lstrip("#").strip()
+        elif stripped.startswith("|") and len(line) > 80:
+            wide.append((i, heading, len(line)))
+    return wide
+
+
+def _hand_written(path: Path) -> bool:
+    rel = path.relative_to(REPO)
+    return rel not in GENERATED and rel.name != "report.md"
+
+
+@pytest.mark.parametrize("path", [p for p in DOCS if _hand_written(p)],
+                         ids=lambda p: str(p.relative_to(REPO)))
+def test_tables_fit_80_columns(path: Path) -> None:
+    rel = str(path.relative_to(REPO))
+    wide = [w for w in wide_table_rows(path) if (rel, w[1]) not in WIDE_PROSE_TABLES]
+    assert not wide, "table rows wider than 80 columns: " + ", ".join(
+        f"{rel}:{line} ({n} chars, under '{h}')" for line, h, n in wide)
+
+
+def test_wide_table_rows_finds_rows_outside_fences(tmp_path: Path) -> None:
+    doc = tmp_path / "x.md"
+    wide = "| " + "9" * 77 + " |"
+    doc.write_text(f"# A\n\n| a |\n{wide}\n\n```text\n{wide}\n```\n\n## B\n"
+                   f"| {'±' * 76} |\n| {'±' * 77} |\n\n<!-- study table: begin -->\n{wide}\n"
+                   "<!-- study table: end -->\n", encoding="utf-8")
+    assert wide_table_rows(doc) == [(4, "A", 81), (12, "B", 81)]
