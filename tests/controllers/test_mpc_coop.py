@@ -7,7 +7,7 @@ import pytest
 from cmommt.cli.main import main as cli_main
 from cmommt.config import Scenario
 from cmommt.controllers import make_controller
-from cmommt.controllers.mpc_coop import Mailbox, PlanMessage, best_group
+from cmommt.controllers.mpc_coop import FAST_SOLVER_OPTIONS, Mailbox, PlanMessage, best_group
 from cmommt.errors import ConfigError
 from cmommt.planning import PlanOutcome
 from cmommt.sim.interface import Observation
@@ -749,3 +749,15 @@ def test_cli_bad_input_is_one_line_exit_2(param, field, capsys, tmp_path):
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and field in err[0]
     assert not out.exists()
+
+
+@pytest.mark.parametrize("params, extra", [
+    ({}, FAST_SOLVER_OPTIONS["highs"]),
+    ({"solver_tuning": False}, {}),
+    ({"solver_options": {"mip_heuristic_effort": 0.5}}, {"mip_heuristic_effort": 0.5}),
+    ({"solver_tuning": False, "solver_options": {"presolve": "on"}}, {"presolve": "on"}),
+])
+def test_solver_tuning_selects_the_fast_options_and_raw_options_replace_them(params, extra):
+    ctrl = make_controller("mpc-coop", params)
+    ctrl.reset(Scenario(n_robots=2, n_targets=2), [np.random.default_rng(0)] * 2)
+    assert ctrl.planner.options.extra == extra

@@ -252,10 +252,11 @@ class CoopMPCParams(ImprovedMPCParams):
     """Commitment: the targets of the robot's last solved model are kept in the model
     before any other (while they stay usable), instead of the closest ones."""
     solver_options: dict[str, Any] | None = None
-    """Raw options of the MILP backend (``SolverOptions.extra``); ``None`` = those of
-    :data:`FAST_SOLVER_OPTIONS` for the backend (HiGHS: its primal heuristics, the
-    feasibility jump and restarts off, which keep the optimum and cut the slowest calls
-    several-fold), ``{}`` = the backend's own defaults."""
+    """Raw options of the MILP backend (``SolverOptions.extra``); ``None`` = with
+    ``solver_tuning`` those of :data:`FAST_SOLVER_OPTIONS` for the backend (HiGHS: its
+    primal heuristics, the feasibility jump and restarts off, which keep the optimum and
+    cut the slowest calls several-fold; these are mpc-coop's tuned settings), without it
+    the backend's own defaults; ``{}`` = the backend's own defaults."""
     reuse_tolerance: float = 30.0
     """[units] Largest deviation of a target from the plan's prediction that reuses it."""
     group_steps: int = 30
@@ -575,8 +576,12 @@ class CoopMPC(DecentralizedMPC):
             raise ConfigError("controller.message_range", f"must be <= the scenario's "
                               f"communication_range R3 = {r3:g}, got {p.message_range:g}")
         super().reset(scenario, rngs)
-        extra = FAST_SOLVER_OPTIONS.get(p.backend, {}) if p.solver_options is None \
-            else p.solver_options
+        # mpc-coop's tuned settings are FAST_SOLVER_OPTIONS (one-robot models); the raw
+        # solver_options, when given, replace them.
+        if p.solver_options is not None:
+            extra = p.solver_options
+        else:
+            extra = FAST_SOLVER_OPTIONS.get(p.backend, {}) if p.solver_tuning else {}
         self.planner.close()
         self.planner = Planner(p.backend, SolverOptions(time_limit=self.budget,
                                                         mip_rel_gap=p.mip_rel_gap,
