@@ -16,8 +16,8 @@ import importlib
 import signal
 import sys
 from collections.abc import Sequence
+from typing import Any
 
-from cmommt._version import __version__
 from cmommt.cli.common import prose
 from cmommt.errors import CmommtError, UsageError
 
@@ -83,7 +83,7 @@ class _Formatter(argparse.RawDescriptionHelpFormatter):
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="cmommt", description=DESCRIPTION, epilog=EPILOG,
                      formatter_class=_Formatter)
-    parser.add_argument("--version", action="version", version=f"cmommt {__version__}")
+    parser.add_argument("--version", action=_VersionAction)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser,
                                 title="commands")
     sub.required = True
@@ -100,6 +100,22 @@ def _usage_and_commands(parser: argparse.ArgumentParser) -> str:
     lines += [f"  {c.dest:{width}s}  {c.help}" for c in sub._choices_actions]
     lines += ["", "Run `cmommt --help` for more, `cmommt COMMAND --help` for a command."]
     return "\n".join(lines) + "\n"
+
+
+class _VersionAction(argparse.Action):
+    """``--version``: the release, and the git commit when run from a checkout (asked only
+    when the flag is given: it runs git)."""
+
+    def __init__(self, option_strings: Sequence[str], dest: str, **kwargs: Any) -> None:
+        super().__init__(option_strings, dest, nargs=0, default=argparse.SUPPRESS,
+                         help="print the version (with the git commit in a checkout) and exit")
+
+    def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace,
+                 values: Any, option_string: str | None = None) -> None:
+        from cmommt._version import source_version
+
+        print(f"cmommt {source_version()}")
+        parser.exit()
 
 
 class _Terminated(KeyboardInterrupt):

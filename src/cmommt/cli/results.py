@@ -129,8 +129,9 @@ def run(args: argparse.Namespace) -> int:
           f"{meta.get('definition_hash')}, {counts}", file=sys.stderr)
     versions = sorted({r["package_version"] for r in runs + solves})
     if len(versions) > 1:
-        print(f"warning: rows from several package versions: {', '.join(versions)}",
-              file=sys.stderr)
+        shown = ", ".join(versions[:4]) + (f", ... ({len(versions)} in all)"
+                                           if len(versions) > 4 else "")
+        print(f"warning: rows from several package versions: {shown}", file=sys.stderr)
     if runs:
         lacking = {bounds_mod.run_key(r) for r in runs} - set(bounds)
         if lacking:

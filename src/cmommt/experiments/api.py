@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from cmommt._version import __version__
+from cmommt._version import source_version
 from cmommt.config import Scenario
 from cmommt.errors import ConfigError, UsageError
 from cmommt.experiments import bounds as bounds_mod
@@ -229,7 +229,7 @@ def run_experiment(req: ExperimentRequest) -> ExperimentOutcome:
             print(note, file=sys.stderr)
         _make_out(req)
         with ResultStore.open(req.db, defn.experiment, defn.to_json(), defn.hash,
-                              __version__) as store:
+                              source_version()) as store:
             # The plan only once the store is open: an unusable --db stays one line.
             print(plan.table("controller"), file=sys.stderr)
             todo = missing(store.keys("runs"))
@@ -301,7 +301,7 @@ def _header(req: ExperimentRequest, info: ExperimentInfo) -> list[str]:
              # The marker tells the docs test to validate, not rerun, the command.
              "Made by:", "", "<!-- docs-test: parse-only -->", "```bash",
              req.command or f"cmommt experiment {info.name}", "```", "",
-             f"- package version {__version__}; definition hash `{d.hash}`",
+             f"- package version {source_version()}; definition hash `{d.hash}`",
              f"- definition: `{d.to_json()}`",
              f"- grid: controllers/backends {', '.join(req.grid.controllers)}; teams "
              + ", ".join(f"{r}/{t}" for r, t in req.grid.teams)
@@ -406,7 +406,7 @@ def _run_solves(req: ExperimentRequest) -> ExperimentOutcome:
     with make_engine(req.engine, req.workers) as engine:
         _make_out(req)
         with ResultStore.open(req.db, defn.experiment, defn.to_json(), defn.hash,
-                              __version__) as store:
+                              source_version()) as store:
             print(plan.table("backend"), file=sys.stderr)
             stored = store.keys("solves")
             # A task is one model size's batch of states: the model and the session

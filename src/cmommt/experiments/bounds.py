@@ -68,14 +68,14 @@ class BoundSpec:
 
 def execute_bound(spec: BoundSpec) -> dict[str, Any]:
     """Compute one scenario's bound; return its ``bounds`` row."""
-    from cmommt._version import __version__
+    from cmommt._version import source_version
     from cmommt.analysis.bound import scenario_bound
 
     t0 = time.perf_counter()
     res = scenario_bound(spec.scenario)
     row: dict[str, Any] = dict(zip(TRAJECTORY_FIELDS, spec.key()))
     row.update(a_bound=res.a_bound, compute_time=time.perf_counter() - t0,
-               milp_calls=res.milp_calls, package_version=__version__, definition_hash="",
+               milp_calls=res.milp_calls, package_version=source_version(), definition_hash="",
                finished_at=_dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"))
     return row
 

@@ -26,7 +26,7 @@ def _finite(x: Any) -> float | None:
 
 def execute_run(spec: RunSpec) -> tuple[dict[str, Any], Any]:
     """Simulate one run; return its store row and (if asked) the full result."""
-    from cmommt._version import __version__
+    from cmommt._version import source_version
     from cmommt.config import Scenario
     from cmommt.controllers import make_controller
     from cmommt.sim.simulator import simulate
@@ -49,7 +49,7 @@ def execute_run(spec: RunSpec) -> tuple[dict[str, Any], Any]:
         "solve_time_median": stats.get("solve_time_median_s"),
         "solve_time_max": stats.get("solve_time_max_s"),
         "time_limit_hits": int(stats.get("time_limit_hits", 0)),
-        "package_version": __version__, "definition_hash": "", "finished_at": _now(),
+        "package_version": source_version(), "definition_hash": "", "finished_at": _now(),
     }
     return row, (result if spec.keep_result else None)
 

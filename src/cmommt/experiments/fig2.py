@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from cmommt._version import __version__
+from cmommt._version import source_version
 from cmommt.config import Scenario
 from cmommt.errors import ConfigError, UsageError
 from cmommt.experiments.definitions import SolveSpec
@@ -114,7 +114,7 @@ def execute_solves(spec: SolveSpec) -> list[dict[str, Any]]:
                 "objective": float(objective) if objective is not None
                 and math.isfinite(float(objective)) else None,
                 "solve_time": float(res.solve_time) if res is not None else out.solve_time,
-                "package_version": __version__,
+                "package_version": source_version(),
                 "definition_hash": "",
                 "finished_at": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
             })

@@ -58,7 +58,7 @@ except ModuleNotFoundError as exc:  # pragma: no cover - depends on the environm
         f"cmommt.rl needs the optional 'rl' extra ({exc.name} is missing): "
         "pip install 'cmommt[rl]'") from exc
 
-from cmommt._version import __version__
+from cmommt._version import source_version
 from cmommt.config import Scenario
 from cmommt.errors import UsageError
 from cmommt.sim.interface import WorldState
@@ -325,7 +325,7 @@ class CmommtParallelEnv(ParallelEnv):
         cfg = sc.to_dict()
         cfg["controller"] = controller
         cfg["controller_params"] = {}
-        cfg["cmommt_version"] = __version__
+        cfg["cmommt_version"] = source_version()
         return RunResult(
             robots=self._rec_r[: t + 1].copy(), targets=self._rec_t[: t + 1].copy(),
             accelerations=self._rec_u[:t].copy(), observed=self._observed[: t + 1].copy(),

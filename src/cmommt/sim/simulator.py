@@ -27,7 +27,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from cmommt._version import __version__
+from cmommt._version import source_version
 from cmommt.config import RunConfig, Scenario
 from cmommt.errors import UsageError
 from cmommt.sim.interface import ControllerProtocol, Observation, WorldState
@@ -123,7 +123,7 @@ def simulate(config: RunConfig | Scenario, controller: ControllerProtocol,
     cfg = sc.to_dict()
     cfg["controller"] = ctrl.name
     cfg["controller_params"] = ctrl.params_dict()
-    cfg["cmommt_version"] = __version__
+    cfg["cmommt_version"] = source_version()
     return RunResult(
         robots=rec_r, targets=rec_t, accelerations=rec_u, observed=observed,
         a_metric=a_metric(observed), config=cfg, commanded_accelerations=rec_cmd,

@@ -36,7 +36,7 @@ from typing import Any
 
 import numpy as np
 
-from cmommt._version import __version__
+from cmommt._version import source_version
 from cmommt.config import Scenario
 from cmommt.controllers import make_controller
 from cmommt.controllers.learned import LearnedController, Policy
@@ -256,7 +256,7 @@ def train(config: TrainConfig, out: str | Path, *, command: str = "",
 def _write_best(path: Path, config: TrainConfig, state: TrainState, command: str) -> None:
     assert state.best_theta is not None
     provenance = {"command": command, "config_toml": config.to_toml(),
-                  "cmommt_version": __version__, "generation": state.best_generation,
+                  "cmommt_version": source_version(), "generation": state.best_generation,
                   "selection_fitness": state.best_selection, "env_steps": state.env_steps,
                   "wall_time_s": round(state.wall_time, 1), "trainer": "cma-es"}
     Policy(config.policy, state.best_theta, provenance).save(path)
