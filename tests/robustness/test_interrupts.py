@@ -59,6 +59,25 @@ def _wait_for(pred, timeout: float, proc: subprocess.Popen) -> None:
         time.sleep(0.05)
 
 
+def _cpu_seconds(pid: int) -> float | None:
+    """CPU time (user + system) a process has used, from /proc; None where there is none."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except OSError:
+        return None
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def _wait_until_running(proc: subprocess.Popen, cpu: float = 1.5, timeout: float = 60.0) -> None:
+    """Wait until the child has used ``cpu`` seconds of CPU: more than its imports and
+    setup take (a whole one-step run with its plot takes about 1.3 s), so it is inside
+    the run however loaded the machine is.  Without /proc, a fixed 2.5 s."""
+    if _cpu_seconds(proc.pid) is None:
+        time.sleep(2.5)
+        return
+    _wait_for(lambda: (_cpu_seconds(proc.pid) or 0.0) >= cpu, timeout, proc)
+
+
 @pytest.mark.parametrize("controller", ["acmommt", "mpc"])
 def test_sigint_during_run_leaves_no_file(tmp_path: Path, controller: str) -> None:
     """For mpc the signal mostly lands inside a native HiGHS call."""
@@ -68,7 +87,7 @@ def test_sigint_during_run_leaves_no_file(tmp_path: Path, controller: str) -> No
                              "--plot", str(tmp_path / "run.png")],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        time.sleep(2.5)  # imports done; the run is under way (it takes minutes)
+        _wait_until_running(proc)  # imports done; the run is under way (it takes minutes)
         assert proc.poll() is None, proc.communicate()
         proc.send_signal(signal.SIGINT)
         stdout, stderr = proc.communicate(timeout=30)
