@@ -125,12 +125,11 @@ class PlanMessage:
             return out
         n_own = self.claims.shape[0] - 1
         k = np.arange(horizon + 1) + (step - self.step)
-        k = np.minimum(k, n_own)
         col = _columns(self.claim_ids, np.asarray(ids))
         hit = col >= 0
-        claimed = self.claims[k][:, col[hit]]
+        claimed = self.claims[np.minimum(k, n_own)][:, col[hit]]
         if not persist:
-            claimed &= (np.arange(horizon + 1) + (step - self.step) <= n_own)[:, None]
+            claimed &= (k <= n_own)[:, None]
         out[:, hit] = claimed
         return out
 
@@ -547,6 +546,12 @@ def _group_steps(steps: int, dt: float) -> tuple[np.ndarray, np.ndarray]:
     return kk, k
 
 
+@functools.lru_cache(maxsize=256)
+def _travel(rho: float, dt: float, k: int) -> float:
+    """``dt sum_{i<k} rho^i``: the distance factor of the prediction (3), cached."""
+    return dt * (sum(rho**i for i in range(k)))
+
+
 def _shift(rows: np.ndarray, k: int) -> np.ndarray:
     """``rows[k:]`` padded to the original length by repeating the last row."""
     return np.concatenate([rows[k:], np.repeat(rows[-1:], k, axis=0)], axis=0)
@@ -594,7 +599,6 @@ class CoopMPC(DecentralizedMPC):
         self.delivered: dict[int, tuple[int, ...]] = {}
         self._plans: dict[int, _StoredPlan] = {}
         self._groups: dict[int, np.ndarray] = {}  # each robot's last group (target ids)
-        self._travels: dict[int, float] = {}
         # Per robot: target id -> (message step, state then, step last seen).
         self._reports: dict[int, dict[int, tuple[int, np.ndarray, int]]] = {}
 
@@ -956,19 +960,13 @@ class CoopMPC(DecentralizedMPC):
 
     def _predicted(self, states: np.ndarray, k: int) -> np.ndarray:
         """Positions ``k`` steps ahead under the model's damped prediction (3)."""
-        return states[:, 0:2] + states[:, 2:4] * self._travel(k)
-
-    def _travel(self, k: int) -> float:
-        """``dt sum_{i<k} rho^i``: the distance factor of the prediction (3), cached."""
-        travel = self._travels.get(k)
-        if travel is None:
-            rho, dt = self.model_params.rho, self.scenario.dt
-            travel = self._travels[k] = dt * (sum(rho**i for i in range(k)))
-        return travel
+        return states[:, 0:2] + states[:, 2:4] * _travel(self.model_params.rho,
+                                                         self.scenario.dt, k)
 
     def _predicted_steps(self, states: np.ndarray, n: int) -> np.ndarray:
         """``(n, len(states), 2)``: :meth:`_predicted` for ``k = 0..n-1`` at once."""
-        travel = np.array([self._travel(k) for k in range(n)])
+        rho, dt = self.model_params.rho, self.scenario.dt
+        travel = np.array([_travel(rho, dt, k) for k in range(n)])
         return states[None, :, 0:2] + states[None, :, 2:4] * travel[:, None, None]
 
     def _search(self, view: LocalView, cand: Candidates, cov: np.ndarray, age: np.ndarray,

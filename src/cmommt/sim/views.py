@@ -15,7 +15,7 @@ Three knowledge rules (``Scenario.knowledge``):
     Every robot knows every target.  It measures how much of a controller's distance to
     the static bound is owed to what the robots cannot know under the other rules.
 
-Under both rules a robot knows the states (position and velocity) of its teammates
+Under every rule a robot knows the states (position and velocity) of its teammates
 within R3 and, for each teammate, how many targets that teammate observes (which the
 seed's follow rule of section 4 needs).  Distances are Euclidean; "within" means ``<=``.
 """

@@ -23,6 +23,7 @@ Move blocking (``CmommtModelParams.input_blocks``)
 from __future__ import annotations
 
 import dataclasses
+import functools
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -160,14 +161,16 @@ class TargetWeighting(ModelLayout):
         if w.count.shape != shape:
             raise ValueError(f"target weights have shape {w.count.shape}, expected {shape}")
         dist = np.broadcast_to(w.distance[:, None, :], (shape[0], self.n_robots, shape[1]))
-        idx = getattr(self, "_weight_cols", None)
-        if idx is None:  # the same columns at every call: built once, read-only
-            idx = np.concatenate([self._s_cols.ravel(), self._h_cols.ravel()])
-            idx.flags.writeable = False
-            self._weight_cols = idx
         coeffs = np.concatenate([p.q_delta * w.count.ravel(),
                                  p.q_z * dist.reshape(shape[0], -1).ravel()])
-        return idx, coeffs
+        return self._weight_cols, coeffs
+
+    @functools.cached_property
+    def _weight_cols(self) -> np.ndarray:
+        """The columns of ``s`` and ``h``, the same at every call: built once, read-only."""
+        idx = np.concatenate([self._s_cols.ravel(), self._h_cols.ravel()])
+        idx.flags.writeable = False
+        return idx
 
     def write_weights(self, session: ObjectiveSession, weights: TargetWeights | None) -> None:
         """Write the objective of ``weights`` (all ones when None) into a live session."""
