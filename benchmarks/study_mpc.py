@@ -186,6 +186,8 @@ COOP_OPTIONS: dict[str, dict[str, Any]] = {
     **{f"mem{n}": {"memory_steps": n} for n in (10, 30, 40, 60)},
     "as": {"group_assign": True},
     "rel": {"release_others": True},
+    # cost (on top of "coop")
+    "lp": {"lp_first": True},
 }
 
 

@@ -110,10 +110,16 @@ class MPCParams:
     solver_tuning: bool = False
     """Solve with the backend's settings measured best for the model's size
     (:attr:`~cmommt.solvers.SolverOptions.tuned`).  Changes only the search.  Seed: off."""
+    lp_first: bool = False
+    """For a robot planning alone (a one-robot model), first solve the LP with the
+    observations fixed to "every reachable target-step that is worth something" and skip
+    the MILP when the model's bound proves that LP optimal (see
+    :meth:`~cmommt.planning.Planner.plan`).  Another optimum only in ties.  Seed: off."""
 
     legacy_names: ClassVar[Mapping[str, tuple[str, ...]]] = LEGACY_NAMES
     # Stored runs from before these fields existed ran without them (see stored_params).
-    absent_means: ClassVar[Mapping[str, Any]] = {"warm_start": False, "solver_tuning": False}
+    absent_means: ClassVar[Mapping[str, Any]] = {"warm_start": False, "solver_tuning": False,
+                                                 "lp_first": False}
 
     def __post_init__(self) -> None:
         check_int("horizon", self.horizon, 1, 100)
@@ -273,7 +279,8 @@ class _MPCBase:
         warm = self.params.warm_start
         prev = self.memory.previous_inputs(robot, step, team_ids) if warm else None
         return self.planner.plan(robots, targets, self.params.horizon, self.model_params,
-                                 warm_start=warm, previous_inputs=prev)
+                                 warm_start=warm, previous_inputs=prev,
+                                 lp_first=self.params.lp_first)
 
     def close(self) -> None:
         planner = getattr(self, "planner", None)

@@ -887,7 +887,7 @@ class CoopMPC(DecentralizedMPC):
             return reused[0], self._message(view, reused[1], sel_ids,
                                             self._member_claims(reused[2], data), data)
         outcome = self.planner.plan(view.state[None, :], data.targets, N, self.model_params,
-                                    weights=data.weights)
+                                    weights=data.weights, lp_first=self.params.lp_first)
         cmd = self._command_from(view.robot, t, view.state, outcome, row=0)
         w = data.weights.count[:, :n_sel]
         positions, claims = self._plan_claims(view, outcome, w)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
 import time
 from dataclasses import dataclass
 from enum import Enum
@@ -25,6 +26,23 @@ __all__ = ["ModelBank", "PlanOutcome", "PlanStage", "Planner"]
 BankKey = tuple[int, int, int, CmommtModelParams]
 
 
+@functools.lru_cache(maxsize=64)
+def _built_model(key: BankKey) -> CmommtMILPModel:
+    """The model of ``key``, built once per process and shared by every bank.
+
+    A model is never changed after its construction (sessions copy what they change), and
+    building one costs tens of milliseconds: a sweep that runs controller after controller
+    in one process should not rebuild the same models for each run.  Its MILP arrays are
+    made read-only so that no caller can change what the others share.
+    """
+    model = CmommtMILPModel(*key)
+    milp = model.milp
+    for arr in (milp.c, milp.col_lower, milp.col_upper, milp.row_lower, milp.row_upper,
+                milp.integrality):
+        arr.flags.writeable = False
+    return model
+
+
 class ModelBank:
     """Models and live solver sessions keyed by ``(n_R, n_T, N, params)``.
 
@@ -43,7 +61,8 @@ class ModelBank:
     Attributes
     ----------
     build_count : int
-        Models built so far (a reuse does not count).
+        Models this bank has taken so far (a reuse does not count); each is built once per
+        process and shared with the other banks.
     session_count : int
         Backend sessions created so far.
     """
@@ -55,7 +74,7 @@ class ModelBank:
         self.build_count = 0
         self.session_count = 0
         self._models: dict[BankKey, CmommtMILPModel] = {}
-        self._sessions: dict[tuple[BankKey, bool], Backend] = {}
+        self._sessions: dict[tuple[BankKey, str], Backend] = {}
         self._images: dict[BankKey, MILPImage] = {}
         self._compact_sessions: dict[BankKey, Backend] = {}
 
@@ -71,7 +90,7 @@ class ModelBank:
         key = self._key(n_robots, n_targets, horizon, params)
         model = self._models.get(key)
         if model is None:
-            model = CmommtMILPModel(key[0], key[1], key[2], key[3])
+            model = _built_model(key)
             self._models[key] = model
             self.build_count += 1
         return model
@@ -84,15 +103,29 @@ class ModelBank:
         With ``relaxed`` the session holds the model's LP relaxation (every integrality
         dropped), a session of its own next to the MILP's.
         """
+        return self._session(n_robots, n_targets, horizon, params,
+                             "relaxed" if relaxed else "milp")
+
+    def pattern_session(self, n_robots: int, n_targets: int, horizon: int,
+                        params: CmommtModelParams | None = None
+                        ) -> tuple[CmommtMILPModel, Backend]:
+        """``(model, LP session)`` for calls that fix ``b`` to a guessed pattern
+        (``lp_first``): the LP relaxation again, in a session of its own, because every
+        call there overwrites the bounds of all ``b``."""
+        return self._session(n_robots, n_targets, horizon, params, "pattern")
+
+    def _session(self, n_robots: int, n_targets: int, horizon: int,
+                 params: CmommtModelParams | None, kind: str
+                 ) -> tuple[CmommtMILPModel, Backend]:
         key = self._key(n_robots, n_targets, horizon, params)
         model = self.model(*key)
-        session = self._sessions.get((key, relaxed))
+        session = self._sessions.get((key, kind))
         if session is None:
             milp = model.milp
-            if relaxed:
+            if kind != "milp":
                 milp = dataclasses.replace(milp, integrality=np.zeros(milp.num_cols, np.int8))
             session = self.backend_cls(milp, self.options)
-            self._sessions[(key, relaxed)] = session
+            self._sessions[(key, kind)] = session
             self.session_count += 1
         return model, session
 
@@ -172,6 +205,9 @@ class PlanOutcome:
         model and state (the floor a branch-and-bound call builds on); else None.
     lp_bound : float or None
         With ``floor=True``: the optimum of that LP relaxation, a lower bound of the MILP's.
+    certified : bool
+        With ``lp_first``: the answer is the LP at the guessed observation pattern, proved
+        optimal by the model's bound, and no MILP was solved.
     """
 
     status: Status
@@ -185,6 +221,7 @@ class PlanOutcome:
     start_used: bool = False
     lp_time: float | None = None
     lp_bound: float | None = None
+    certified: bool = False
 
     @property
     def inputs(self) -> np.ndarray | None:
@@ -211,7 +248,7 @@ class Planner:
              params: CmommtModelParams | None = None, *, options: SolverOptions | None = None,
              mip_start: np.ndarray | None = None, warm_start: bool = False,
              previous_inputs: np.ndarray | None = None, floor: bool = False,
-             weights: TargetWeights | None = None) -> PlanOutcome:
+             weights: TargetWeights | None = None, lp_first: bool = False) -> PlanOutcome:
         """Write the measured states, solve and decode; never raises.
 
         Parameters
@@ -241,6 +278,15 @@ class Planner:
         weights : TargetWeights, optional
             Per-call weights of the target terms; only for a model with
             ``params.target_weights`` on, which writes all ones when none are given.
+        lp_first : bool
+            For a one-robot model, first solve the LP with every ``b`` fixed to the model's
+            guessed pattern (:meth:`~cmommt.mld.cmommt_model.CmommtMILPModel.guess_pattern`)
+            and return it when its value lies below the model's bound for every other
+            pattern (``certified``): an optimum of the MILP, found without branch and bound,
+            though not necessarily the optimum the MILP solver would return in a tie.
+            Otherwise the MILP is solved as usual, within what is left of the time limit;
+            ``solve_time`` includes both.  Ignored with ``mip_start``, ``warm_start``,
+            ``floor``, ``compact_model``, or where the model's certificate does not apply.
 
         Notes
         -----
@@ -264,11 +310,31 @@ class Planner:
                 model, image, session = self.bank.compact_session(*size, params)
             else:
                 model, session = self.bank.session(*size, params)
+            guessing = lp_first and mip_start is None and not warm_start and image is None \
+                and not floor and len(robots) == 1
+            fixed_session = self.bank.pattern_session(*size, params)[1] if guessing else None
             t0 = time.perf_counter()
             if self.bank.build_count > builds or self.bank.session_count > sessions:
                 build_time = t0 - t_build
             stage = PlanStage.STATE
             update = model.state_update(robots, targets)
+            guess = model.guess_pattern(update, weights) if fixed_session is not None else None
+            if fixed_session is not None and guess is not None:
+                update.write(fixed_session)
+                if weights is not None or model.params.target_weights:
+                    model.write_weights(fixed_session, weights)
+                model.write_pattern(fixed_session, guess.pattern)
+                stage = PlanStage.SOLVE
+                fixed = fixed_session.solve(options=opts)
+                if fixed.status is Status.OPTIMAL and fixed.x is not None \
+                        and fixed.objective is not None and guess.certifies(fixed.objective):
+                    return PlanOutcome(fixed.status, model.decode(fixed.x),
+                                       time.perf_counter() - t0, build_time, fixed,
+                                       fixed.message, certified=True)
+                if opts.time_limit is not None:
+                    left = opts.time_limit - (time.perf_counter() - t0)
+                    opts = dataclasses.replace(opts, time_limit=max(left, 1e-3))
+            stage = PlanStage.STATE
             target = session if image is None else image
             update.write(target)
             if weights is not None or model.params.target_weights:

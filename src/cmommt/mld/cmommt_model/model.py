@@ -11,6 +11,7 @@ import scipy.sparse as sp
 
 from cmommt.errors import ConfigError
 from cmommt.mld.cftoc import CFTOCProblem, build_cftoc
+from cmommt.mld.cmommt_model.certify import PatternCertificate
 from cmommt.mld.cmommt_model.coop import TargetWeighting, with_input_blocks
 from cmommt.mld.cmommt_model.params import (
     BigM,
@@ -36,7 +37,7 @@ def _check_count(name: str, value: Any) -> int:
     return check_int(name, value, 1, MAX_MODEL_COUNT)
 
 
-class CmommtMILPModel(ModelStarts, ModelChecks, TargetWeighting):
+class CmommtMILPModel(ModelStarts, ModelChecks, TargetWeighting, PatternCertificate):
     """The CMOMMT MILP for ``n_R`` robots, ``n_T`` targets and horizon ``N``, built once.
 
     Parameters

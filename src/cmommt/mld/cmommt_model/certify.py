@@ -1,0 +1,87 @@
+"""An observation pattern for a one-robot call, and a bound that certifies its LP optimal.
+
+With one robot the objective (18) splits into one term per (target, step) pair plus the
+control effort: a pair the robot observes (``b = 1``) costs at least its centring
+``c_g d``, a pair it does not (``b = 0``, so ``s = 1`` and ``h >= d``) at least
+``c_s + c_h d``, with ``d`` at least the pair's lower distance bound of the call.  Guess
+the pattern "observe every pair that is worth something and reachable" and solve the LP
+with ``b`` fixed to it.  Every point with another pattern drops one of those pairs (or
+observes a pair that is worth nothing, which never lowers the cost), so it costs at least
+the sum of the per-pair minima plus the cheapest drop: an LP optimum below that bound is
+an optimum of the MILP.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from cmommt.mld.cmommt_model.coop import TargetWeights
+from cmommt.mld.cmommt_model.layout import ModelLayout
+from cmommt.mld.cmommt_model.update import StateSession, StateUpdate
+
+
+@dataclass(frozen=True, eq=False)
+class PatternGuess:
+    """A guessed observation pattern of one call and the bound that certifies it.
+
+    Attributes
+    ----------
+    pattern : (N+1, n_T) array
+        0/1 values of ``b``.
+    bound : float
+        Lower bound of (18), offset included, over every point whose ``b`` observes a pair
+        differently where it matters; ``inf`` when no such point exists.  An optimum of the
+        LP with ``b`` fixed to ``pattern`` whose value lies below it solves the MILP.
+    """
+
+    pattern: np.ndarray
+    bound: float
+
+    def certifies(self, value: float) -> bool:
+        """Whether an LP value at ``pattern`` lies safely below the bound."""
+        return value < self.bound - 1e-9 * max(1.0, abs(self.bound))
+
+
+class PatternCertificate(ModelLayout):
+    """Guessing the observation pattern of a one-robot call (mixed into the model)."""
+
+    def guess_pattern(self, update: StateUpdate, weights: TargetWeights | None
+                      ) -> PatternGuess | None:
+        """Observe every pair with a count weight that ``update`` leaves reachable.
+
+        None where the certificate does not apply: models of more than one robot, objective
+        columns outside ``s``, ``h`` and ``g`` with a negative cost or a positive cost on a
+        column not bounded below by 0, and reachable pairs with a distance weight but no
+        count weight (observing one would save its distance term, so the guess could not
+        say whether to).
+        """
+        if self.n_robots != 1:
+            return None
+        p, N, nt = self.params, self.horizon, self.n_targets
+        w = TargetWeights.ones(N, nt) if weights is None else weights
+        c_s, c_h = p.q_delta * w.count, p.q_z * w.distance
+        c_g = self.milp.c[self._g_cols] if p.centring else np.zeros((N + 1, nt))
+        lo, hi = self.milp.col_lower.copy(), self.milp.col_upper.copy()
+        lo[update.col_idx], hi[update.col_idx] = update.col_lower, update.col_upper
+        reachable = hi[self._b_cols] > 0.5
+        if np.any(reachable & (c_s <= 0.0) & (c_h > 0.0)):
+            return None
+        other = np.ones(self.milp.num_cols, dtype=bool)
+        other[self._s_cols] = other[self._h_cols] = other[self._g_cols] = False
+        c = self.milp.c[other]
+        if np.any(c < 0.0) or np.any(lo[other][c > 0.0] < 0.0):
+            return None
+        pattern = reachable & (c_s > 0.0)
+        d_lo = np.maximum(lo[self._d_cols], 0.0)
+        unseen = c_s + c_h * d_lo
+        least = np.minimum(unseen, np.where(reachable, c_g * d_lo, np.inf))
+        drop = np.where(pattern, unseen - least, np.inf)
+        bound = float(self.milp.offset + least.sum() + drop.min(initial=np.inf))
+        return PatternGuess(pattern.astype(float), bound)
+
+    def write_pattern(self, session: StateSession, pattern: np.ndarray) -> None:
+        """Fix every ``b`` of a live (LP) session to ``pattern``, overwriting all of them."""
+        values = np.asarray(pattern, dtype=float).ravel()
+        session.set_col_bounds(self._b_cols.ravel(), values, values.copy())
