@@ -200,6 +200,9 @@ class CoopMPCParams(ImprovedMPCParams):
 
     n_robots_max: int = 1
     """Robots per MILP: 1 (the robot itself; teammates are data, not decisions)."""
+    lp_first: bool = True
+    """As for ``mpc`` (an LP at the guessed observations, certified optimal, skips most
+    MILP solves); on here: the same A on the tuning seeds at about 0.85x the time."""
     model: CmommtModelParams = field(default_factory=_coop_model)
     """Model options: those of ``mpc`` plus per-call target weights (required)."""
     ignore_rule: bool = False
