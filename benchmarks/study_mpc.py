@@ -369,41 +369,120 @@ def compact_table(outs: list[Path], ref: str, steps: int, variants: list[str] | 
     return "\n".join(lines)
 
 
-def _store_labels(con: Any) -> dict[str, str]:
-    """Controller -> column label for one store: the name, plus the parameters the store's
-    definition gives it (e.g. ``mpc[n_targets_max=5]``), so variants get their own column."""
-    from cmommt.controllers.base import get_controller, normalize_params
+#: What a store's label ``name[...]`` says of a controller run with mpc's model options.
+MODEL_OPTIONS = "mpc model options"
+#: Longest short name of a controller in the study tables (their rows fit 80 columns).
+SHORT_MAX = 16
+
+
+def _model_options() -> dict[str, Any]:
+    """The options of ``mpc``'s defaults that apply to a centralized MILP (dotted names).
+
+    Memory and local-model size do not apply to one MILP over the team, and the solver's
+    settings are not part of the model.
+    """
     from cmommt.controllers.mpc import MPC_DEFAULTS
+
+    return {k: v for k, v in MPC_DEFAULTS.items()
+            if k not in ("memory_steps", "n_targets_max", "solver_tuning")}
+
+
+def _store_labels(con: Any) -> dict[str, str]:
+    """Controller -> label for one store: the name, plus the parameters the store's
+    definition gives it (e.g. ``mpc[n_targets_max=5]``), so variants get their own rows."""
+    from cmommt.controllers.base import get_controller, normalize_params
 
     row = con.execute("select value from meta where key = 'definition'").fetchone()
     params = json.loads(row[0]).get("controller_params", {}) if row else {}
-    # The options of mpc that apply to a centralized MILP (memory and local-model size do not).
-    model_options = {k: v for k, v in MPC_DEFAULTS.items()
-                     if k not in ("memory_steps", "n_targets_max")}
+    model_options = _model_options()
     out = {}
     for c, given in params.items():
         # Stores written before the MPC's model options were nested use their flat names.
         p = normalize_params(get_controller(c), given)
         if p == model_options:
-            out[c] = c + "[mpc model options]"
+            out[c] = c + "[" + MODEL_OPTIONS + "]"
         elif p:
             out[c] = c + "[" + ",".join(f"{k}={v}" for k, v in sorted(p.items())) + "]"
     return out
 
 
+def _split_label(label: str) -> tuple[str, str]:
+    """``name[inner]`` -> ``(name, inner)``; a plain name -> ``(name, "")``."""
+    base, _, rest = label.partition("[")
+    return base, rest[:-1]
+
+
+def short_names(labels: list[str]) -> dict[str, str]:
+    """Label -> the short name the study tables print, unique among ``labels``.
+
+    A plain controller keeps its name.  ``X[mpc model options]`` is ``X+opts``; one
+    parameter, ``X[key=value]``, is ``X+`` the initials of the key's words and the value
+    (``mpc[n_targets_max=5]``: ``mpc+ntm5``); anything else, or a name longer than
+    :data:`SHORT_MAX` characters or already taken, is ``X+v1``, ``X+v2``, ... in the order
+    of ``labels`` (longer than :data:`SHORT_MAX` only if ``X`` itself is that long).
+    """
+    out: dict[str, str] = {}
+    taken = {label for label in labels if "[" not in label}
+    count: dict[str, int] = defaultdict(int)
+    for label in labels:
+        base, inner = _split_label(label)
+        if not inner:
+            out[label] = label
+            continue
+        key, eq, value = inner.partition("=")
+        if inner == MODEL_OPTIONS:
+            name = base + "+opts"
+        elif eq and "," not in inner:
+            words = key.rsplit(".", 1)[-1].split("_")
+            name = base + "+" + "".join(w[:1] for w in words) + value
+        else:
+            name = ""
+        if not name or len(name) > SHORT_MAX or name in taken:
+            name = ""
+            while not name or name in taken:
+                count[base] += 1
+                name = f"{base}+v{count[base]}"
+        taken.add(name)
+        out[label] = name
+    return out
+
+
+def _legend(short: dict[str, str]) -> list[str]:
+    """Markdown list lines (at most 80 columns) that define each short name."""
+    import textwrap
+
+    lines = []
+    for label, name in short.items():
+        base, inner = _split_label(label)
+        if not inner:
+            continue
+        if inner == MODEL_OPTIONS:
+            opts = ", ".join(f"{k}={v}" for k, v in _model_options().items())
+            text = f"`{name}`: `{label}`, {base} with the model options of mpc ({opts})"
+        else:
+            text = f"`{name}`: {base} with " + ", ".join(inner.split(","))
+        lines += textwrap.wrap(text, 80, initial_indent="* ", subsequent_indent="  ",
+                               break_long_words=False, break_on_hyphens=False)
+    return lines
+
+
 def store_table(dbs: list[Path]) -> str:
     """The study tables of ``cmommt experiment`` stores (docs/mpc.md, "The study").
 
-    1. mean A ± s.e. (runs) per point and controller, and the mean static bound of the
-    point's scenarios (the stores' ``bounds`` tables; ``cmommt results DB --bound`` fills
-    them); 2. paired differences on shared seeds (every controller − ``acmommt``, every
-    variant ``X[...]`` − ``X``, ``mpc`` − ``mpc-seed``) with the relative gain; 3. the share
-    of the ``acmommt`` -> bound gap each controller closes on its paired seeds
-    (docs/experiments.md); 4. cost: median wall time per run and time-limit hits per call.
-    A controller run with parameters (``--param``) is its own column, ``name[k=v]``.
+    Long Markdown tables, one row per point or per point and controller, each row within
+    80 columns: 1. the mean static bound of the point's scenarios (the stores' ``bounds``
+    tables; ``cmommt results DB --bound`` fills them) and the ``acmommt`` -> bound gap;
+    2. mean A ± s.e. (runs) and the paired difference − ``acmommt`` on shared seeds;
+    3. that difference relative to ``acmommt``'s mean (gain) and the share of the gap
+    closed (docs/experiments.md); 4. the other paired differences (every variant
+    ``X[...]`` − ``X``, ``mpc`` − ``mpc-seed``) with their gain; 5. cost: median wall time
+    per run, solver calls per run and time-limit hits per call.  A controller run with
+    parameters (``--param``) has rows of its own, under a short name that a legend under
+    the second table defines (:func:`short_names`).
     """
     import sqlite3
     import statistics
+    import textwrap
 
     from cmommt.experiments import report
     from cmommt.experiments.bounds import bounds_by_key, run_key
@@ -432,6 +511,7 @@ def store_table(dbs: list[Path]) -> str:
         return (base_order.index(base) if base in base_order else len(base_order), label)
 
     ctrls = sorted(found, key=order)
+    short = short_names(ctrls)
     points = sorted({(r["n_robots"], r["n_targets"], r["work_radius"]) for r in rows})
     means = {(s["n_robots"], s["n_targets"], s["work_radius"], s["controller"]): s
              for s in report.point_stats(rows)}
@@ -450,15 +530,21 @@ def store_table(dbs: list[Path]) -> str:
         se = statistics.stdev(b) / math.sqrt(len(b)) if len(b) > 1 else math.nan
         return f"{statistics.fmean(b):.3f} ± {se:.3f} ({len(b)})"
 
-    out = ["| n_R/n_T | R_work | bound (seeds) | "
-           + " | ".join(f"{c} (runs)" for c in ctrls) + " |",
-           "|---|---|---|" + "---|" * len(ctrls)]
-    for (nr, nt, rw) in points:
-        cells = [f"{m['a_mean']:.3f} ± {m['a_se']:.3f} ({m['n']})"
-                 if (m := means.get((nr, nt, rw, c))) else "not run" for c in ctrls]
-        out.append(f"| {nr}/{nt} | {rw:g} | {bound_cell((nr, nt, rw))} | "
-                   + " | ".join(cells) + " |")
+    def gap_cell(point: tuple[Any, ...]) -> str:
+        base = means.get((*point, "acmommt"))
+        if not base or not point_bound.get(point):
+            return "–"
+        return f"{statistics.fmean(point_bound[point]) - base['a_mean']:.3f}"
 
+    def at(nr: int, nt: int, rw: float) -> str:
+        return f"| {nr}/{nt} | {rw:g} | "
+
+    out = ["| n_R/n_T | R_work | bound ± s.e. (seeds) | acmommt → bound |",
+           "|---|---|---|---|"]
+    out += [at(*p) + f"{bound_cell(p)} | {gap_cell(p)} |" for p in points]
+
+    # Each (point, controller) that ran, in the order of the points, then of ``ctrls``.
+    ran = [(p, c) for p in points for c in ctrls if (*p, c) in means]
     pairs = [(c, "acmommt") for c in ctrls if c != "acmommt" and "acmommt" in found]
     pairs += [(c, c.split("[")[0]) for c in ctrls if "[" in c and c.split("[")[0] in found]
     if {"mpc", "mpc-seed"} <= found:
@@ -470,55 +556,68 @@ def store_table(dbs: list[Path]) -> str:
         d = diffs.get(key)
         if d is None or d["n"] < 2:
             return "–"
-        gain = f", {100 * d['gain']:+.1f} %" if d["baseline_mean"] > 0 else ""
-        return f"{d['diff_mean']:+.3f} ± {d['diff_se']:.3f} (n={d['n']}{gain})"
+        return f"{d['diff_mean']:+.3f} ± {d['diff_se']:.3f} ({d['n']})"
 
-    out += ["", "| n_R/n_T | R_work | " + " | ".join(f"{a} − {b}" for a, b in pairs) + " |",
-            "|---|---|" + "---|" * len(pairs)]
-    for (nr, nt, rw) in points:
-        out.append(f"| {nr}/{nt} | {rw:g} | " + " | ".join(
-            paired((nr, nt, rw, a, b)) for a, b in pairs) + " |")
+    def gain(key: tuple[Any, ...]) -> str:
+        d = diffs.get(key)
+        if d is None or d["n"] < 2 or not d["baseline_mean"] > 0:
+            return "–"
+        return f"{100 * d['gain']:+.1f} %"
+
+    out += ["", "| n_R/n_T | R_work | controller | A ± s.e. (runs) | "
+            "Δ vs acmommt ± s.e. (n) |", "|---|---|---|---|---|"]
+    for p, c in ran:
+        m = means[(*p, c)]
+        out.append(at(*p) + f"{short[c]} | {m['a_mean']:.3f} ± {m['a_se']:.3f} ({m['n']}) | "
+                   + ("–" if c == "acmommt" else paired((*p, c, "acmommt"))) + " |")
+    legend = _legend(short)
+    if legend:
+        out += ["", "Controllers run with parameters:", "", *legend]
 
     shares = {(s["n_robots"], s["n_targets"], s["work_radius"], s["controller"]): s
               for s in report.paired_stats(rows, "acmommt", bounds)}
-    others = [c for c in ctrls if c != "acmommt"]
 
     def share_cell(key: tuple[Any, ...]) -> str:
         s = shares.get(key)
-        if s is None or not s["gap_n"]:
+        if not bounds or s is None or not s["gap_n"]:
             return "–"
         if not math.isfinite(s["gap_closed"]):
-            return f"— (n={s['gap_n']}, no gap)"
+            return f"— ({s['gap_n']}, no gap)"
         se = s["gap_closed_se"]
         se_text = f" ± {100 * se:.1f}" if math.isfinite(se) else ""
-        return f"{100 * s['gap_closed']:+.1f}{se_text} % (n={s['gap_n']})"
+        return f"{100 * s['gap_closed']:+.1f}{se_text} % ({s['gap_n']})"
 
-    if bounds and "acmommt" in found:
-        out += ["", "| n_R/n_T | R_work | acmommt → bound | "
-                + " | ".join(f"{c}: gap closed" for c in others) + " |",
-                "|---|---|---|" + "---|" * len(others)]
-        for (nr, nt, rw) in points:
-            base = means.get((nr, nt, rw, "acmommt"))
-            gap = (f"{statistics.fmean(point_bound[(nr, nt, rw)]) - base['a_mean']:.3f}"
-                   if base and point_bound.get((nr, nt, rw)) else "–")
-            out.append(f"| {nr}/{nt} | {rw:g} | {gap} | " + " | ".join(
-                share_cell((nr, nt, rw, c)) for c in others) + " |")
+    if "acmommt" in found:
+        out += ["", "| n_R/n_T | R_work | controller | gain vs acmommt | "
+                "gap closed ± s.e. (n) |", "|---|---|---|---|---|"]
+        out += [at(*p) + f"{short[c]} | {gain((*p, c, 'acmommt'))} | "
+                f"{share_cell((*p, c))} |" for p, c in ran if c != "acmommt"]
+
+    others = [(a, b) for a, b in pairs if b != "acmommt"]
+    if others:
+        out += ["", "| n_R/n_T | R_work | controller | vs | Δ ± s.e. (n) | gain |",
+                "|---|---|---|---|---|---|"]
+        out += [at(*p) + f"{short[a]} | {short[b]} | {paired((*p, a, b))} | "
+                f"{gain((*p, a, b))} |"
+                for p in points for a, b in others if (*p, a, b) in diffs]
 
     cost: dict[tuple[Any, ...], list[dict[str, Any]]] = defaultdict(list)
     for r in rows:
         if r["controller"] != "acmommt":
             cost[(r["n_robots"], r["n_targets"], r["work_radius"], r["controller"])].append(r)
-    out += ["", "| n_R/n_T | R_work | controller | median s/run | solver calls/run | "
-            "time-limit hits / calls |", "|---|---|---|---|---|---|"]
+    out += ["", "| n_R/n_T | R_work | controller | s/run | calls/run | limit hits / calls |",
+            "|---|---|---|---|---|---|"]
     for (nr, nt, rw, c) in sorted(cost, key=lambda k: (k[0], k[1], k[2], order(k[3]))):
         g = cost[(nr, nt, rw, c)]
         calls = sum(r["solver_calls"] or 0 for r in g)
         # mpc-central stores its one status per step for every robot: count calls.
         hits = sum((r["time_limit_hits"] or 0) // (nr if r["base"] == "mpc-central" else 1)
                    for r in g)
-        out.append(f"| {nr}/{nt} | {rw:g} | {c} | "
+        out.append(at(nr, nt, rw) + f"{short[c]} | "
                    f"{statistics.median(r['wall_time'] or 0.0 for r in g):.1f} | "
                    f"{calls / len(g):.0f} | {hits} / {calls} |")
+    out += ["", *textwrap.wrap("s/run: median wall time of a run; calls/run: mean solver "
+                               "calls per run; limit hits: calls that hit the time limit.", 80)]
     return "\n".join(out)
 
 

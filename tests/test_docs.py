@@ -150,9 +150,10 @@ def test_block_parser_on_a_small_document(tmp_path: Path) -> None:
 
 #: Machine-written reports: their tables are generated, not edited by hand.
 GENERATED = {Path("docs/results/bench_solve.md")}
-#: Tables that a script writes between ``<!-- NAME: begin -->`` and ``<!-- NAME: end -->``
-#: (docs/mpc.md: ``benchmarks/study_mpc.py --table``); hand edits would be overwritten.
-GENERATED_BLOCKS = {"study table"}
+#: Names of blocks between ``<!-- NAME: begin -->`` and ``<!-- NAME: end -->`` that a script
+#: writes and whose tables may be wider than 80 columns.  None today: docs/mpc.md's "study
+#: table" (``benchmarks/study_mpc.py --stores``) is long-format and fits.
+GENERATED_BLOCKS: set[str] = set()
 #: (file, heading of the section holding the table) of prose tables left wider than 80
 #: columns because splitting them would read clearly worse.
 WIDE_PROSE_TABLES: set[tuple[str, str]] = set()
@@ -199,10 +200,14 @@ def test_tables_fit_80_columns(path: Path) -> None:
         f"{rel}:{line} ({n} chars, under '{h}')" for line, h, n in wide)
 
 
-def test_wide_table_rows_finds_rows_outside_fences(tmp_path: Path) -> None:
+def test_wide_table_rows_finds_rows_outside_fences(tmp_path: Path,
+                                                  monkeypatch: pytest.MonkeyPatch) -> None:
     doc = tmp_path / "x.md"
     wide = "| " + "9" * 77 + " |"
     doc.write_text(f"# A\n\n| a |\n{wide}\n\n```text\n{wide}\n```\n\n## B\n"
-                   f"| {'±' * 76} |\n| {'±' * 77} |\n\n<!-- study table: begin -->\n{wide}\n"
-                   "<!-- study table: end -->\n", encoding="utf-8")
+                   f"| {'±' * 76} |\n| {'±' * 77} |\n\n<!-- wide table: begin -->\n{wide}\n"
+                   "<!-- wide table: end -->\n", encoding="utf-8")
+    # A generated block is checked unless its name is exempt.
+    assert wide_table_rows(doc) == [(4, "A", 81), (12, "B", 81), (15, "B", 81)]
+    monkeypatch.setitem(globals(), "GENERATED_BLOCKS", {"wide table"})
     assert wide_table_rows(doc) == [(4, "A", 81), (12, "B", 81)]
