@@ -650,6 +650,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--stores", type=Path, nargs="+",
                     help="print the study table of these cmommt experiment stores and exit")
     args = ap.parse_args(argv)
+    missing = [p for p in [*(args.stores or []), *(args.compact or [])] if not p.is_file()]
+    if missing:
+        ap.error(f"--{'stores' if args.stores else 'compact'}: no such file: {missing[0]}")
     if args.stores:
         print(store_table(args.stores))
         return 0
