@@ -90,7 +90,7 @@ def test_sigint_during_run_leaves_no_file(tmp_path: Path, controller: str) -> No
         _wait_until_running(proc)  # imports done; the run is under way (it takes minutes)
         assert proc.poll() is None, proc.communicate()
         proc.send_signal(signal.SIGINT)
-        stdout, stderr = proc.communicate(timeout=30)
+        stdout, stderr = proc.communicate(timeout=120)  # behaviour, not speed: a loaded machine is slow
     finally:
         if proc.poll() is None:
             proc.kill()

@@ -754,9 +754,7 @@ class CoopMPC(DecentralizedMPC):
                 for m in inbox:
                     if m.sender < view.robot:
                         eligible &= ~np.isin(cand.ids, m.group_ids)
-            group, _ = best_group(cand.states, eligible, view.state[0:2],
-                                  p.group_steps, self.model_params.r1_model, sc.dt,
-                                  sc.robot_max_speed, **self._group_options(view, cand))
+            group = self.choose_group(view, cand, eligible)
             if p.group_assign and inbox:
                 assigned = self._assigned_group(view, cand, age <= p.memory_steps, inbox)
                 if (assigned & usable).any():
@@ -806,6 +804,16 @@ class CoopMPC(DecentralizedMPC):
             dist_w = np.column_stack([dist_w, pull])
         return ModelData(cand, cov, age, sel, goal, group, ids, states,
                          TargetWeights(count_w, dist_w), row_of, w)
+
+    def choose_group(self, view: LocalView, cand: Candidates, eligible: np.ndarray
+                     ) -> np.ndarray:
+        """``(n_cand,)`` bool: the robot's group among the ``eligible`` candidates, by
+        :func:`best_group` on the candidates' states (straight-line predictions)."""
+        p, sc = self.params, self.scenario
+        group, _ = best_group(cand.states, eligible, view.state[0:2], p.group_steps,
+                              self.model_params.r1_model, sc.dt, sc.robot_max_speed,
+                              **self._group_options(view, cand))
+        return group
 
     def _group_options(self, view: LocalView, cand: Candidates) -> dict[str, Any]:
         """Keyword options of :func:`best_group`: ``group_discount`` and, with

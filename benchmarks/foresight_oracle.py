@@ -1,0 +1,134 @@
+"""What foresight of the targets' turns would be worth to ``mpc-coop`` (docs/mpc_coop.md).
+
+Target motion does not depend on the robots, so a first run of a seed records every
+target's true path.  The oracle variant is ``mpc-coop`` whose group choice
+(:meth:`~cmommt.controllers.mpc_coop.CoopMPC.choose_group`) sees each candidate at its
+true position now, moving along the chord to its true position ``H`` steps ahead,
+instead of straight on from its measured velocity; everything else (knowledge rule,
+messages, MILP, the velocities in the model) is unchanged.  So the difference to plain
+``mpc-coop`` on the same seeds is what knowing where the targets will be after their
+next turns buys the choice of which targets to hold, an upper estimate for any better
+prediction of the random target model.  Prints A and the paired difference per point,
+with the static bound and the share of the A-CMOMMT -> bound gap.
+
+Usage::
+
+    python benchmarks/foresight_oracle.py --points 2x8@20000 5x20@20000 --runs 16 \\
+        --seed 1000 --horizons 10 30
+
+With ``--knowledge global`` every robot also knows every target now (the oracle rule of
+``cmommt.sim.views``): foresight and full present knowledge together.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+
+def foresight_controller(truth: np.ndarray, lookahead: int) -> Any:
+    """``mpc-coop`` (defaults) whose group choice sees the chords of the true paths."""
+    from cmommt.controllers.base import parse_params
+    from cmommt.controllers.mpc_coop import CoopMPC, best_group
+
+    class ForesightCoop(CoopMPC):
+        def choose_group(self, view, cand, eligible):  # type: ignore[no-untyped-def]
+            p, sc = self.params, self.scenario
+            t = view.step
+            h = min(lookahead, truth.shape[0] - 1 - t)
+            states = cand.states.copy()
+            seen = cand.in_view
+            if not np.allclose(truth[t, cand.ids[seen], 0:2], cand.states[seen, 0:2]):
+                raise RuntimeError("the recorded paths do not match the views")
+            if h > 0 and cand.ids.size:
+                now, later = truth[t, cand.ids, 0:2], truth[t + h, cand.ids, 0:2]
+                states[:, 0:2] = now
+                states[:, 2:4] = (later - now) / (h * sc.dt)
+            group, _ = best_group(states, eligible, view.state[0:2], p.group_steps,
+                                  self.model_params.r1_model, sc.dt, sc.robot_max_speed,
+                                  **self._group_options(view, cand))
+            return group
+
+    return ForesightCoop(parse_params(CoopMPC, {}))
+
+
+def one_seed(point: str, index: int, base: int, horizons: list[int],
+             knowledge: str = "seed-4.2") -> dict[str, Any]:
+    from study_mpc import parse_point
+
+    from cmommt.analysis.bound import scenario_bound
+    from cmommt.config import Scenario
+    from cmommt.controllers import make_controller
+    from cmommt.experiments.seeding import run_seed
+    from cmommt.sim.simulator import simulate
+
+    nr, nt, radius = parse_point(point)
+    sc = Scenario(n_robots=nr, n_targets=nt, work_radius=radius, seed=run_seed(base, index))
+    out: dict[str, Any] = {"point": point, "index": index, "knowledge": knowledge}
+    out["acmommt"] = simulate(sc, make_controller("acmommt")).a_metric
+    out["bound"] = float(scenario_bound(sc).a_bound)
+    sc = dataclasses.replace(sc, knowledge=knowledge)
+    ref = simulate(sc, make_controller("mpc-coop"))
+    out["coop"] = ref.a_metric
+    for h in horizons:
+        r = simulate(sc, foresight_controller(ref.targets, h))
+        if not np.array_equal(r.targets, ref.targets):
+            raise RuntimeError("target paths differ between runs of one seed")
+        out[f"oracle{h}"] = r.a_metric
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--points", nargs="+", default=["2x8@20000", "5x20@20000"])
+    ap.add_argument("--runs", type=int, default=16)
+    ap.add_argument("--seed", type=int, default=1000, help="base seed (tuning seeds)")
+    ap.add_argument("--horizons", type=int, nargs="+", default=[10, 30],
+                    help="chord lookahead H [steps] of each oracle variant")
+    ap.add_argument("--knowledge", default="seed-4.2",
+                    help="knowledge rule of the mpc-coop runs (A-CMOMMT: seed-4.2)")
+    ap.add_argument("--workers", type=int, default=1)
+    ap.add_argument("--json", type=Path, help="also write every seed's A to this file")
+    args = ap.parse_args(argv)
+    jobs = [(pt, i) for pt in args.points for i in range(args.runs)]
+    if args.workers > 1:
+        from concurrent.futures import ProcessPoolExecutor
+
+        with ProcessPoolExecutor(args.workers) as ex:
+            rows = list(ex.map(one_seed, *zip(*jobs), [args.seed] * len(jobs),
+                               [args.horizons] * len(jobs), [args.knowledge] * len(jobs)))
+    else:
+        rows = [one_seed(pt, i, args.seed, args.horizons, args.knowledge) for pt, i in jobs]
+    if args.json:
+        args.json.write_text(json.dumps(rows, indent=1) + "\n", encoding="utf-8")
+    print("| point | variant | A | Δ vs mpc-coop | gap closed |")
+    print("|---|---|---:|---:|---:|")
+    for pt in args.points:
+        rs = [r for r in rows if r["point"] == pt]
+        ac = np.array([r["acmommt"] for r in rs])
+        gap = np.array([r["bound"] for r in rs]).mean() - ac.mean()
+        base = np.array([r["coop"] for r in rs])
+        for name in ["acmommt", "coop", *[f"oracle{h}" for h in args.horizons]]:
+            a = np.array([r[name] for r in rs])
+            d = a - base
+            delta = "–" if name == "coop" else \
+                f"{d.mean():+.4f} ± {d.std(ddof=1) / np.sqrt(d.size):.4f}"
+            closed = f"{(a.mean() - ac.mean()) / gap:+.0%}" if gap > 1e-9 else "—"
+            label = "mpc-coop" if name == "coop" else name
+            if name != "acmommt" and args.knowledge != "seed-4.2":
+                label += f"~{args.knowledge}"
+            print(f"| {pt} | {label} | {a.mean():.3f} | {delta} | {closed} |")
+        print(f"| {pt} | bound | {ac.mean() + gap:.3f} | | |")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
