@@ -188,6 +188,8 @@ COOP_OPTIONS: dict[str, dict[str, Any]] = {
     "rel": {"release_others": True},
     # cost (on top of "coop")
     "lp": {"lp_first": True},
+    # fourth round: finer distance polygon (in-model R1 = R1 cos(pi / n_d))
+    **{f"nd{n}": {"model.n_d": n} for n in (12, 16, 24)},
 }
 
 
