@@ -9,6 +9,8 @@ Each check returns the value in its canonical type (``int``, ``float``, ``bool``
 
 from __future__ import annotations
 
+import dataclasses
+
 import difflib
 import math
 from collections.abc import Collection, Iterable
@@ -20,6 +22,7 @@ from cmommt.errors import ConfigError
 
 __all__ = [
     "check_bool",
+    "check_bool_fields",
     "check_choice",
     "check_int",
     "check_real",
@@ -101,6 +104,13 @@ def check_bool(name: str, value: Any) -> bool:
     if not isinstance(value, (bool, np.bool_)):
         raise ConfigError(name, f"must be true or false, got {short(value)}")
     return bool(value)
+
+
+def check_bool_fields(obj: Any) -> None:
+    """:func:`check_bool` on every field of the dataclass ``obj`` declared ``bool``."""
+    for f in dataclasses.fields(obj):
+        if f.type in ("bool", bool):
+            check_bool(f.name, getattr(obj, f.name))
 
 
 def check_choice(name: str, value: Any, choices: Collection[str]) -> str:

@@ -41,7 +41,7 @@ from cmommt.planning import Planner, PlanOutcome
 from cmommt.sim.interface import Command, Observation, RobotCommand
 from cmommt.sim.views import LocalView
 from cmommt.solvers import SolverOptions
-from cmommt.validation import check_int, check_real
+from cmommt.validation import check_bool_fields, check_int, check_real
 
 #: Model fields that the scenario sets (the controller's sample time is the simulation
 #: step, and its limits are the robots'); a controller configuration may not set them.
@@ -122,6 +122,7 @@ class MPCParams:
                                                  "lp_first": False}
 
     def __post_init__(self) -> None:
+        check_bool_fields(self)
         check_int("horizon", self.horizon, 1, 100)
         check_int("n_robots_max", self.n_robots_max, 1, 50)
         check_int("n_targets_max", self.n_targets_max, 1, 200)

@@ -347,11 +347,6 @@ class CoopMPCParams(ImprovedMPCParams):
             check_real("message_range", self.message_range, 0.0)
         check_real("coverage_weight", self.coverage_weight, 0.0, 1.0, lo_open=False)
         check_real("goal_weight", self.goal_weight, 0.0, 1e6, lo_open=False)
-        for name in ("persist", "share_targets", "sticky", "seek_held", "pull_covered",
-                     "plan_shared", "group_yield", "keep_reports", "group_covered",
-                     "group_reports", "group_assign", "release_others"):
-            if not isinstance(getattr(self, name), bool):
-                raise ConfigError(name, f"must be true or false, got {getattr(self, name)!r}")
         check_int("search_memory_steps", self.search_memory_steps, 0, 1_000_000)
         check_int("reuse_steps", self.reuse_steps, 0, self.horizon - 1)
         if self.solver_options is not None:

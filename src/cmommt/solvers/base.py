@@ -31,6 +31,7 @@ import numpy as np
 
 from cmommt.errors import ConfigError, UsageError
 from cmommt.registry import Registry
+from cmommt.validation import check_bool_fields
 from cmommt.solvers.milp import MILP
 
 __all__ = [
@@ -103,9 +104,7 @@ class SolverOptions:
         if isinstance(th, bool) or not isinstance(th, (int, np.integer)) or th < 1:
             raise ConfigError("threads", f"must be an integer >= 1, got {th!r}")
         object.__setattr__(self, "threads", int(th))
-        for name in ("verbose", "presolve", "tuned"):
-            if not isinstance(getattr(self, name), bool):
-                raise ConfigError(name, f"must be true or false, got {getattr(self, name)!r}")
+        check_bool_fields(self)
         if not isinstance(self.extra, Mapping):
             raise ConfigError("extra", f"must be a mapping of option name to value, got {self.extra!r}")
         bad = [k for k in self.extra if not isinstance(k, str) or not k]

@@ -10,7 +10,7 @@ import numpy as np
 
 from cmommt.errors import ConfigError
 from cmommt.mld.cmommt_model.coop import check_input_blocks
-from cmommt.validation import check_int, check_real
+from cmommt.validation import check_bool_fields, check_int, check_real
 
 VelocityConstraint = Literal["box", "polygon"]
 CenterWeighting = Literal["uniform", "terminal", "linear"]
@@ -157,14 +157,8 @@ class CmommtModelParams:
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
-        if not isinstance(self.target_weights, bool):
-            raise ConfigError("target_weights", f"must be true or false, got "
-                              f"{self.target_weights!r}")
+        check_bool_fields(self)
         set_(self, "input_blocks", check_input_blocks(self.input_blocks))
-        for name in ("fixed_targets", "reach_bounds", "continuous_s", "drop_nonbinding_rows",
-                     "call_big_m", "envelope_cuts", "one_observer", "compact_model"):
-            if not isinstance(getattr(self, name), bool):
-                raise ConfigError(name, f"must be true or false, got {getattr(self, name)!r}")
         set_(self, "dt", check_real("dt", self.dt, 0.0))
         set_(self, "rho", check_real("rho", self.rho, 0.0, 1.0))
         for name in ("observation_range", "work_radius", "u_max", "v_max"):
