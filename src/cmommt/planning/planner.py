@@ -11,6 +11,7 @@ from enum import Enum
 import numpy as np
 
 from cmommt.mld.cmommt_model import CmommtMILPModel, CmommtModelParams, CmommtPlan, TargetWeights
+from cmommt.mld.cmommt_model.update import StateUpdate
 from cmommt.solvers import (
     DEFAULT_BACKEND,
     Backend,
@@ -318,16 +319,10 @@ class Planner:
                 build_time = t0 - t_build
             stage = PlanStage.STATE
             update = model.state_update(robots, targets)
-            guess = model.guess_pattern(update, weights) if fixed_session is not None else None
-            if fixed_session is not None and guess is not None:
-                update.write(fixed_session)
-                if weights is not None or model.params.target_weights:
-                    model.write_weights(fixed_session, weights)
-                model.write_pattern(fixed_session, guess.pattern)
+            if fixed_session is not None:
                 stage = PlanStage.SOLVE
-                fixed = fixed_session.solve(options=opts)
-                if fixed.status is Status.OPTIMAL and fixed.x is not None \
-                        and fixed.objective is not None and guess.certifies(fixed.objective):
+                fixed = _certified_lp(model, fixed_session, update, weights, opts)
+                if fixed is not None and fixed.x is not None:
                     return PlanOutcome(fixed.status, model.decode(fixed.x),
                                        time.perf_counter() - t0, build_time, fixed,
                                        fixed.message, certified=True)
@@ -375,6 +370,25 @@ class Planner:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def _certified_lp(model: CmommtMILPModel, session: Backend, update: StateUpdate,
+                  weights: TargetWeights | None, opts: SolverOptions) -> SolveResult | None:
+    """The LP at the model's guessed observation pattern, solved in ``session``, if the
+    model's bound proves it optimal for the MILP; None otherwise (no guess, no optimum, or
+    a value the bound does not certify)."""
+    guess = model.guess_pattern(update, weights)
+    if guess is None:
+        return None
+    update.write(session)
+    if weights is not None or model.params.target_weights:
+        model.write_weights(session, weights)
+    model.write_pattern(session, guess.pattern)
+    fixed = session.solve(options=opts)
+    if fixed.status is Status.OPTIMAL and fixed.x is not None \
+            and fixed.objective is not None and guess.certifies(fixed.objective):
+        return fixed
+    return None
 
 
 def _solve_compact(session: Backend, image: MILPImage, mip_start: np.ndarray | None,
