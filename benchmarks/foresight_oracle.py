@@ -17,7 +17,9 @@ Usage::
         --seed 1000 --horizons 10 30
 
 With ``--knowledge global`` every robot also knows every target now (the oracle rule of
-``cmommt.sim.views``): foresight and full present knowledge together.
+``cmommt.sim.views``): foresight and full present knowledge together.  With ``--oracle
+path`` the group choice follows the true paths step by step instead of their chords
+(:func:`path_group`: a disc between two targets' true positions at every step).
 """
 
 from __future__ import annotations
@@ -34,8 +36,37 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 
-def foresight_controller(truth: np.ndarray, lookahead: int) -> Any:
-    """``mpc-coop`` (defaults) whose group choice sees the chords of the true paths."""
+def path_group(paths: np.ndarray, eligible: np.ndarray, robot: np.ndarray, radius: float,
+               dt: float, v_max: float) -> np.ndarray:
+    """The group of the best disc that follows the true paths: for every pair of eligible
+    targets, the disc centred between their true positions at each step ``k`` of
+    ``paths`` (``(K, n, 2)``), counted from the first step the robot can reach it at
+    ``v_max``; members are inside for at least half of the counted steps."""
+    members = np.zeros(paths.shape[1], dtype=bool)
+    idx = np.flatnonzero(eligible)
+    if idx.size == 0:
+        return members
+    sub = paths[:, idx]
+    ii, jj = np.triu_indices(idx.size)
+    centre = 0.5 * (sub[:, ii] + sub[:, jj])                            # (K, c, 2)
+    gap = sub[:, None, :, :] - centre[:, :, None, :]                     # (K, c, m, 2)
+    inside = np.einsum("kcmd,kcmd->kcm", gap, gap) <= radius * radius
+    k = np.arange(paths.shape[0])[:, None]
+    far = np.linalg.norm(centre - robot, axis=2) - radius                # (K, c)
+    counted = np.maximum.accumulate(far <= v_max * dt * k, axis=0)       # reached by k
+    inside &= counted[:, :, None]
+    best = int(np.argmax(inside.sum(axis=(0, 2))))
+    held = inside[:, best].sum(axis=0) * 2 >= max(int(counted[:, best].sum()), 1)
+    if not held.any():
+        held[[ii[best], jj[best]]] = True
+    members[idx[held]] = True
+    return members
+
+
+def foresight_controller(truth: np.ndarray, lookahead: int, kind: str = "chord") -> Any:
+    """``mpc-coop`` (defaults) whose group choice sees the true paths ``lookahead`` steps
+    ahead: as chords (``"chord"``, :func:`best_group` on them) or step by step
+    (``"path"``, :func:`path_group`)."""
     from cmommt.controllers.base import parse_params
     from cmommt.controllers.mpc_coop import CoopMPC, best_group
 
@@ -48,6 +79,10 @@ def foresight_controller(truth: np.ndarray, lookahead: int) -> Any:
             seen = cand.in_view
             if not np.allclose(truth[t, cand.ids[seen], 0:2], cand.states[seen, 0:2]):
                 raise RuntimeError("the recorded paths do not match the views")
+            if kind == "path":
+                return path_group(truth[t:t + h + 1, cand.ids, 0:2], eligible,
+                                  view.state[0:2], self.model_params.r1_model, sc.dt,
+                                  sc.robot_max_speed)
             if h > 0 and cand.ids.size:
                 now, later = truth[t, cand.ids, 0:2], truth[t + h, cand.ids, 0:2]
                 states[:, 0:2] = now
@@ -61,7 +96,7 @@ def foresight_controller(truth: np.ndarray, lookahead: int) -> Any:
 
 
 def one_seed(point: str, index: int, base: int, horizons: list[int],
-             knowledge: str = "seed-4.2") -> dict[str, Any]:
+             knowledge: str = "seed-4.2", kind: str = "chord") -> dict[str, Any]:
     from study_mpc import parse_point
 
     from cmommt.analysis.bound import scenario_bound
@@ -79,7 +114,7 @@ def one_seed(point: str, index: int, base: int, horizons: list[int],
     ref = simulate(sc, make_controller("mpc-coop"))
     out["coop"] = ref.a_metric
     for h in horizons:
-        r = simulate(sc, foresight_controller(ref.targets, h))
+        r = simulate(sc, foresight_controller(ref.targets, h, kind))
         if not np.array_equal(r.targets, ref.targets):
             raise RuntimeError("target paths differ between runs of one seed")
         out[f"oracle{h}"] = r.a_metric
@@ -95,6 +130,9 @@ def main(argv: list[str] | None = None) -> int:
                     help="chord lookahead H [steps] of each oracle variant")
     ap.add_argument("--knowledge", default="seed-4.2",
                     help="knowledge rule of the mpc-coop runs (A-CMOMMT: seed-4.2)")
+    ap.add_argument("--oracle", choices=("chord", "path"), default="chord",
+                    help="the group choice sees chords of the true paths (best_group on "
+                         "them) or the paths step by step (path_group)")
     ap.add_argument("--workers", type=int, default=1)
     ap.add_argument("--json", type=Path, help="also write every seed's A to this file")
     args = ap.parse_args(argv)
@@ -104,9 +142,11 @@ def main(argv: list[str] | None = None) -> int:
 
         with ProcessPoolExecutor(args.workers) as ex:
             rows = list(ex.map(one_seed, *zip(*jobs), [args.seed] * len(jobs),
-                               [args.horizons] * len(jobs), [args.knowledge] * len(jobs)))
+                               [args.horizons] * len(jobs), [args.knowledge] * len(jobs),
+                               [args.oracle] * len(jobs)))
     else:
-        rows = [one_seed(pt, i, args.seed, args.horizons, args.knowledge) for pt, i in jobs]
+        rows = [one_seed(pt, i, args.seed, args.horizons, args.knowledge, args.oracle)
+                for pt, i in jobs]
     if args.json:
         args.json.write_text(json.dumps(rows, indent=1) + "\n", encoding="utf-8")
     print("| point | variant | A | Δ vs mpc-coop | gap closed |")
@@ -122,7 +162,8 @@ def main(argv: list[str] | None = None) -> int:
             delta = "–" if name == "coop" else \
                 f"{d.mean():+.4f} ± {d.std(ddof=1) / np.sqrt(d.size):.4f}"
             closed = f"{(a.mean() - ac.mean()) / gap:+.0%}" if gap > 1e-9 else "—"
-            label = "mpc-coop" if name == "coop" else name
+            label = "mpc-coop" if name == "coop" else \
+                name.replace("oracle", "path" if args.oracle == "path" else "oracle")
             if name != "acmommt" and args.knowledge != "seed-4.2":
                 label += f"~{args.knowledge}"
             print(f"| {pt} | {label} | {a.mean():.3f} | {delta} | {closed} |")
