@@ -19,7 +19,9 @@ Usage::
 With ``--knowledge global`` every robot also knows every target now (the oracle rule of
 ``cmommt.sim.views``): foresight and full present knowledge together.  With ``--oracle
 path`` the group choice follows the true paths step by step instead of their chords
-(:func:`path_group`: a disc between two targets' true positions at every step).
+(:func:`path_group`: a disc between two targets' true positions at every step); with
+``--oracle central`` every robot's group comes from one greedy assignment of such discs
+over all robots and targets (:func:`central_groups`), which also coordinates the team.
 """
 
 from __future__ import annotations
@@ -42,10 +44,16 @@ def path_group(paths: np.ndarray, eligible: np.ndarray, robot: np.ndarray, radiu
     targets, the disc centred between their true positions at each step ``k`` of
     ``paths`` (``(K, n, 2)``), counted from the first step the robot can reach it at
     ``v_max``; members are inside for at least half of the counted steps."""
+    return path_group_value(paths, eligible, robot, radius, dt, v_max)[0]
+
+
+def path_group_value(paths: np.ndarray, eligible: np.ndarray, robot: np.ndarray,
+                     radius: float, dt: float, v_max: float) -> tuple[np.ndarray, float]:
+    """:func:`path_group` and the best disc's value (its counted (target, step) pairs)."""
     members = np.zeros(paths.shape[1], dtype=bool)
     idx = np.flatnonzero(eligible)
     if idx.size == 0:
-        return members
+        return members, 0.0
     sub = paths[:, idx]
     ii, jj = np.triu_indices(idx.size)
     centre = 0.5 * (sub[:, ii] + sub[:, jj])                            # (K, c, 2)
@@ -55,12 +63,30 @@ def path_group(paths: np.ndarray, eligible: np.ndarray, robot: np.ndarray, radiu
     far = np.linalg.norm(centre - robot, axis=2) - radius                # (K, c)
     counted = np.maximum.accumulate(far <= v_max * dt * k, axis=0)       # reached by k
     inside &= counted[:, :, None]
-    best = int(np.argmax(inside.sum(axis=(0, 2))))
+    value = inside.sum(axis=(0, 2))
+    best = int(np.argmax(value))
     held = inside[:, best].sum(axis=0) * 2 >= max(int(counted[:, best].sum()), 1)
     if not held.any():
         held[[ii[best], jj[best]]] = True
     members[idx[held]] = True
-    return members
+    return members, float(value[best])
+
+
+def central_groups(paths: np.ndarray, robots: np.ndarray, radius: float, dt: float,
+                   v_max: float) -> list[np.ndarray]:
+    """Groups of every robot from one greedy assignment over all targets (true paths
+    ``(K, n, 2)``, robot positions ``(n_R, 2)``): the (robot, disc) of the highest value
+    first, its members leave the pool, then the next robot, until each has a group."""
+    pool = np.ones(paths.shape[1], dtype=bool)
+    groups: list[np.ndarray] = [np.zeros(paths.shape[1], dtype=bool)] * len(robots)
+    left = list(range(len(robots)))
+    while left and pool.any():
+        options = [path_group_value(paths, pool, robots[r], radius, dt, v_max) for r in left]
+        j = int(np.argmax([v for _, v in options]))
+        groups[left[j]] = options[j][0]
+        pool &= ~options[j][0]
+        del left[j]
+    return groups
 
 
 def foresight_controller(truth: np.ndarray, lookahead: int, kind: str = "chord") -> Any:
@@ -71,6 +97,18 @@ def foresight_controller(truth: np.ndarray, lookahead: int, kind: str = "chord")
     from cmommt.controllers.mpc_coop import CoopMPC, best_group
 
     class ForesightCoop(CoopMPC):
+        centralized = kind == "central"  # the simulator then hands it the true state
+        _central: tuple[int, list[np.ndarray]] = (-1, [])
+
+        def compute(self, obs):  # type: ignore[no-untyped-def]
+            if kind == "central":
+                sc, t = self.scenario, obs.step
+                h = min(lookahead, truth.shape[0] - 1 - t)
+                self._central = (t, central_groups(
+                    truth[t:t + h + 1, :, 0:2], obs.world.robots[:, 0:2],
+                    self.model_params.r1_model, sc.dt, sc.robot_max_speed))
+            return super().compute(obs)
+
         def choose_group(self, view, cand, eligible):  # type: ignore[no-untyped-def]
             p, sc = self.params, self.scenario
             t = view.step
@@ -79,6 +117,10 @@ def foresight_controller(truth: np.ndarray, lookahead: int, kind: str = "chord")
             seen = cand.in_view
             if not np.allclose(truth[t, cand.ids[seen], 0:2], cand.states[seen, 0:2]):
                 raise RuntimeError("the recorded paths do not match the views")
+            if kind == "central":
+                step, groups = self._central
+                assert step == t
+                return np.isin(cand.ids, np.flatnonzero(groups[view.robot])) & eligible
             if kind == "path":
                 return path_group(truth[t:t + h + 1, cand.ids, 0:2], eligible,
                                   view.state[0:2], self.model_params.r1_model, sc.dt,
@@ -130,9 +172,10 @@ def main(argv: list[str] | None = None) -> int:
                     help="chord lookahead H [steps] of each oracle variant")
     ap.add_argument("--knowledge", default="seed-4.2",
                     help="knowledge rule of the mpc-coop runs (A-CMOMMT: seed-4.2)")
-    ap.add_argument("--oracle", choices=("chord", "path"), default="chord",
+    ap.add_argument("--oracle", choices=("chord", "path", "central"), default="chord",
                     help="the group choice sees chords of the true paths (best_group on "
-                         "them) or the paths step by step (path_group)")
+                         "them), the paths step by step (path_group), or takes its group "
+                         "from one assignment over every robot and target (central_groups)")
     ap.add_argument("--workers", type=int, default=1)
     ap.add_argument("--json", type=Path, help="also write every seed's A to this file")
     args = ap.parse_args(argv)
@@ -163,7 +206,7 @@ def main(argv: list[str] | None = None) -> int:
                 f"{d.mean():+.4f} ± {d.std(ddof=1) / np.sqrt(d.size):.4f}"
             closed = f"{(a.mean() - ac.mean()) / gap:+.0%}" if gap > 1e-9 else "—"
             label = "mpc-coop" if name == "coop" else \
-                name.replace("oracle", "path" if args.oracle == "path" else "oracle")
+                name.replace("oracle", {"chord": "oracle"}.get(args.oracle, args.oracle))
             if name != "acmommt" and args.knowledge != "seed-4.2":
                 label += f"~{args.knowledge}"
             print(f"| {pt} | {label} | {a.mean():.3f} | {delta} | {closed} |")
