@@ -97,16 +97,21 @@ def foresight_controller(truth: np.ndarray, lookahead: int, kind: str = "chord")
     from cmommt.controllers.mpc_coop import CoopMPC, best_group
 
     class ForesightCoop(CoopMPC):
-        centralized = kind == "central"  # the simulator then hands it the true state
+        centralized = kind.startswith("central")  # the simulator hands it the true state
         _central: tuple[int, list[np.ndarray]] = (-1, [])
 
         def compute(self, obs):  # type: ignore[no-untyped-def]
-            if kind == "central":
+            if kind in ("central", "central-straight"):
                 sc, t = self.scenario, obs.step
                 h = min(lookahead, truth.shape[0] - 1 - t)
+                paths = truth[t:t + h + 1, :, 0:2]
+                if kind == "central-straight":  # the same, on straight-line predictions
+                    now = truth[t]
+                    k = np.arange(h + 1)[:, None, None] * sc.dt
+                    paths = now[None, :, 0:2] + now[None, :, 2:4] * k
                 self._central = (t, central_groups(
-                    truth[t:t + h + 1, :, 0:2], obs.world.robots[:, 0:2],
-                    self.model_params.r1_model, sc.dt, sc.robot_max_speed))
+                    paths, obs.world.robots[:, 0:2], self.model_params.r1_model, sc.dt,
+                    sc.robot_max_speed))
             return super().compute(obs)
 
         def choose_group(self, view, cand, eligible):  # type: ignore[no-untyped-def]
@@ -117,7 +122,7 @@ def foresight_controller(truth: np.ndarray, lookahead: int, kind: str = "chord")
             seen = cand.in_view
             if not np.allclose(truth[t, cand.ids[seen], 0:2], cand.states[seen, 0:2]):
                 raise RuntimeError("the recorded paths do not match the views")
-            if kind == "central":
+            if kind.startswith("central"):
                 step, groups = self._central
                 assert step == t
                 return np.isin(cand.ids, np.flatnonzero(groups[view.robot])) & eligible
@@ -172,10 +177,12 @@ def main(argv: list[str] | None = None) -> int:
                     help="chord lookahead H [steps] of each oracle variant")
     ap.add_argument("--knowledge", default="seed-4.2",
                     help="knowledge rule of the mpc-coop runs (A-CMOMMT: seed-4.2)")
-    ap.add_argument("--oracle", choices=("chord", "path", "central"), default="chord",
+    ap.add_argument("--oracle", choices=("chord", "path", "central", "central-straight"),
+                    default="chord",
                     help="the group choice sees chords of the true paths (best_group on "
                          "them), the paths step by step (path_group), or takes its group "
-                         "from one assignment over every robot and target (central_groups)")
+                         "from one assignment over every robot and target (central_groups; "
+                         "central-straight: the same on straight-line predictions)")
     ap.add_argument("--workers", type=int, default=1)
     ap.add_argument("--json", type=Path, help="also write every seed's A to this file")
     args = ap.parse_args(argv)
