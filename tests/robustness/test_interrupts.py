@@ -29,6 +29,13 @@ from .conftest import tried
 CLI = [sys.executable, "-m", "cmommt"]
 
 
+def _default_sigint() -> None:
+    """In the child before exec: SIGINT as a terminal delivers it.  A test run started in
+    the background by a non-interactive shell inherits SIGINT ignored, and a Python
+    started with it ignored never raises KeyboardInterrupt."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def tiny_args(out: Path, *extra: str, runs: int) -> list[str]:
     """A random-baseline fig3 sweep: 2 teams x 2 radii x ``runs`` runs of 150 steps."""
     return ["experiment", "fig3", "--controllers", "random", "--robots", "1,2",
@@ -85,12 +92,13 @@ def test_sigint_during_run_leaves_no_file(tmp_path: Path, controller: str) -> No
     proc = subprocess.Popen([*CLI, "run", "--controller", controller, "--steps", "1000000",
                              "--no-progress", "--out", str(out),
                              "--plot", str(tmp_path / "run.png")],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=_default_sigint)
     try:
         _wait_until_running(proc)  # imports done; the run is under way (it takes minutes)
         assert proc.poll() is None, proc.communicate()
         proc.send_signal(signal.SIGINT)
-        stdout, stderr = proc.communicate(timeout=120)  # behaviour, not speed: a loaded machine is slow
+        stdout, stderr = proc.communicate(timeout=30)
     finally:
         if proc.poll() is None:
             proc.kill()
@@ -127,7 +135,7 @@ def test_signal_during_experiment_then_rerun_completes(tmp_path: Path, sig: int)
     db.parent.mkdir()
     args = [*CLI, *tiny_args(out, "--workers", "1", "--batch", "1", "--db", str(db), runs=runs)]
     proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
+                            start_new_session=True, preexec_fn=_default_sigint)
     try:
         _wait_for(lambda: stored_count(db) >= 3, 60, proc)
         assert proc.poll() is None, "sweep finished before it could be interrupted"
