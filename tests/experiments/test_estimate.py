@@ -87,12 +87,21 @@ def test_eta_counts_the_estimate_down_then_measures(monkeypatch: pytest.MonkeyPa
     assert eta.remaining() == (pytest.approx(10.0 * 1.0 / 3.0), True)
 
 
-def test_ramped_chunks_start_small_and_keep_every_item_once() -> None:
+def test_ramped_chunks_start_and_end_small_and_keep_every_item_once() -> None:
     items = list(range(20))
     got = ramped_chunks(items, 4, workers=2)
-    assert [len(c) for c in got] == [1, 1, 2, 2, 4, 4, 4, 2]
+    assert [len(c) for c in got] == [1, 1, 2, 2, 4, 4, 2, 2, 1, 1]
     assert [x for c in got for x in c] == items
+    # Too few items for both ramps: the start ramp only, then whole batches.
+    assert [len(c) for c in ramped_chunks(list(range(9)), 4, 2)] == [1, 1, 2, 2, 3]
+    assert [len(c) for c in ramped_chunks(list(range(3)), 4, 2)] == [1, 1, 1]
+    assert [len(c) for c in ramped_chunks(list(range(7)), 1, 3)] == [1] * 7
     assert ramped_chunks([], 4, 2) == []
+    for n in range(60):
+        for size in (1, 3, 4, 16):
+            got = ramped_chunks(list(range(n)), size, 2)
+            assert [x for c in got for x in c] == list(range(n))
+            assert all(0 < len(c) <= size for c in got)
 
 
 def test_sweep_prints_its_size_before_running_and_resumes(tmp_path: Path,

@@ -43,22 +43,43 @@ def chunks(items: Sequence[Any], size: int) -> list[list[Any]]:
 
 
 def ramped_chunks(items: Sequence[Any], size: int, workers: int) -> list[list[Any]]:
-    """Batches of ``size``, except the first ones: 1, 2, 4, ... items, ``workers`` of each.
+    """Batches of ``size``, except the first and the last ones: ``workers`` of 1, 2, 4,
+    ... items first, and ``workers`` of ... 4, 2, 1 last.
 
     The first finished runs then arrive after one run's time rather than a whole batch's,
-    so the progress bar has a measured pace at once.  Which runs share a task does not
-    change their results.
+    so the progress bar has a measured pace at once; the small batches at the end keep
+    every worker busy until close to the last run, instead of one finishing a whole batch
+    alone.  Which runs share a task does not change their results.
     """
-    out: list[list[Any]] = []
-    k, step = 0, 1
-    while k < len(items):
-        n = min(step, size)
-        for _ in range(max(1, workers)):
-            if k >= len(items):
-                break
-            out.append(list(items[k:k + n]))
-            k += n
-        step *= 2
+    w = max(1, workers)
+    up = [n for n in _doubling(size) for _ in range(w)]
+    down = [n for n in reversed(_doubling(size)) for _ in range(w)]
+    if len(items) < sum(up) + sum(down):
+        down = []
+    sizes: list[int] = []
+    left = len(items) - sum(down)
+    for n in up:
+        if left <= 0:
+            break
+        sizes.append(min(n, left))
+        left -= sizes[-1]
+    while left > 0:
+        sizes.append(min(size, left))
+        left -= sizes[-1]
+    sizes += down
+    out, k = [], 0
+    for n in sizes:
+        out.append(list(items[k:k + n]))
+        k += n
+    return out
+
+
+def _doubling(size: int) -> list[int]:
+    """1, 2, 4, ... below ``size``."""
+    out, n = [], 1
+    while n < size:
+        out.append(n)
+        n *= 2
     return out
 
 
