@@ -57,8 +57,8 @@ def _combo(**extra: Any) -> tuple[str, dict[str, Any]]:
 
 def register_combos() -> None:
     """Variants built on a chosen base (edited as the screening goes)."""
-    base = {"memory_steps": 20}
-    for name, extra in {
+    base: dict[str, Any] = {"memory_steps": 20}
+    combos: dict[str, dict[str, Any]] = {
         "B": {},
         "B+noignore": {"ignore_rule": False},
         "B+follow1": {"follow_min_targets": 1},
@@ -70,7 +70,8 @@ def register_combos() -> None:
         "B+N8": {"horizon": 8, "time_limit": 0.3},
         "B+N3": {"horizon": 3},
         "B+tl0.2": {"time_limit": 0.2},
-    }.items():
+    }
+    for name, extra in combos.items():
         VARIANTS[name] = _combo(**base, **extra)
     # "mpc" is the mpc of issue 4, before the centring cost was adopted (pinned, so the
     # rows of benchmarks/results/screen_center.jsonl keep their meaning); "mpc-now" is the
@@ -109,7 +110,7 @@ def register_coop() -> None:
         "c4": {"tie_rule": "priority", "reuse_steps": 4, "seek_held": False},
         "n4": {"tie_rule": "nearest", "reuse_steps": 4, "seek_held": False},
     }
-    options = {
+    options: dict[str, dict[str, Any]] = {
         "seq": {"update": "sequential"},
         "r0": {"reuse_steps": 0}, "r1": {"reuse_steps": 1}, "r2": {"reuse_steps": 2},
         "r3": {"reuse_steps": 3}, "r4": {"reuse_steps": 4},
@@ -138,7 +139,7 @@ def register_coop() -> None:
         "mem10": {"memory_steps": 10},
         "mem40": {"memory_steps": 40},
     }
-    for name, extra in {"noplanshared": {"plan_shared": False},
+    coop_variants: dict[str, dict[str, Any]] = {"noplanshared": {"plan_shared": False},
                         "noplanshared+r2": {"plan_shared": False, "reuse_steps": 2},
                         "noshare": {"share_targets": False},
                         "tol30": {"reuse_tolerance": 30.0},
@@ -147,7 +148,8 @@ def register_coop() -> None:
                         "tol100": {"reuse_tolerance": 100.0},
                         "r2+tol30": {"reuse_steps": 2, "reuse_tolerance": 30.0},
                         "r1": {"reuse_steps": 1}, "r2": {"reuse_steps": 2},
-                        "r0": {"reuse_steps": 0}, "r3": {"reuse_steps": 3}}.items():
+                        "r0": {"reuse_steps": 0}, "r3": {"reuse_steps": 3}}
+    for name, extra in coop_variants.items():
         VARIANTS[f"coop+{name}"] = ("mpc-coop", extra)
     for base, fixed in bases.items():
         VARIANTS[base] = ("mpc-coop", dict(fixed))
