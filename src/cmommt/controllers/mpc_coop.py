@@ -857,7 +857,7 @@ class CoopMPC(DecentralizedMPC):
         horizon, else opens a new one while slots are left (else it is left out).
         Returns the selected candidate rows and the model row of each."""
         p = self.params
-        pred = np.stack([self._predicted(states[order], k) for k in range(p.horizon + 1)], 1)
+        pred = self._predicted_steps(states[order], p.horizon + 1).transpose(1, 0, 2)
         leaders: list[int] = []
         sel: list[int] = []
         row_of: list[int] = []
@@ -1036,8 +1036,7 @@ class CoopMPC(DecentralizedMPC):
         ``claim_radius`` R1 of the planned position at a step no teammate covers it."""
         cand = data.candidates
         own = ~cand.reported
-        pred = np.stack([self._predicted(cand.states[own], k)
-                         for k in range(positions.shape[0])])          # (N+1, n, 2)
+        pred = self._predicted_steps(cand.states[own], positions.shape[0])  # (N+1, n, 2)
         gap = pred - positions[:, None, :]
         r = self.params.claim_radius * self.model_params.r1_model
         geo = (np.einsum("knd,knd->kn", gap, gap) <= r * r) \

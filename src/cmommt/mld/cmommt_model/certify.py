@@ -13,6 +13,7 @@ an optimum of the MILP.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -68,10 +69,8 @@ class PatternCertificate(ModelLayout):
         reachable = hi[self._b_cols] > 0.5
         if np.any(reachable & (c_s <= 0.0) & (c_h > 0.0)):
             return None
-        other = np.ones(self.milp.num_cols, dtype=bool)
-        other[self._s_cols] = other[self._h_cols] = other[self._g_cols] = False
-        c = self.milp.c[other]
-        if np.any(c < 0.0) or np.any(lo[other][c > 0.0] < 0.0):
+        others = self._costed_others
+        if others is None or np.any(lo[others] < 0.0):
             return None
         pattern = reachable & (c_s > 0.0)
         d_lo = np.maximum(lo[self._d_cols], 0.0)
@@ -80,6 +79,18 @@ class PatternCertificate(ModelLayout):
         drop = np.where(pattern, unseen - least, np.inf)
         bound = float(self.milp.offset + least.sum() + drop.min(initial=np.inf))
         return PatternGuess(pattern.astype(float), bound)
+
+    @functools.cached_property
+    def _costed_others(self) -> np.ndarray | None:
+        """Columns outside ``s``, ``h`` and ``g`` with a cost, None if one cost is negative.
+
+        The same at every call (a call writes only the weights of ``s`` and ``h``), so
+        found once; each call checks only that these columns are still bounded below by 0.
+        """
+        other = np.ones(self.milp.num_cols, dtype=bool)
+        other[self._s_cols] = other[self._h_cols] = other[self._g_cols] = False
+        c = np.where(other, self.milp.c, 0.0)
+        return None if np.any(c < 0.0) else np.flatnonzero(c > 0.0)
 
     def write_pattern(self, session: StateSession, pattern: np.ndarray) -> None:
         """Fix every ``b`` of a live (LP) session to ``pattern``, overwriting all of them."""
