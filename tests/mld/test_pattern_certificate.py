@@ -127,3 +127,79 @@ def test_plain_options_ignore_lp_first():
         p = dataclasses.replace(MODEL, target_weights=False)
         two = np.vstack([robot, robot + [500.0, 0.0, 0.0, 0.0]])
         assert not pl.plan(two, targets, N, p, lp_first=True).certified
+
+
+def _drop_bound(pl, robot, targets, N, weights, pattern):
+    """The drop bound's LP value for ``pattern`` (None when that LP is infeasible)."""
+    tight, lp = pl.bank.drop_session(1, len(targets), N, MODEL)
+    tight.state_update(robot, targets).write(lp)
+    tight.write_weights(lp, weights)
+    tight.write_drop(lp, pattern)
+    res = lp.solve(options=EXACT)
+    assert res.status in (Status.OPTIMAL, Status.INFEASIBLE)
+    return res.objective if res.status is Status.OPTIMAL else None
+
+
+def _far_calls(n, nt, N, seed):
+    """One target far away (its pairs unreachable), the others near or beyond the rim of R1
+    and moving: the plan's distances then lie well above the reach box's least ones, where
+    the least-distance bound fails (the drop bound's cases)."""
+    rng = np.random.default_rng(seed)
+    for _ in range(n):
+        robot = np.array([[0.0, 0.0, *rng.uniform(-150, 150, 2)]])
+        ang = rng.uniform(0, 2 * np.pi, nt)
+        rad = np.append(rng.uniform(2300, 3200, nt - 1), rng.uniform(5000, 12000))
+        speed, head = rng.uniform(50, 180, nt), ang + rng.uniform(-1, 1, nt)
+        targets = np.column_stack([rad * np.cos(ang), rad * np.sin(ang),
+                                   speed * np.cos(head), speed * np.sin(head)])
+        w = rng.choice([0.3, 1.0], size=(N + 1, nt))
+        yield robot, targets, TargetWeights(w, w.copy())
+
+
+def test_drop_bound_holds_for_every_other_pattern_by_enumeration():
+    """The drop bound lies below the LP of every pattern that drops a pair of the guess
+    (each enumerated and solved with ``b`` fixed), and where it certifies the guess, the
+    guess is the optimum of the enumeration; it certifies calls the least-distance bound
+    does not."""
+    N, nt = 2, 2
+    checked = only_drop = 0
+    with Planner(options=EXACT) as pl:
+        model = pl.bank.model(1, nt, N, MODEL)
+        for robot, targets, w in itertools.chain(_calls(8, nt, N, seed=5),
+                                                 _far_calls(20, nt, N, seed=7)):
+            update = model.state_update(robot, targets)
+            guess = model.guess_pattern(update, w)
+            assert guess is not None
+            at_guess = _fixed_lp_value(pl, model, robot, targets, N, w, guess.pattern)
+            if at_guess is None:
+                continue
+            bound = _drop_bound(pl, robot, targets, N, w, guess.pattern)
+            values = {}
+            for bits in itertools.product((0.0, 1.0), repeat=(N + 1) * nt):
+                pattern = np.array(bits).reshape(N + 1, nt)
+                values[bits] = _fixed_lp_value(pl, model, robot, targets, N, w, pattern)
+                if values[bits] is not None and np.any((guess.pattern > 0.5) & (pattern < 0.5)):
+                    assert bound is not None and values[bits] >= bound - 1e-6
+                    checked += 1
+            best = min(v for v in values.values() if v is not None)
+            if guess.below_drop_bound(at_guess, bound):
+                assert at_guess == pytest.approx(best, abs=1e-6)
+                only_drop += not guess.certifies(at_guess)
+    assert checked > 150 and only_drop >= 5
+
+
+def test_drop_bound_certifies_more_calls_with_the_milp_optimum():
+    N, nt = 4, 4
+    counts = {False: 0, True: 0}
+    with Planner(options=EXACT) as pl:
+        for robot, targets, w in itertools.chain(_calls(15, nt, N, seed=2),
+                                                 _far_calls(25, nt, N, seed=3)):
+            ref = pl.plan(robot, targets, N, MODEL, weights=w)
+            for drop in (False, True):
+                got = pl.plan(robot, targets, N, MODEL, weights=w, lp_first=True,
+                              drop_bound=drop)
+                assert got.status is Status.OPTIMAL
+                assert got.result.objective == pytest.approx(ref.result.objective, abs=1e-6)
+                assert set(np.unique(got.plan.b)) <= {0.0, 1.0}
+                counts[drop] += got.certified
+    assert counts[True] >= counts[False] + 5

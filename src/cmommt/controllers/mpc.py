@@ -115,11 +115,15 @@ class MPCParams:
     observations fixed to "every reachable target-step that is worth something" and skip
     the MILP when the model's bound proves that LP optimal (see
     :meth:`~cmommt.planning.Planner.plan`).  Another optimum only in ties.  Seed: off."""
+    drop_bound: bool = False
+    """With ``lp_first``: where that bound fails, try a second one, an LP (the relaxation
+    with per-call big-Ms and one guessed pair dropped), before the MILP.  Another optimum
+    only in ties.  Seed: off."""
 
     legacy_names: ClassVar[Mapping[str, tuple[str, ...]]] = LEGACY_NAMES
     # Stored runs from before these fields existed ran without them (see stored_params).
     absent_means: ClassVar[Mapping[str, Any]] = {"warm_start": False, "solver_tuning": False,
-                                                 "lp_first": False}
+                                                 "lp_first": False, "drop_bound": False}
 
     def __post_init__(self) -> None:
         check_bool_fields(self)
@@ -281,7 +285,8 @@ class _MPCBase:
         prev = self.memory.previous_inputs(robot, step, team_ids) if warm else None
         return self.planner.plan(robots, targets, self.params.horizon, self.model_params,
                                  warm_start=warm, previous_inputs=prev,
-                                 lp_first=self.params.lp_first)
+                                 lp_first=self.params.lp_first,
+                                 drop_bound=self.params.drop_bound)
 
     def close(self) -> None:
         planner = getattr(self, "planner", None)

@@ -203,6 +203,8 @@ class CoopMPCParams(ImprovedMPCParams):
     lp_first: bool = True
     """As for ``mpc`` (an LP at the guessed observations, certified optimal, skips most
     MILP solves); on here: the same A on the tuning seeds at about 0.85x the time."""
+    drop_bound: bool = True
+    """As for ``mpc``; on here (see ``docs/mpc_coop.md``, "Certified LPs")."""
     model: CmommtModelParams = field(default_factory=_coop_model)
     """Model options: those of ``mpc`` plus per-call target weights (required)."""
     ignore_rule: bool = False
@@ -893,7 +895,8 @@ class CoopMPC(DecentralizedMPC):
             return reused[0], self._message(view, reused[1], sel_ids,
                                             self._member_claims(reused[2], data), data)
         outcome = self.planner.plan(view.state[None, :], data.targets, N, self.model_params,
-                                    weights=data.weights, lp_first=self.params.lp_first)
+                                    weights=data.weights, lp_first=self.params.lp_first,
+                                    drop_bound=self.params.drop_bound)
         cmd = self._command_from(view.robot, t, view.state, outcome, row=0)
         w = data.weights.count[:, :n_sel]
         positions, claims = self._plan_claims(view, outcome, w)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from enum import Enum
 
@@ -25,6 +26,12 @@ from cmommt.solvers.compact import MILPImage
 __all__ = ["ModelBank", "PlanOutcome", "PlanStage", "Planner"]
 
 BankKey = tuple[int, int, int, CmommtModelParams]
+
+
+@functools.lru_cache(maxsize=64)
+def _with_call_big_m(params: CmommtModelParams) -> CmommtModelParams:
+    """``params`` with ``call_big_m`` on (cached: validating a parameter set is not free)."""
+    return dataclasses.replace(params, call_big_m=True)
 
 
 @functools.lru_cache(maxsize=64)
@@ -115,6 +122,15 @@ class ModelBank:
         call there overwrites the bounds of all ``b``."""
         return self._session(n_robots, n_targets, horizon, params, "pattern")
 
+    def drop_session(self, n_robots: int, n_targets: int, horizon: int,
+                     params: CmommtModelParams | None = None
+                     ) -> tuple[CmommtMILPModel, Backend]:
+        """``(model, LP session)`` of the drop bound (``drop_bound``): the same model with
+        ``call_big_m`` on, as its LP relaxation with the row of
+        :meth:`~cmommt.mld.cmommt_model.CmommtMILPModel.drop_bound_milp`."""
+        tight = _with_call_big_m(CmommtModelParams() if params is None else params)
+        return self._session(n_robots, n_targets, horizon, tight, "drop")
+
     def _session(self, n_robots: int, n_targets: int, horizon: int,
                  params: CmommtModelParams | None, kind: str
                  ) -> tuple[CmommtMILPModel, Backend]:
@@ -123,7 +139,9 @@ class ModelBank:
         session = self._sessions.get((key, kind))
         if session is None:
             milp = model.milp
-            if kind != "milp":
+            if kind == "drop":
+                milp = model.drop_bound_milp()
+            elif kind != "milp":
                 milp = dataclasses.replace(milp, integrality=np.zeros(milp.num_cols, np.int8))
             session = self.backend_cls(milp, self.options)
             self._sessions[(key, kind)] = session
@@ -249,7 +267,8 @@ class Planner:
              params: CmommtModelParams | None = None, *, options: SolverOptions | None = None,
              mip_start: np.ndarray | None = None, warm_start: bool = False,
              previous_inputs: np.ndarray | None = None, floor: bool = False,
-             weights: TargetWeights | None = None, lp_first: bool = False) -> PlanOutcome:
+             weights: TargetWeights | None = None, lp_first: bool = False,
+             drop_bound: bool = False) -> PlanOutcome:
         """Write the measured states, solve and decode; never raises.
 
         Parameters
@@ -288,6 +307,12 @@ class Planner:
             Otherwise the MILP is solved as usual, within what is left of the time limit;
             ``solve_time`` includes both.  Ignored with ``mip_start``, ``warm_start``,
             ``floor``, ``compact_model``, or where the model's certificate does not apply.
+        drop_bound : bool
+            With ``lp_first``, where the model's bound does not certify the LP: solve one
+            more LP, the drop bound (:meth:`ModelBank.drop_session`: the relaxation with
+            per-call big-Ms and at least one pair of the guess dropped), and return the LP
+            when its value lies below that bound; only then the MILP.  ``solve_time``
+            includes every solve.
 
         Notes
         -----
@@ -314,6 +339,8 @@ class Planner:
             guessing = lp_first and mip_start is None and not warm_start and image is None \
                 and not floor and len(robots) == 1
             fixed_session = self.bank.pattern_session(*size, params)[1] if guessing else None
+            drop = functools.partial(self.bank.drop_session, *size, params) \
+                if guessing and drop_bound else None
             t0 = time.perf_counter()
             if self.bank.build_count > builds or self.bank.session_count > sessions:
                 build_time = t0 - t_build
@@ -321,7 +348,8 @@ class Planner:
             update = model.state_update(robots, targets)
             if fixed_session is not None:
                 stage = PlanStage.SOLVE
-                fixed = _certified_lp(model, fixed_session, update, weights, opts)
+                fixed = _certified_lp(model, fixed_session, update, weights, opts,
+                                      drop, robots, targets)
                 if fixed is not None and fixed.x is not None:
                     return PlanOutcome(fixed.status, model.decode(fixed.x),
                                        time.perf_counter() - t0, build_time, fixed,
@@ -373,22 +401,42 @@ class Planner:
 
 
 def _certified_lp(model: CmommtMILPModel, session: Backend, update: StateUpdate,
-                  weights: TargetWeights | None, opts: SolverOptions) -> SolveResult | None:
+                  weights: TargetWeights | None, opts: SolverOptions,
+                  drop: Callable[[], tuple[CmommtMILPModel, Backend]] | None = None,
+                  robots: np.ndarray | None = None, targets: np.ndarray | None = None
+                  ) -> SolveResult | None:
     """The LP at the model's guessed observation pattern, solved in ``session``, if the
-    model's bound proves it optimal for the MILP; None otherwise (no guess, no optimum, or
-    a value the bound does not certify)."""
+    model's bound (else, with ``drop`` giving the drop bound's model and session, for the
+    states ``robots`` and ``targets``) proves it optimal for the MILP; None otherwise (no
+    guess, no optimum, or a value neither bound certifies)."""
     guess = model.guess_pattern(update, weights)
     if guess is None:
         return None
     update.write(session)
-    if weights is not None or model.params.target_weights:
+    weighted = weights is not None or model.params.target_weights
+    if weighted:
         model.write_weights(session, weights)
     model.write_pattern(session, guess.pattern)
     fixed = session.solve(options=opts)
-    if fixed.status is Status.OPTIMAL and fixed.x is not None \
-            and fixed.objective is not None and guess.certifies(fixed.objective):
+    if fixed.status is not Status.OPTIMAL or fixed.x is None or fixed.objective is None:
+        return None
+    if guess.certifies(fixed.objective):
         return fixed
-    return None
+    if drop is None or robots is None or targets is None:
+        return None
+    tight, drop_session = drop()
+    tight.state_update(robots, targets).write(drop_session)
+    if weighted:
+        tight.write_weights(drop_session, weights)
+    tight.write_drop(drop_session, guess.pattern)
+    res = drop_session.solve(options=opts)
+    if res.status is Status.INFEASIBLE:
+        bound = None
+    elif res.status is Status.OPTIMAL and res.objective is not None:
+        bound = res.objective
+    else:
+        return None
+    return fixed if guess.below_drop_bound(fixed.objective, bound) else None
 
 
 def _solve_compact(session: Backend, image: MILPImage, mip_start: np.ndarray | None,
