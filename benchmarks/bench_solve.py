@@ -57,7 +57,7 @@ EXACT_FLAGS = ("fixed_targets", "reach_bounds", "continuous_s", "drop_nonbinding
 #: The options that change the formulation (``compact_model`` changes what is passed).
 FORMULATION_FLAGS = EXACT_FLAGS[:7]
 #: The four options ``mpc`` has used so far.
-EXACT4 = dict.fromkeys(("fixed_targets", "reach_bounds", "continuous_s",
+EXACT4: dict[str, Any] = dict.fromkeys(("fixed_targets", "reach_bounds", "continuous_s",
                         "drop_nonbinding_rows"), True)
 ALL_EXACT = dict.fromkeys(FORMULATION_FLAGS, True)
 #: The tightened formulation: the four, with per-call big-M constants and envelope cuts.
@@ -158,9 +158,10 @@ def family_params(family: str) -> CmommtModelParams:
         from cmommt.controllers.mpc_coop import CoopMPCParams
 
         params = CoopMPCParams().model_params(Scenario())
-        return dataclasses.replace(params, **dict.fromkeys(EXACT_FLAGS, False))
-    params = ImprovedMPCParams().model_params(Scenario())
-    return dataclasses.replace(params, **dict.fromkeys(EXACT_FLAGS, False))
+    else:
+        params = ImprovedMPCParams().model_params(Scenario())
+    off: dict[str, Any] = dict.fromkeys(EXACT_FLAGS, False)
+    return dataclasses.replace(params, **off)
 
 
 def _disc(rng: np.random.Generator, n: int, radius: float) -> np.ndarray:
@@ -278,9 +279,10 @@ class _Runner:
         row.lp_bounds.append(out.lp_bound if out.lp_bound is not None else np.nan)
         row.statuses.append(out.status.value)
         row.starts += out.start_used
-        ok = out.status is Status.OPTIMAL and out.plan is not None
-        row.objectives.append(out.plan.objective if ok else np.nan)
-        if ok and not self.plain.check_feasible(out.plan, robots=st.robots, targets=st.targets):
+        plan = out.plan if out.status is Status.OPTIMAL else None
+        row.objectives.append(plan.objective if plan is not None else np.nan)
+        if plan is not None and not self.plain.check_feasible(plan, robots=st.robots,
+                                                              targets=st.targets):
             row.infeasible_plans += 1
 
 

@@ -71,9 +71,9 @@ def main() -> None:
         w = csv.writer(fh, lineterminator="\n")
         w.writerow(["n_robots", "n_targets", "work_radius", "steps", "n", "bound_mean",
                     "bound_se"])
-        for (n_r, n_t, radius), b in sorted(by_point.items()):
-            se = statistics.stdev(b) / math.sqrt(len(b)) if len(b) > 1 else float("nan")
-            w.writerow([n_r, n_t, radius, args.steps, len(b), statistics.fmean(b), se])
+        for (n_r, n_t, radius), bs in sorted(by_point.items()):
+            se = statistics.stdev(bs) / math.sqrt(len(bs)) if len(bs) > 1 else float("nan")
+            w.writerow([n_r, n_t, radius, args.steps, len(bs), statistics.fmean(bs), se])
     if args.per_seed:
         with args.per_seed.open("w", newline="") as fh:
             w = csv.writer(fh, lineterminator="\n")

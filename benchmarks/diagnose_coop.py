@@ -39,6 +39,7 @@ def one_run(name: str, point: str, index: int, base: int, steps: int) -> dict[st
     from cmommt.analysis.bound import scenario_bound
     from cmommt.config import Scenario
     from cmommt.controllers import make_controller
+    from cmommt.controllers.mpc_coop import CoopMPC
     from cmommt.experiments.seeding import run_seed
     from cmommt.sim.simulator import simulate
 
@@ -50,12 +51,14 @@ def one_run(name: str, point: str, index: int, base: int, steps: int) -> dict[st
     log: list[dict[int, tuple[set[int], set[int]]]] = []
     if ctrl == "mpc-coop":
         # mpc-coop: each robot's group and model targets, from the messages of each step.
+        assert isinstance(controller, CoopMPC)
+        coop = controller
         compute = controller.compute
 
         def logged(obs: Any) -> Any:
             out = compute(obs)
             log.append({r: (set(m.group_ids.tolist()), set(m.claim_ids.tolist()))
-                        for r, m in controller.mailbox.messages.items()})
+                        for r, m in coop.mailbox.messages.items()})
             return out
 
         controller.compute = logged  # type: ignore[method-assign]
@@ -106,7 +109,7 @@ def one_run(name: str, point: str, index: int, base: int, steps: int) -> dict[st
     events = []
     kinds: dict[str, int] = {}
     for t in range(2, steps + 1):
-        for j in np.flatnonzero(obs[t - 1] & ~obs[t]):
+        for j in map(int, np.flatnonzero(obs[t - 1] & ~obs[t])):
             i = int(np.argmin(d[t - 1, :, j]))
             events.append(int(held[t, i]))
             if log:
