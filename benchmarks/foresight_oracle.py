@@ -94,7 +94,7 @@ def foresight_controller(truth: np.ndarray, lookahead: int, kind: str = "chord")
     ahead: as chords (``"chord"``, :func:`best_group` on them) or step by step
     (``"path"``, :func:`path_group`)."""
     from cmommt.controllers.base import parse_params
-    from cmommt.controllers.mpc_coop import CoopMPC, best_group
+    from cmommt.controllers.mpc_coop import CoopMPC
 
     class ForesightCoop(CoopMPC):
         centralized = kind.startswith("central")  # the simulator hands it the true state
@@ -115,7 +115,7 @@ def foresight_controller(truth: np.ndarray, lookahead: int, kind: str = "chord")
             return super().compute(obs)
 
         def choose_group(self, view, cand, eligible):  # type: ignore[no-untyped-def]
-            p, sc = self.params, self.scenario
+            sc = self.scenario
             t = view.step
             h = min(lookahead, truth.shape[0] - 1 - t)
             states = cand.states.copy()
@@ -134,9 +134,8 @@ def foresight_controller(truth: np.ndarray, lookahead: int, kind: str = "chord")
                 now, later = truth[t, cand.ids, 0:2], truth[t + h, cand.ids, 0:2]
                 states[:, 0:2] = now
                 states[:, 2:4] = (later - now) / (h * sc.dt)
-            group, _ = best_group(states, eligible, view.state[0:2], p.group_steps,
-                                  self.model_params.r1_model, sc.dt, sc.robot_max_speed,
-                                  **self._group_options(view, cand))
+            group, _ = self._best_group(states, eligible, view.state[0:2],
+                                        **self._group_options(view, cand))
             return group
 
     return ForesightCoop(parse_params(CoopMPC, {}))

@@ -806,11 +806,17 @@ class CoopMPC(DecentralizedMPC):
                      ) -> np.ndarray:
         """``(n_cand,)`` bool: the robot's group among the ``eligible`` candidates, by
         :func:`best_group` on the candidates' states (straight-line predictions)."""
-        p, sc = self.params, self.scenario
-        group, _ = best_group(cand.states, eligible, view.state[0:2], p.group_steps,
-                              self.model_params.r1_model, sc.dt, sc.robot_max_speed,
-                              **self._group_options(view, cand))
+        group, _ = self._best_group(cand.states, eligible, view.state[0:2],
+                                    **self._group_options(view, cand))
         return group
+
+    def _best_group(self, states: np.ndarray, eligible: np.ndarray, position: np.ndarray,
+                    **options: Any) -> tuple[np.ndarray, float]:
+        """:func:`best_group` for a robot at ``position`` with this controller's lookahead,
+        disc radius (the in-model R1) and the scenario's step and robot speed."""
+        sc = self.scenario
+        return best_group(states, eligible, position, self.params.group_steps,
+                          self.model_params.r1_model, sc.dt, sc.robot_max_speed, **options)
 
     def _group_options(self, view: LocalView, cand: Candidates) -> dict[str, Any]:
         """Keyword options of :func:`best_group`: ``group_discount`` and, with
@@ -829,7 +835,7 @@ class CoopMPC(DecentralizedMPC):
         of ``pool``: the (robot, disc) of the highest value (:func:`best_group`; ties:
         priority) is assigned first, its members leave the pool, and so on until this
         robot is assigned.  Empty when the pool runs out first."""
-        p, sc = self.params, self.scenario
+        p = self.params
         pos = {view.robot: view.state[0:2]}
         for m in inbox:
             pos[m.sender] = m.positions_at(view.step, p.horizon)[0]
@@ -838,9 +844,8 @@ class CoopMPC(DecentralizedMPC):
         while free.any():
             for r in sorted(pos):
                 if r not in best:
-                    best[r] = best_group(cand.states, free, pos[r], p.group_steps,
-                                         self.model_params.r1_model, sc.dt,
-                                         sc.robot_max_speed, discount=p.group_discount)
+                    best[r] = self._best_group(cand.states, free, pos[r],
+                                               discount=p.group_discount)
             r = max(sorted(best), key=lambda j: best[j][1])  # first maximum: priority
             members = best[r][0]
             if r == view.robot:
