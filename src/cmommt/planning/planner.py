@@ -409,6 +409,7 @@ def _certified_lp(model: CmommtMILPModel, session: Backend, update: StateUpdate,
     model's bound (else, with ``drop`` giving the drop bound's model and session, for the
     states ``robots`` and ``targets``) proves it optimal for the MILP; None otherwise (no
     guess, no optimum, or a value neither bound certifies)."""
+    t0 = time.perf_counter()
     guess = model.guess_pattern(update, weights)
     if guess is None:
         return None
@@ -429,6 +430,9 @@ def _certified_lp(model: CmommtMILPModel, session: Backend, update: StateUpdate,
     if weighted:
         tight.write_weights(drop_session, weights)
     tight.write_drop(drop_session, guess.pattern)
+    if opts.time_limit is not None:  # the call's budget covers both LPs
+        left = opts.time_limit - (time.perf_counter() - t0)
+        opts = dataclasses.replace(opts, time_limit=max(left, 1e-3))
     res = drop_session.solve(options=opts)
     if res.status is Status.INFEASIBLE:
         bound = None
