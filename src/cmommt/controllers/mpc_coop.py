@@ -204,7 +204,8 @@ class CoopMPCParams(ImprovedMPCParams):
     """As for ``mpc`` (an LP at the guessed observations, certified optimal, skips most
     MILP solves); on here: the same A on the tuning seeds at about 0.85x the time."""
     drop_bound: bool = True
-    """As for ``mpc``; on here (see ``docs/mpc_coop.md``, "Certified LPs")."""
+    """As for ``mpc``; on here: about 0.9x the time at the same A (``docs/mpc_coop.md``,
+    "A second certificate: the drop bound")."""
     model: CmommtModelParams = field(default_factory=_coop_model)
     """Model options: those of ``mpc`` plus per-call target weights (required)."""
     ignore_rule: bool = False
