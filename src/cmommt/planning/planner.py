@@ -354,9 +354,7 @@ class Planner:
                     return PlanOutcome(fixed.status, model.decode(fixed.x),
                                        time.perf_counter() - t0, build_time, fixed,
                                        fixed.message, certified=True)
-                if opts.time_limit is not None:
-                    left = opts.time_limit - (time.perf_counter() - t0)
-                    opts = dataclasses.replace(opts, time_limit=max(left, 1e-3))
+                opts = _remaining(opts, t0)
             stage = PlanStage.STATE
             target = session if image is None else image
             update.write(target)
@@ -400,6 +398,15 @@ class Planner:
         self.close()
 
 
+def _remaining(opts: SolverOptions, t0: float) -> SolverOptions:
+    """``opts`` with its time limit cut to what is left of it since ``t0`` (at least 1 ms),
+    so that every solve of one call shares the call's budget."""
+    if opts.time_limit is None:
+        return opts
+    left = opts.time_limit - (time.perf_counter() - t0)
+    return dataclasses.replace(opts, time_limit=max(left, 1e-3))
+
+
 def _certified_lp(model: CmommtMILPModel, session: Backend, update: StateUpdate,
                   weights: TargetWeights | None, opts: SolverOptions,
                   drop: Callable[[], tuple[CmommtMILPModel, Backend]] | None = None,
@@ -430,10 +437,7 @@ def _certified_lp(model: CmommtMILPModel, session: Backend, update: StateUpdate,
     if weighted:
         tight.write_weights(drop_session, weights)
     tight.write_drop(drop_session, guess.pattern)
-    if opts.time_limit is not None:  # the call's budget covers both LPs
-        left = opts.time_limit - (time.perf_counter() - t0)
-        opts = dataclasses.replace(opts, time_limit=max(left, 1e-3))
-    res = drop_session.solve(options=opts)
+    res = drop_session.solve(options=_remaining(opts, t0))  # the budget covers both LPs
     if res.status is Status.INFEASIBLE:
         bound = None
     elif res.status is Status.OPTIMAL and res.objective is not None:
@@ -450,9 +454,7 @@ def _solve_compact(session: Backend, image: MILPImage, mip_start: np.ndarray | N
     t0 = time.perf_counter()
     compact = image.compact()
     session.reload(compact.milp)
-    if opts.time_limit is not None:
-        left = opts.time_limit - (time.perf_counter() - t0)
-        opts = dataclasses.replace(opts, time_limit=max(left, 1e-3))
+    opts = _remaining(opts, t0)
     start = None if mip_start is None else compact.restrict(mip_start)
     res = session.solve(mip_start=start, options=opts)
     x = None if res.x is None else compact.expand(res.x)
