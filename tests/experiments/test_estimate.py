@@ -27,9 +27,9 @@ def test_prior_closed_form() -> None:
     mpc = estimate.PRIORS["mpc"]
     # A large area: no crowding term; R_work = 1000 with 3 robots, 4 targets each: all of it.
     assert mpc.run_seconds(3, 12, 100, 50000) == pytest.approx(
-        estimate.RUN_OVERHEAD_S + (0.02 + 0.7 * (2000 / 50000) ** 2) * 3 * 100)
+        estimate.RUN_OVERHEAD_S + (0.015 + 0.06 * (2000 / 50000) ** 2) * 3 * 100)
     assert mpc.run_seconds(3, 12, 100, 1000) == pytest.approx(
-        estimate.RUN_OVERHEAD_S + (0.02 + 0.7) * 3 * 100)
+        estimate.RUN_OVERHEAD_S + (0.015 + 0.06) * 3 * 100)
     central = estimate.PRIORS["mpc-central"]
     assert central.run_seconds(2, 8, 100) == pytest.approx(
         estimate.RUN_OVERHEAD_S + 0.004 * 16 * 100)

@@ -65,14 +65,14 @@ class Prior:
 
 
 _FORCE_FIELD = Prior("force-field controller", 1.5e-4)
-_MPC = Prior("decentralized MPC", 0.02, crowd_seconds=0.7)
+_MPC = Prior("decentralized MPC", 0.015, crowd_seconds=0.06)
 _CENTRAL = Prior("centralized MPC", 0.004, per_pair=True)
 
 #: Priors of the registered controllers, from benchmarks/results/study (2/8, 3/3, 5/20 at
 #: R_work >= 5000) and docs/results/fig3 (down to R_work = 1000), per robot-step:
-#: acmommt 0.10-0.13 ms; mpc-seed 12-43 ms at every radius; mpc 11-55 ms at R_work >=
-#: 5000 but 0.5-0.7 s at 1000 from 2 robots on; mpc-coop 1.4-3.7 ms; mpc-central 2-4 ms
-#: per pair and step.
+#: acmommt 0.10-0.13 ms; mpc-seed 12-43 ms at every radius; mpc 11-15 ms at R_work
+#: 22000, 20-29 ms at 5000 and 64-79 ms at 1000 (3/12 and 5/20, fig3 runs of one worker);
+#: mpc-coop 1.4-3.7 ms; mpc-central 2-4 ms per pair and step.
 PRIORS: dict[str, Prior] = {
     "random": Prior("random walk", 5e-5),
     "acmommt": _FORCE_FIELD,
