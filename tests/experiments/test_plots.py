@@ -109,6 +109,22 @@ def test_sweep_plots_one_legend_below_units_and_ticks(tmp_path, figures):
     assert by_team.axes[1].get_title().endswith("runs per point: acmommt 250, mpc-seed 4")
 
 
+def _line_colours(fig) -> dict[str, str]:
+    return {line.get_label(): matplotlib.colors.to_hex(line.get_color())
+            for ax in fig.axes for line in ax.get_lines() if not line.get_label().startswith("_")}
+
+
+def test_a_controller_keeps_its_colour_whichever_others_are_drawn(tmp_path, figures):
+    report.plot_sweep(_stats({"acmommt": 250, "mpc-coop": 50, "mpc-seed": 50}), tmp_path, "a")
+    three = _line_colours(figures["a_by_team.png"])
+    report.plot_sweep(_stats({"acmommt": 250, "mpc": 20, "mpc-coop": 50, "mpc-seed": 50,
+                              "zz-new": 2}), tmp_path, "b")
+    five = _line_colours(figures["b_by_team.png"])
+    for c in ("acmommt", "mpc-coop", "mpc-seed"):
+        assert five[c] == three[c], c
+    assert len({five[c] for c in ("acmommt", "mpc", "mpc-coop", "mpc-seed", "zz-new")}) == 5
+
+
 def test_many_controllers_keep_panel_titles_apart(tmp_path, figures):
     # Five controllers with three-digit run counts: the by-team titles wrap, not collide.
     runs = {"acmommt": 250, "mpc-seed": 125, "mpc-coop": 110, "mpc": 20, "learned": 250}

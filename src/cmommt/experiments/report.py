@@ -486,6 +486,20 @@ def _series_colour(k: int) -> Any:
     return matplotlib.colormaps["tab10"](k % 10)
 
 
+#: The controllers' colours in sweep plots, in this order (tab10), so that a controller has
+#: the same colour in every figure whichever others it is drawn with; any other controller
+#: takes the next colours, in name order.
+CONTROLLER_COLOURS = ("acmommt", "mpc-coop", "mpc-seed", "mpc", "learned", "mpc-central",
+                      "local", "random")
+
+
+def controller_colours(controllers: Sequence[str]) -> dict[str, Any]:
+    """The colour of each of ``controllers`` (see :data:`CONTROLLER_COLOURS`)."""
+    others = sorted(set(controllers) - set(CONTROLLER_COLOURS))
+    order = {c: k for k, c in enumerate((*CONTROLLER_COLOURS, *others))}
+    return {c: _series_colour(order[c]) for c in controllers}
+
+
 def _runs_title(controller: str, runs: str) -> str:
     return f"{controller}\n{runs} {'run' if runs == '1' else 'runs'} per point"
 
@@ -555,6 +569,7 @@ def plot_sweep(stats: Sequence[Mapping[str, Any]], out: Path, name: str) -> list
                     "runs per point: " + ", ".join(f"{c} {_runs_per_point(stats, c, t)}"
                                                    for c in controllers if (c, *t) in by),
                     width=44, break_on_hyphens=False)))
+    colour_of = controller_colours(controllers)
     for suffix, panels, members, label, title in layouts:
         fig, axes = plt.subplots(1, len(panels), figsize=(4.2 * len(panels), 3.6),
                                  sharey=True, squeeze=False)
@@ -563,8 +578,8 @@ def plot_sweep(stats: Sequence[Mapping[str, Any]], out: Path, name: str) -> list
             # that panels compare at a glance and one legend serves all.
             if ax is not axes[0][0]:
                 ax.sharex(axes[0][0])
-            ax.set_prop_cycle(color=[_series_colour(teams.index(t) if suffix == ""
-                                                    else controllers.index(c))
+            ax.set_prop_cycle(color=[_series_colour(teams.index(t)) if suffix == ""
+                                     else colour_of[c]
                                      for c, t in members(panel) if (c, *t) in by])
         for ax, panel in zip(axes[0], panels):
             drawn = False
