@@ -1,0 +1,93 @@
+"""The committed sweep results agree with their stores: the CSVs in docs/results/ are what
+``cmommt results`` makes of the committed ``results.sqlite``, and the tables that
+docs/results/README.md copies from them (runs per point, the paired fig3 table) are
+what the stores and CSVs say.  A store committed without regenerating what is made from
+it fails here."""
+
+from __future__ import annotations
+
+import sqlite3
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from .conftest import cli
+
+ROOT = Path(__file__).resolve().parents[2]
+RESULTS = ROOT / "docs" / "results"
+README = RESULTS / "README.md"
+EXPERIMENTS = ("fig3", "ratio1")
+
+
+def _store(name: str) -> Path:
+    db = RESULTS / name / "results.sqlite"
+    if not db.exists():
+        pytest.fail(f"{db} is missing")
+    return db
+
+
+def _table_after(text: str, anchor: str) -> list[list[str]]:
+    """Cells of the first markdown table after ``anchor`` (header row first, rule dropped)."""
+    start = text.index(anchor)
+    rows: list[list[str]] = []
+    for line in text[start:].splitlines():
+        if line.startswith("|"):
+            cells = [c.strip() for c in line.strip().strip("|").split("|")]
+            if not all(set(c) <= set("-:") for c in cells):
+                rows.append(cells)
+        elif rows:
+            break
+    assert rows, f"no table after {anchor!r}"
+    return rows
+
+
+def _runs_per_point(db: Path) -> dict[str, str]:
+    conn = sqlite3.connect(f"{db.resolve().as_uri()}?mode=ro", uri=True)
+    try:
+        rows = conn.execute(
+            "select controller, min(c), max(c) from (select controller, count(*) c from runs "
+            "group by controller, n_robots, n_targets, work_radius) group by controller"
+        ).fetchall()
+    finally:
+        conn.close()
+    return {c: f"{lo}" if lo == hi else f"{lo}-{hi}" for c, lo, hi in rows}
+
+
+@pytest.mark.parametrize("name", EXPERIMENTS)
+def test_committed_csvs_are_made_from_the_committed_store(name, tmp_path, capsys) -> None:
+    db = _store(name)
+    for args, csv_name in (((), f"{name}_points.csv"),
+                           (("--paired", "acmommt"), f"{name}_paired.csv")):
+        fresh = tmp_path / csv_name
+        code, err = cli(capsys, "results", str(db), *args, "--csv", str(fresh))
+        assert code == 0, err
+        committed = RESULTS / name / csv_name
+        assert fresh.read_text() == committed.read_text(), (
+            f"{committed} is not what its store gives; regenerate it (docs/results/README.md)")
+
+
+def test_runs_per_point_table_matches_the_stores() -> None:
+    table = _table_after(README.read_text(), "| store | acmommt |")
+    head, body = table[0], table[1:]
+    counts = {f"{name}/results.sqlite": _runs_per_point(_store(name)) for name in EXPERIMENTS}
+    controllers = sorted({c for per in counts.values() for c in per})
+    assert sorted(head[1:]) == controllers, "the table needs a column per stored controller"
+    assert sorted(row[0] for row in body) == sorted(counts)
+    for row in body:
+        per = counts[row[0]]
+        assert {c: v for c, v in zip(head[1:], row[1:])} == {
+            c: per.get(c, "–") for c in head[1:]}, row[0]
+
+
+def test_fig3_paired_table_is_the_scripts_output() -> None:
+    text = README.read_text()
+    anchor = "python benchmarks/paired_table.py docs/results/fig3/fig3_paired.csv"
+    documented = _table_after(text, anchor)
+    radii = text[text.index(anchor) + len(anchor):].split()[0].rstrip("`):")
+    out = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "paired_table.py"),
+                          str(RESULTS / "fig3" / "fig3_paired.csv"), radii],
+                         check=True, capture_output=True, text=True).stdout
+    made = _table_after(out, "| controller |")
+    assert documented == made
