@@ -87,12 +87,13 @@ def main(argv: list[str] | None = None) -> int:
             d = a - ref
             se = d.std(ddof=1) / np.sqrt(d.size) if d.size > 1 else 0.0
             t = np.concatenate(res[name]["t"]) * 1e3
+            # A controller without solver calls (A-CMOMMT) has no per-call times.
+            times = (f"{np.median(t):.1f} | {np.percentile(t, 90):.1f} "
+                     f"| {np.percentile(t, 99):.0f} | {t.max():.0f}") if t.size else "- | - | - | -"
             print(f"| {name} | {a.mean():.3f} | {d.mean():+.3f} ± {se:.3f} "
                   f"| {np.median(res[name]['wall']):.2f} "
                   f"| {np.median([x.sum() for x in res[name]['t']]):.1f} "
-                  f"| {t.size} | {np.median(t):.1f} "
-                  f"| {np.percentile(t, 90):.1f} | {np.percentile(t, 99):.0f} | {t.max():.0f} "
-                  f"| {sum(res[name]['hits'])} |")
+                  f"| {t.size} | {times} | {sum(res[name]['hits'])} |")
     if args.json:
         with open(args.json, "w", encoding="utf-8") as fh:
             json.dump(record, fh, indent=1)
