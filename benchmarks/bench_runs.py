@@ -23,8 +23,10 @@ import time
 
 import numpy as np
 
+from cmommt.analysis.bound import scenario_bound
 from cmommt.config import Scenario
 from cmommt.controllers import make_controller
+from cmommt.experiments.report import gap_share
 from cmommt.experiments.seeding import run_seed
 from cmommt.sim.simulator import simulate
 
@@ -48,6 +50,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--variants", nargs="+", required=True,
                     help="CONTROLLER[:key=json,key=json] ...; the first is the reference")
     ap.add_argument("--json", help="also write every run's numbers to this JSON file")
+    ap.add_argument("--bound", action="store_true",
+                    help="also compute each seed's static bound (docs/bound.md) and print the "
+                         "share of the acmommt -> bound gap each variant closes (needs an "
+                         "acmommt variant)")
     args = ap.parse_args(argv)
     variants = [parse_variant(v) for v in args.variants]
     record = []
@@ -55,9 +61,12 @@ def main(argv: list[str] | None = None) -> int:
         nr, nt = (int(x) for x in point.lower().split("x"))
         res: dict[str, dict[str, list]] = {v[0]: {"a": [], "wall": [], "t": [], "hits": []}
                                            for v in variants}
+        bounds: list[float] = []
         for i in range(args.runs):
             sc = Scenario(n_robots=nr, n_targets=nt, work_radius=args.work_radius,
                           steps=args.steps, seed=run_seed(args.seed, i))
+            if args.bound:
+                bounds.append(scenario_bound(sc).a_bound)
             for name, ctrl, params in variants:
                 t0 = time.perf_counter()
                 r = simulate(sc, make_controller(ctrl, params))
@@ -94,6 +103,16 @@ def main(argv: list[str] | None = None) -> int:
                   f"| {np.median(res[name]['wall']):.2f} "
                   f"| {np.median([x.sum() for x in res[name]['t']]):.1f} "
                   f"| {t.size} | {times} | {sum(res[name]['hits'])} |")
+        if args.bound:
+            print(f"\nstatic bound {np.mean(bounds):.3f}; share of the acmommt -> bound gap "
+                  "closed (± delta-method s.e.):")
+            if "acmommt" in res:
+                for name, _, _ in variants:
+                    share, se = gap_share(res[name]["a"], res["acmommt"]["a"], bounds)
+                    print(f"  {name}: {100 * share:+.0f} ± {100 * se:.0f} %")
+            for row in record:
+                if row["point"] == point:
+                    row["bound"] = bounds[row["run"]]
     if args.json:
         with open(args.json, "w", encoding="utf-8") as fh:
             json.dump(record, fh, indent=1)
