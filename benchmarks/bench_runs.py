@@ -106,10 +106,11 @@ def main(argv: list[str] | None = None) -> int:
         if args.bound:
             print(f"\nstatic bound {np.mean(bounds):.3f}; share of the acmommt -> bound gap "
                   "closed (± delta-method s.e.):")
-            if "acmommt" in res:
-                for name, _, _ in variants:
-                    share, se = gap_share(res[name]["a"], res["acmommt"]["a"], bounds)
-                    print(f"  {name}: {100 * share:+.0f} ± {100 * se:.0f} %")
+            if "acmommt" not in res:
+                print("  (none: no acmommt variant to measure the gap from)")
+            for name, _, _ in variants if "acmommt" in res else ():
+                share, se = gap_share(res[name]["a"], res["acmommt"]["a"], bounds)
+                print(f"  {name}: {100 * share:+.0f} ± {100 * se:.0f} %")
             for row in record:
                 if row["point"] == point:
                     row["bound"] = bounds[row["run"]]

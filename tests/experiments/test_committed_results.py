@@ -6,12 +6,13 @@ it fails here."""
 
 from __future__ import annotations
 
-import sqlite3
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
+
+from cmommt.experiments import report
 
 from .conftest import cli
 
@@ -43,16 +44,11 @@ def _table_after(text: str, anchor: str) -> list[list[str]]:
     return rows
 
 
-def _runs_per_point(db: Path) -> dict[str, str]:
-    conn = sqlite3.connect(f"{db.resolve().as_uri()}?mode=ro", uri=True)
-    try:
-        rows = conn.execute(
-            "select controller, min(c), max(c) from (select controller, count(*) c from runs "
-            "group by controller, n_robots, n_targets, work_radius) group by controller"
-        ).fetchall()
-    finally:
-        conn.close()
-    return {c: f"{lo}" if lo == hi else f"{lo}-{hi}" for c, lo, hi in rows}
+def _runs_per_point(name: str) -> dict[str, str]:
+    """Runs per point of each controller ("250" or "31-33"), as the plots' titles count
+    them, from the points CSV (which the test above holds to the store)."""
+    stats = report.read_csv(RESULTS / name / f"{name}_points.csv")
+    return {c: report._runs_per_point(stats, c) for c in {s["controller"] for s in stats}}
 
 
 @pytest.mark.parametrize("name", EXPERIMENTS)
@@ -71,7 +67,7 @@ def test_committed_csvs_are_made_from_the_committed_store(name, tmp_path, capsys
 def test_runs_per_point_table_matches_the_stores() -> None:
     table = _table_after(README.read_text(), "| store | acmommt |")
     head, body = table[0], table[1:]
-    counts = {f"{name}/results.sqlite": _runs_per_point(_store(name)) for name in EXPERIMENTS}
+    counts = {f"{name}/results.sqlite": _runs_per_point(name) for name in EXPERIMENTS}
     controllers = sorted({c for per in counts.values() for c in per})
     assert sorted(head[1:]) == controllers, "the table needs a column per stored controller"
     assert sorted(row[0] for row in body) == sorted(counts)
