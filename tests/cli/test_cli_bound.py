@@ -44,6 +44,19 @@ def test_bound_text_and_json(run_file):
     assert data["a_bound"] == want.a_bound >= data["a_metric"] == run.a_metric
 
 
+def test_bound_clairvoyant(run_file):
+    from cmommt.analysis.clairvoyant import scenario_clairvoyant
+
+    q = cli("bound", str(run_file), "--json", "--clairvoyant")
+    assert q.returncode == 0, q.stderr
+    data = json.loads(q.stdout)
+    want = scenario_clairvoyant(SCENARIO)
+    assert data["a_clairvoyant"] == want.a_metric <= data["a_bound"]
+    assert data["a_clairvoyant"] > data["a_metric"]   # it beats random movement here
+    p = cli("bound", str(run_file), "--clairvoyant")
+    assert f"Clairvoyant team: {want.a_metric:.4f}" in p.stdout
+
+
 def _write(path, **arrays):
     np.savez(path, **arrays)
     return path

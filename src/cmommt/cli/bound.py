@@ -15,6 +15,7 @@ examples:
   cmommt run --controller acmommt --steps 100 --out run.npz
   cmommt bound run.npz
   cmommt bound run.npz --json
+  cmommt bound run.npz --clairvoyant
   cmommt run --controller acmommt --steps 100 --bound
 """
 
@@ -30,6 +31,11 @@ def add_parser(sub: Any) -> None:
     p.add_argument("file", metavar="FILE.npz", help="trajectory file of `cmommt run --out`")
     p.add_argument("--json", action="store_true",
                    help='print {"a_bound": ..., "covered": [per step 0..T], "a_metric": ...}')
+    p.add_argument("--clairvoyant", action="store_true",
+                   help="also plan a clairvoyant team: paths the simulator can follow, "
+                        "chosen with every target's future known (a lower bound on what "
+                        "foresight could reach, between the run and the bound; "
+                        "docs/bound.md); seconds to minutes for 200 steps")
     p.set_defaults(func=run)
 
 
@@ -47,18 +53,43 @@ def bound_of_result(result: Any) -> Any:
     return static_bound(result.targets, result.n_robots, float(radius))
 
 
+def clairvoyant_of_result(result: Any) -> Any:
+    """The :class:`~cmommt.analysis.clairvoyant.ClairvoyantResult` of a loaded run."""
+    import numpy as np
+
+    from cmommt.analysis.clairvoyant import clairvoyant_team
+    from cmommt.config import Scenario
+
+    sc = Scenario.from_dict({k: v for k, v in result.config.items()
+                             if k in Scenario.field_names()}, prefix="config")
+    if np.any(result.robots[0, :, 2:4] != 0.0):
+        raise UsageError("robots: the clairvoyant team starts at rest, the run's robots "
+                         "move at step 0")
+    return clairvoyant_team(result.targets, result.robots[0, :, 0:2],
+                            observation_range=sc.observation_range,
+                            work_radius=sc.work_radius, dt=sc.dt,
+                            v_max=sc.robot_max_speed, a_max=sc.robot_max_accel)
+
+
 def run(args: argparse.Namespace) -> int:
     from cmommt.sim.result import RunResult
 
     result = RunResult.load(args.file)
     bound = bound_of_result(result)
+    team = clairvoyant_of_result(result) if args.clairvoyant else None
     if args.json:
-        print(json.dumps({"a_bound": bound.a_bound, "covered": bound.covered.tolist(),
-                          "a_metric": result.a_metric}))
+        out = {"a_bound": bound.a_bound, "covered": bound.covered.tolist(),
+               "a_metric": result.a_metric}
+        if team is not None:
+            out["a_clairvoyant"] = team.a_metric
+        print(json.dumps(out))
         return 0
     share = (f"{100 * result.a_metric / bound.a_bound:.1f} % of the bound"
              if bound.a_bound > 0 else "bound is 0")
     print(f"A-bound:  {bound.a_bound:.4f}  ({result.n_robots} discs of radius "
           f"{bound.radius:g} placed anew at every step, {bound.steps} steps)")
     print(f"A-metric: {result.a_metric:.4f}  ({share})")
+    if team is not None:
+        print(f"Clairvoyant team: {team.a_metric:.4f}  (feasible paths planned with every "
+              f"target's future known)")
     return 0

@@ -45,8 +45,13 @@ def _speed_limited(v: np.ndarray, u: np.ndarray, dt: float, v_max: float,
     return u
 
 
-def _margin(p: np.ndarray, v: np.ndarray, a_max: float, dt: float, radius: float) -> np.ndarray:
-    """``R - (|p| + |v|^2/(2a) + a dt^2/8)``: >= 0 inside the invariant set."""
+def work_area_margin(p: np.ndarray, v: np.ndarray, a_max: float, dt: float,
+                     radius: float) -> np.ndarray:
+    """``R - (|p| + |v|^2/(2a) + a dt^2/8)`` per row: >= 0 inside the invariant set.
+
+    A robot state with a non-negative margin can always stop inside the work area; the
+    simulator changes a command only where the next state's margin would be negative.
+    """
     return radius - (np.linalg.norm(p, axis=1) + np.einsum("ij,ij->i", v, v) / (2.0 * a_max)
                      + a_max * dt * dt / 8.0)
 
@@ -71,7 +76,7 @@ def admissible_accelerations(states: np.ndarray, u_cmd: np.ndarray, dt: float, v
     def margin_of(uu: np.ndarray, rows: np.ndarray) -> np.ndarray:
         pn = p[rows] + v[rows] * dt + 0.5 * dt * dt * uu
         vn = v[rows] + uu * dt
-        return _margin(pn, vn, a_max, dt, radius)
+        return work_area_margin(pn, vn, a_max, dt, radius)
 
     rows = np.arange(states.shape[0])
     bad = margin_of(u, rows) < 0.0

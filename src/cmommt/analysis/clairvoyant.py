@@ -1,0 +1,348 @@
+"""A clairvoyant team: feasible robot paths planned with every target's whole future known.
+
+What it is for
+--------------
+The static bound (:mod:`.bound`) ignores the robots' speed, acceleration and knowledge.
+A controller's distance to it mixes three things: what cannot be reached physically,
+what cannot be known online (where the targets will go), and what the controller does
+not do well.  This module computes a team whose paths are *feasible* for the simulator
+(every acceleration within the component bound, every velocity within the speed limit,
+every state inside the work-area invariant of :mod:`cmommt.sim.bounds`) and chosen with
+the true future of every target.  Its A-metric is therefore a **lower bound** on what
+perfect foresight and perfect coordination could reach, and it says how much of the
+static gap a team with speed limits can close at all when it knows everything.  It is not
+an upper bound on controllers (a better clairvoyant plan may exist); the static bound is.
+
+The lattice
+-----------
+With piecewise-constant accelerations whose components are ``-a, 0`` or ``a``, a robot
+that starts at rest has velocities ``a dt m`` and positions ``p0 + h k`` with integer
+vectors ``m, k`` and ``h = a dt^2 / 2``: eq. (2) gives ``k' = k + m + m'``.  Velocities
+are those with ``|a dt m| <= v_max`` (13 of them for the seed's 100 and 200), and a state
+is kept only where the simulator's work-area margin is non-negative (with a small
+tolerance), so the simulator applies such a command unchanged
+(:func:`cmommt.sim.bounds.admissible_accelerations`): replaying the plan through
+:func:`cmommt.sim.simulator.simulate` (:func:`replay`) reproduces it.
+
+One robot: dynamic programming
+------------------------------
+For a robot alone and a weight ``w[t, j]`` per target and step, the best lattice path
+maximises ``sum_t sum_j w[t, j] [|p_t - x_tj| <= R1]`` over t = 1..T.  Backward induction
+over the states (cell, velocity) is exact on the lattice; at step t only the cells within
+``t`` moves of the start exist.  Value and choice are packed into one integer
+(``value * 16 + choice``) so that one ``numpy.maximum`` per transition finds both.
+
+The team: coordinate ascent
+---------------------------
+Robots are planned one at a time, each for the (target, step) pairs that no other robot's
+current path observes (weight 1, else 0): first in index order (greedy), then again in
+rounds, a robot only when another one's path has changed since its own last plan.  Each re-plan keeps the others fixed, so the team's
+count never falls; the result is a local optimum of the team problem, not a global one.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from cmommt.analysis.bound import scenario_target_trajectory
+from cmommt.config import Scenario
+from cmommt.errors import UsageError
+from cmommt.sim.interface import Command, Observation
+from cmommt.sim.result import RunResult
+from cmommt.sim.simulator import simulate
+from cmommt.sim.world import initial_state, seed_streams
+
+#: Largest number of lattice states (cells x velocities) of one robot's last step.
+MAX_STATES = 60_000_000
+_NEG = np.int32(-(2 ** 26))
+_CHOICE_BITS = 4
+
+
+@dataclass(frozen=True)
+class Lattice:
+    """The motion lattice of one robot: step ``h``, velocities, moves between them."""
+
+    h: float
+    """Position step ``a dt^2 / 2`` [units]."""
+    velocities: np.ndarray
+    """``(M, 2)`` integer velocity indices ``m`` (velocity ``a dt m``)."""
+    successors: tuple[tuple[int, ...], ...]
+    """Per velocity index, the indices reachable in one step (``|m' - m|_inf <= 1``)."""
+    reach: int
+    """Largest displacement of one step per axis, in cells (``2 max |m_x|``)."""
+
+    @classmethod
+    def of(cls, dt: float, v_max: float, a_max: float) -> Lattice:
+        unit = a_max * dt
+        top = int(math.floor(v_max / unit + 1e-9))
+        if top < 1:
+            raise UsageError(f"robot_max_speed: the clairvoyant lattice needs "
+                             f"robot_max_speed >= robot_max_accel * dt = {unit:g}, "
+                             f"got {v_max:g}")
+        vel = [(i, j) for i in range(-top, top + 1) for j in range(-top, top + 1)
+               if math.hypot(i * unit, j * unit) <= v_max * (1.0 + 1e-12)]
+        if len(vel) > 2 ** _CHOICE_BITS:
+            raise UsageError(f"robot_max_speed: the clairvoyant lattice allows at most "
+                             f"{2 ** _CHOICE_BITS} velocities, i.e. robot_max_speed < "
+                             f"{2.0 * unit:g} with robot_max_accel * dt = {unit:g}; "
+                             f"got {v_max:g}")
+        arr = np.array(vel, dtype=np.int64)
+        succ = tuple(tuple(int(b) for b in np.flatnonzero(np.abs(arr - arr[a]).max(axis=1) <= 1))
+                     for a in range(len(vel)))
+        return cls(h=0.5 * a_max * dt * dt, velocities=arr, successors=succ, reach=2 * top)
+
+
+@dataclass(frozen=True, eq=False)
+class RobotPlan:
+    """One robot's lattice path."""
+
+    cells: np.ndarray      # (T+1, 2) integer cell offsets k from the start
+    velocity: np.ndarray   # (T+1, 2) integer velocity indices m
+    positions: np.ndarray  # (T+1, 2) [units]
+    accelerations: np.ndarray  # (T, 2) [units/s^2]
+    value: int             # the weighted count the plan earns (t = 1..T)
+
+
+@dataclass(frozen=True, eq=False)
+class ClairvoyantResult:
+    """A clairvoyant team plan and what it observes.
+
+    ``covered[t]`` counts the targets within R1 of some robot at step t (t = 0..T);
+    ``a_metric`` averages ``covered[1:] / n_T`` as the simulator does.  ``history`` is the
+    team's A-metric after the greedy pass and after each further round.
+    """
+
+    positions: np.ndarray       # (T+1, n_R, 2)
+    accelerations: np.ndarray   # (T, n_R, 2)
+    covered: np.ndarray         # (T+1,)
+    n_targets: int
+    history: tuple[float, ...]
+
+    @property
+    def a_metric(self) -> float:
+        # one division of the whole count, as numpy's mean of the simulator's record
+        return float(self.covered[1:].sum() / (self.n_targets * (self.covered.size - 1)))
+
+
+def _coverage(cell_xy: np.ndarray, targets_xy: np.ndarray, radius: float) -> np.ndarray:
+    """``(T+1, n_T)`` bool: target within ``radius`` of the path, as the simulator tests it."""
+    d = targets_xy - cell_xy[:, None, :]
+    return np.sqrt(np.einsum("tjk,tjk->tj", d, d)) <= radius
+
+
+def plan_robot(targets_xy: np.ndarray, weights: np.ndarray, start: np.ndarray, *,
+               observation_range: float, work_radius: float, dt: float, v_max: float,
+               a_max: float, start_velocity: tuple[int, int] = (0, 0)) -> RobotPlan:
+    """The best lattice path of one robot from ``start`` (module docstring).
+
+    Parameters
+    ----------
+    targets_xy : (T+1, n_T, 2) array
+        Target positions at steps 0..T.
+    weights : (T+1, n_T) integer array
+        Reward of observing target j at step t (row 0 is ignored).
+    start : (2,) array
+        The robot's position at step 0 (inside the work area).
+    start_velocity : (int, int)
+        Its velocity at step 0 as a lattice index ``m`` (velocity ``a dt m``; default at
+        rest); the state must satisfy the work-area margin.
+    """
+    lat = Lattice.of(dt, v_max, a_max)
+    steps = targets_xy.shape[0] - 1
+    weights = np.asarray(weights, dtype=np.int64)
+    if weights.min() < 0 or weights[1:].sum() >= 2 ** 22:
+        raise UsageError("weights: must be integers >= 0 summing to less than 2**22")
+    h, reach, n_vel = lat.h, lat.reach, lat.velocities.shape[0]
+    start = np.asarray(start, dtype=float)
+    # Cells beyond every target's reach and outside the work area are never useful.
+    extent = min(work_radius, float(np.abs(targets_xy).max()) * math.sqrt(2.0)
+                 + observation_range)
+    l_max = min(int(math.ceil((extent + float(np.abs(start).max())) / h)) + 1,
+                steps * reach)
+    side_max = 2 * l_max + 1
+    if n_vel * side_max * side_max > MAX_STATES:
+        raise UsageError(f"work_radius: the clairvoyant lattice would need "
+                         f"{n_vel * side_max ** 2:.3g} states per step (at most "
+                         f"{MAX_STATES:.3g}); use a smaller area or a larger "
+                         f"robot_max_accel")
+    axis = np.arange(-l_max, l_max + 1)
+    px = start[0] + h * axis
+    py = start[1] + h * axis
+    norm = np.sqrt(px[:, None] ** 2 + py[None, :] ** 2)
+    vel = lat.velocities * (a_max * dt)
+    vv = np.einsum("mk,mk->m", vel, vel)
+    tol = 1e-9 * work_radius
+    # The simulator's margin (cmommt.sim.bounds.work_area_margin), per velocity.
+    valid = [work_radius - (norm + vv[m] / (2.0 * a_max) + a_max * dt * dt / 8.0) >= tol
+             for m in range(n_vel)]
+
+    def half(t: int) -> int:
+        return min(t * reach, l_max)
+
+    def reward(t: int) -> np.ndarray:
+        lt = half(t)
+        r = np.zeros((2 * lt + 1, 2 * lt + 1), dtype=np.int32)
+        span = observation_range / h
+        for j in np.flatnonzero(weights[t]):
+            rel = (targets_xy[t, j] - start) / h
+            lo = np.maximum(np.ceil(rel - span).astype(int) - 1, -lt)
+            hi = np.minimum(np.floor(rel + span).astype(int) + 1, lt)
+            if lo[0] > hi[0] or lo[1] > hi[1]:
+                continue
+            cx = start[0] + h * np.arange(lo[0], hi[0] + 1)
+            cy = start[1] + h * np.arange(lo[1], hi[1] + 1)
+            dx = targets_xy[t, j, 0] - cx
+            dy = targets_xy[t, j, 1] - cy
+            inside = np.sqrt(dx[:, None] ** 2 + dy[None, :] ** 2) <= observation_range
+            r[lo[0] + lt:hi[0] + lt + 1, lo[1] + lt:hi[1] + lt + 1] += \
+                int(weights[t, j]) * inside
+        return r
+
+    choices: list[np.ndarray] = [np.empty(0, dtype=np.uint8)] * steps
+    value_next = np.zeros((n_vel, 2 * half(steps) + 1, 2 * half(steps) + 1), dtype=np.int32)
+    for t in range(steps - 1, -1, -1):
+        l1, l0 = half(t + 1), half(t)
+        off = l1 - l0 + reach
+        r = reward(t + 1)
+        keyed = np.full((n_vel, 2 * l1 + 1 + 2 * reach, 2 * l1 + 1 + 2 * reach), _NEG,
+                        dtype=np.int32)
+        for m in range(n_vel):
+            ok = valid[m][l_max - l1:l_max + l1 + 1, l_max - l1:l_max + l1 + 1]
+            keyed[m, reach:-reach, reach:-reach] = np.where(
+                ok, ((value_next[m] + r) << _CHOICE_BITS) | m, _NEG)
+        best = np.empty((n_vel, 2 * l0 + 1, 2 * l0 + 1), dtype=np.int32)
+        n0 = 2 * l0 + 1
+        for m in range(n_vel):
+            acc = best[m]
+            acc.fill(_NEG)
+            for m2 in lat.successors[m]:
+                dx, dy = lat.velocities[m] + lat.velocities[m2]
+                np.maximum(acc, keyed[m2, off + dx:off + dx + n0, off + dy:off + dy + n0],
+                           out=acc)
+        choices[t] = (best & ((1 << _CHOICE_BITS) - 1)).astype(np.uint8)
+        value_next = np.where(best > _NEG // 2, best >> _CHOICE_BITS, _NEG)
+    hit = np.flatnonzero((lat.velocities == np.asarray(start_velocity)).all(axis=1))
+    if hit.size == 0:
+        raise UsageError(f"start_velocity: must be one of the lattice's velocity indices "
+                         f"{[tuple(v) for v in lat.velocities.tolist()]}, got "
+                         f"{start_velocity!r}")
+    m0 = int(hit[0])
+    cells = np.zeros((steps + 1, 2), dtype=np.int64)
+    mvel = np.zeros((steps + 1, 2), dtype=np.int64)
+    m = m0
+    for t in range(steps):
+        lt = half(t)
+        m2 = int(choices[t][m, cells[t, 0] + lt, cells[t, 1] + lt])
+        cells[t + 1] = cells[t] + lat.velocities[m] + lat.velocities[m2]
+        mvel[t + 1] = lat.velocities[m2]
+        m = m2
+    positions = start + h * cells
+    accelerations = (mvel[1:] - mvel[:-1]) * (a_max * dt) / dt
+    value = int(value_next[m0, half(0), half(0)])
+    earned = int((_coverage(positions, targets_xy, observation_range)[1:]
+                  * weights[1:]).sum())
+    if earned != value:   # the path must earn what the induction promised
+        raise AssertionError(f"clairvoyant DP: path earns {earned}, value says {value}")
+    return RobotPlan(cells=cells, velocity=mvel, positions=positions,
+                     accelerations=accelerations, value=value)
+
+
+def clairvoyant_team(targets_xy: np.ndarray, starts: np.ndarray, *, observation_range: float,
+                     work_radius: float, dt: float, v_max: float, a_max: float,
+                     rounds: int = 3) -> ClairvoyantResult:
+    """A team plan by coordinate ascent over single-robot plans (module docstring).
+
+    Parameters
+    ----------
+    targets_xy : (T+1, n_T, 2) or (T+1, n_T, 4) array
+        Target states at steps 0..T (velocities ignored).
+    starts : (n_R, 2) array
+        Robot positions at step 0 (at rest).
+    rounds : int
+        Passes after the greedy one (>= 0); stops early when no path changed.
+    """
+    if isinstance(rounds, bool) or not isinstance(rounds, int) or rounds < 0:
+        raise UsageError(f"rounds: must be an integer >= 0, got {rounds!r}")
+    xy = np.asarray(targets_xy, dtype=float)[..., :2]
+    starts = np.asarray(starts, dtype=float).reshape(-1, 2)
+    n_r, n_t = starts.shape[0], xy.shape[1]
+    kw: dict[str, Any] = dict(observation_range=observation_range, work_radius=work_radius,
+                              dt=dt, v_max=v_max, a_max=a_max)
+    cov = np.zeros((n_r, xy.shape[0], n_t), dtype=np.int64)
+    plans: list[RobotPlan | None] = [None] * n_r
+    history: list[float] = []
+
+    def team_count() -> int:
+        return int((cov[:, 1:].sum(axis=0) > 0).sum())
+
+    stale = [True] * n_r   # re-planning robot i can only gain if another one changed
+    for _ in range(rounds + 1):
+        if not any(stale):
+            break
+        for i in range(n_r):
+            if not stale[i]:
+                continue
+            stale[i] = False
+            others = cov.sum(axis=0) - cov[i]
+            free = (others == 0).astype(np.int64)
+            plan = plan_robot(xy, free, starts[i], **kw)
+            if plans[i] is None or plan.value > int((cov[i] * free)[1:].sum()):
+                plans[i] = plan
+                cov[i] = _coverage(plan.positions, xy, observation_range)
+                stale = [s or k != i for k, s in enumerate(stale)]
+        history.append(team_count() / (n_t * (xy.shape[0] - 1)))
+    done = [p for p in plans if p is not None]
+    positions = np.stack([p.positions for p in done], axis=1)
+    covered = (cov.sum(axis=0) > 0).sum(axis=1)
+    return ClairvoyantResult(positions=positions,
+                             accelerations=np.stack([p.accelerations for p in done], axis=1),
+                             covered=covered, n_targets=n_t, history=tuple(history))
+
+
+def scenario_clairvoyant(scenario: Scenario, rounds: int = 3) -> ClairvoyantResult:
+    """The clairvoyant team of ``scenario``: its robots' starts and its targets' future."""
+    rng_place, _, _ = seed_streams(scenario.seed, scenario.n_robots)
+    robots, _ = initial_state(scenario, rng_place)
+    return clairvoyant_team(scenario_target_trajectory(scenario), robots[:, :2],
+                            observation_range=scenario.observation_range,
+                            work_radius=scenario.work_radius, dt=scenario.dt,
+                            v_max=scenario.robot_max_speed, a_max=scenario.robot_max_accel,
+                            rounds=rounds)
+
+
+class PlanReplay:
+    """A controller that applies a precomputed ``(T, n_R, 2)`` acceleration plan.
+
+    It implements :class:`cmommt.sim.interface.ControllerProtocol`, so
+    ``simulate(scenario, PlanReplay(plan))`` checks a plan against the simulator.
+    """
+
+    name = "plan-replay"
+    centralized = False
+
+    def __init__(self, accelerations: np.ndarray) -> None:
+        self._plan = np.asarray(accelerations, dtype=float)
+
+    def reset(self, scenario: Scenario, rngs: Sequence[np.random.Generator]) -> None:
+        if self._plan.shape != (scenario.steps, scenario.n_robots, 2):
+            raise UsageError(f"accelerations: the plan has shape {self._plan.shape}, the "
+                             f"scenario needs ({scenario.steps}, {scenario.n_robots}, 2)")
+
+    def compute(self, obs: Observation) -> Command:
+        return Command(accelerations=self._plan[obs.step].copy())
+
+    def params_dict(self) -> dict[str, Any]:
+        return {}
+
+    def close(self) -> None:
+        return None
+
+
+def replay(scenario: Scenario, result: ClairvoyantResult) -> RunResult:
+    """``simulate(scenario, PlanReplay(result.accelerations))``: the plan in the simulator."""
+    return simulate(scenario, PlanReplay(result.accelerations))
