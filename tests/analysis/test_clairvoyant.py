@@ -137,6 +137,10 @@ def test_bad_input_names_the_field():
         plan_robot(np.full((2001, 1, 2), 1e6), np.ones((2001, 1)), np.zeros(2),
                    observation_range=100.0, work_radius=2e6, dt=DT, v_max=V_MAX,
                    a_max=A_MAX)
+    with pytest.raises(UsageError, match="steps: .* needs 33.5 GiB"):
+        plan_robot(np.full((1001, 1, 2), 3e4), np.ones((1001, 1)), np.zeros(2),
+                   observation_range=2600.0, work_radius=5e4, dt=DT, v_max=V_MAX,
+                   a_max=A_MAX)
     sc = Scenario(n_robots=1, n_targets=1, steps=5, seed=0)
     with pytest.raises(UsageError, match="accelerations"):
         simulate(sc, PlanReplay(np.zeros((4, 1, 2))))

@@ -59,6 +59,8 @@ from cmommt.sim.world import initial_state, seed_streams
 
 #: Largest number of lattice states (cells x velocities) of one robot's last step.
 MAX_STATES = 60_000_000
+#: Largest memory [bytes] of one robot's stored choices (one byte per state and step).
+MAX_CHOICE_BYTES = 6 * 2 ** 30
 _NEG = np.int32(-(2 ** 26))
 _CHOICE_BITS = 4
 
@@ -170,6 +172,11 @@ def plan_robot(targets_xy: np.ndarray, weights: np.ndarray, start: np.ndarray, *
                          f"{n_vel * side_max ** 2:.3g} states per step (at most "
                          f"{MAX_STATES:.3g}); use a smaller area or a larger "
                          f"robot_max_accel")
+    need = sum(n_vel * (2 * min(t * reach, l_max) + 1) ** 2 for t in range(steps))
+    if need > MAX_CHOICE_BYTES:
+        raise UsageError(f"steps: a clairvoyant plan of {steps} steps in this area needs "
+                         f"{need / 2 ** 30:.3g} GiB (at most {MAX_CHOICE_BYTES / 2 ** 30:g}); "
+                         f"use fewer steps or a smaller area")
     axis = np.arange(-l_max, l_max + 1)
     px = start[0] + h * axis
     py = start[1] + h * axis
