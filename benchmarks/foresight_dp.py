@@ -81,7 +81,7 @@ def learnt(robots_xy: np.ndarray, targets_xy: np.ndarray, r1: float,
 
 
 def receding(sc: Scenario, horizon: int, every: int, predict: str, knowledge: str,
-             memory: int) -> dict[str, Any]:
+             memory: int, sense: float | None = None) -> dict[str, Any]:
     """A-metric of the receding-horizon team on ``sc`` (module docstring)."""
     truth = scenario_target_trajectory(sc)
     rng_place, _, _ = seed_streams(sc.seed, sc.n_robots)
@@ -100,7 +100,7 @@ def receding(sc: Scenario, horizon: int, every: int, predict: str, knowledge: st
         # what each robot has learnt since the last replan: its own R1 and that of the
         # teammates within R3 (messages)
         for t in range(last + 1, t0 + 1):
-            seen_at[learnt(path[t], truth[t, :, :2], r1, sc.communication_range)] = t
+            seen_at[learnt(path[t], truth[t, :, :2], sense or r1, sc.communication_range)] = t
         last = t0
         h = min(horizon, sc.steps - t0)
         n = min(every, h)
@@ -142,12 +142,15 @@ def receding(sc: Scenario, horizon: int, every: int, predict: str, knowledge: st
 
 
 def one(task: tuple[Any, ...]) -> dict[str, Any]:
-    point, index, seed, n_r, n_t, radius, horizon, every, predict, knowledge, memory = task
-    sc = Scenario(n_robots=n_r, n_targets=n_t, work_radius=radius, steps=200, seed=seed)
+    (point, index, seed, n_r, n_t, radius, horizon, every, predict, knowledge, memory, sense,
+     r3) = task
+    sc = Scenario(n_robots=n_r, n_targets=n_t, work_radius=radius, steps=200, seed=seed,
+                  **({} if r3 is None else {"communication_range": r3}))
     t0 = time.perf_counter()
-    res = receding(sc, horizon, every, predict, knowledge, memory)
+    res = receding(sc, horizon, every, predict, knowledge, memory, sense)
     return {"point": point, "index": index, "seed": seed, "horizon": horizon,
             "every": every, "predict": predict, "knowledge": knowledge, "memory": memory,
+            "sense": sense, "r3": r3,
             "a": res["a"], "calls": res["calls"],
             "seconds": time.perf_counter() - t0}
 
@@ -163,6 +166,12 @@ def main(argv: list[str] | None = None) -> int:
                     help="global: every target; local: what the robot and the teammates "
                          "within R3 observe (within R1), kept for --memory steps")
     ap.add_argument("--memory", type=int, default=20, help="[steps] for --knowledge local")
+    ap.add_argument("--sense", type=float, default=None,
+                    help="[units] for --knowledge local: learn the targets within this "
+                         "distance instead of R1 (what a wider sensing range would give)")
+    ap.add_argument("--r3", type=float, default=None,
+                    help="[units] communication range R3 instead of the scenario's 5000 "
+                         "(for --knowledge local: whose reports and plans a robot hears)")
     ap.add_argument("--workers", type=int, default=1)
     ap.add_argument("--out", required=True, help="JSON Lines file (appended, resumable)")
     ap.add_argument("--study", default=STUDY, help="store with acmommt runs and bounds")
@@ -190,7 +199,7 @@ def main(argv: list[str] | None = None) -> int:
             for horizon in args.horizon:
                 for i in range(args.runs):
                     if (point, i, horizon, args.every, predict, args.knowledge,
-                            args.memory) in have:
+                            args.memory, args.sense, args.r3) in have:
                         continue
                     if (point, i) not in acm:
                         print(f"--points: {point} run {i} is not in {args.study}",
@@ -198,7 +207,7 @@ def main(argv: list[str] | None = None) -> int:
                         return 2
                     tasks.append((point, i, int(acm[point, i]["seed"]), n_r, n_t, radius,
                                   horizon, args.every, predict, args.knowledge,
-                                  args.memory))
+                                  args.memory, args.sense, args.r3))
     out.parent.mkdir(parents=True, exist_ok=True)
     with multiprocessing.get_context("spawn").Pool(args.workers) as pool, out.open("a") as fh:
         for row in pool.imap(one, tasks):
@@ -213,7 +222,7 @@ def main(argv: list[str] | None = None) -> int:
 
 def key(r: dict[str, Any]) -> tuple[Any, ...]:
     return (r["point"], r["index"], r["horizon"], r["every"], r["predict"],
-            r.get("knowledge", "global"), r.get("memory", 20))
+            r.get("knowledge", "global"), r.get("memory", 20), r.get("sense"), r.get("r3"))
 
 
 def study_bounds(study: str) -> dict[tuple[str, int], float]:
@@ -232,11 +241,13 @@ def report(rows: list[dict[str, Any]], study: str, coop: str) -> None:
     groups: dict[tuple[Any, ...], list[dict[str, Any]]] = {}
     for r in rows:
         groups.setdefault(key(r)[:1] + key(r)[2:], []).append(r)
-    print("know: global, or local with memory mN; Δ coop: paired against mpc-coop;")
-    print("closed: share of the acmommt -> bound gap (coop: mpc-coop's, same seeds)")
-    print(f"{'point':<11}{'predict':>9}{'know':>7}{'H':>4}{'n':>3}{'A':>7}{'Δ coop':>16}"
-          f"{'closed':>11}{'coop':>5}{'s/run':>6}")
-    for (point, horizon, every, predict, know, mem), rs in sorted(groups.items()):
+    print("pred: true future or straight lines; know: global, or local with memory mN")
+    print("(rXk: learning within X000 units, not R1; cXk: R3 = X000 units, not 5000);")
+    print("Δ coop: paired against mpc-coop; closed: share of the acmommt -> bound gap")
+    print(f"{'point':<11}{'pred':>9}{'know':>13}{'H':>4}{'n':>3}{'A':>7}{'Δ coop':>16}"
+          f"{'closed':>11}{'s/run':>6}")
+    for (point, horizon, every, predict, know, mem, sense, r3), rs in sorted(
+            groups.items(), key=lambda kv: tuple(str(x) for x in kv[0])):
         ks = [(point, r["index"]) for r in rs]
         base = [acm[k]["a_metric"] for k in ks]
         co = [cop[k]["a_metric"] for k in ks]
@@ -244,18 +255,21 @@ def report(rows: list[dict[str, Any]], study: str, coop: str) -> None:
         d = np.subtract(a, co)
         se = d.std(ddof=1) / np.sqrt(d.size) if d.size > 1 else np.nan
         share, err = gap_share(a, base, [bnd[k] for k in ks])
-        share_co, _ = gap_share(co, base, [bnd[k] for k in ks])
-        kn = know if know == "global" else f"m{mem}"
+        kn = know if know == "global" else (f"m{mem}" + (f"r{sense / 1000:g}k" if sense else "")
+                                            + ("" if r3 is None else f"c{r3 / 1000:g}k"))
         tag = "" if every == 5 else f"/{every}"
-        print(f"{point:<11}{predict:>9}{kn:>7}{horizon:>4}{tag}{len(rs):>3}{np.mean(a):7.3f}"
+        print(f"{point:<11}{predict:>9}{kn:>13}{horizon:>4}{tag}{len(rs):>3}{np.mean(a):7.3f}"
               f"{d.mean():+8.3f} ± {se:.3f}{100 * share:5.0f} ±{100 * err:3.0f}%"
-              f"{100 * share_co:4.0f}%{np.median([r['seconds'] for r in rs]):6.1f}")
+              f"{np.median([r['seconds'] for r in rs]):6.1f}")
     for point in sorted({r["point"] for r in rows}):
         ks = [k for k in acm if k[0] == point and k in cop and any(
             (r["point"], r["index"]) == k for r in rows)]
+        share, err = gap_share([cop[k]["a_metric"] for k in ks],
+                               [acm[k]["a_metric"] for k in ks], [bnd[k] for k in ks])
         print(f"{point}: acmommt {np.mean([acm[k]['a_metric'] for k in ks]):.3f}, mpc-coop "
-              f"{np.mean([cop[k]['a_metric'] for k in ks]):.3f}, bound "
-              f"{np.mean([bnd[k] for k in ks]):.3f} on the {len(ks)} seeds run")
+              f"{np.mean([cop[k]['a_metric'] for k in ks]):.3f} ({100 * share:.0f} ± "
+              f"{100 * err:.0f} %), bound {np.mean([bnd[k] for k in ks]):.3f}, "
+              f"{len(ks)} seeds")
 
 
 if __name__ == "__main__":
