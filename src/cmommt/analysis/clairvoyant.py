@@ -52,6 +52,7 @@ import numpy as np
 from cmommt.analysis.bound import scenario_target_trajectory
 from cmommt.config import Scenario
 from cmommt.errors import UsageError
+from cmommt.sim.bounds import work_area_margin
 from cmommt.sim.interface import Command, Observation
 from cmommt.sim.result import RunResult
 from cmommt.sim.simulator import simulate
@@ -180,13 +181,11 @@ def plan_robot(targets_xy: np.ndarray, weights: np.ndarray, start: np.ndarray, *
     axis = np.arange(-l_max, l_max + 1)
     px = start[0] + h * axis
     py = start[1] + h * axis
-    norm = np.sqrt(px[:, None] ** 2 + py[None, :] ** 2)
-    vel = lat.velocities * (a_max * dt)
-    vv = np.einsum("mk,mk->m", vel, vel)
-    tol = 1e-9 * work_radius
-    # The simulator's margin (cmommt.sim.bounds.work_area_margin), per velocity.
-    valid = [work_radius - (norm + vv[m] / (2.0 * a_max) + a_max * dt * dt / 8.0) >= tol
-             for m in range(n_vel)]
+    cells_xy = np.stack(np.meshgrid(px, py, indexing="ij"), axis=-1).reshape(-1, 2)
+    tol = 1e-9 * work_radius   # the simulator's own rounding must not flip a state
+    valid = [work_area_margin(cells_xy, np.broadcast_to(a_max * dt * vel, cells_xy.shape),
+                              a_max, dt, work_radius).reshape(side_max, side_max) >= tol
+             for vel in lat.velocities.astype(float)]
 
     def half(t: int) -> int:
         return min(t * reach, l_max)
