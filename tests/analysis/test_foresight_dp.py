@@ -2,9 +2,6 @@
 "How far is half the gap"): their plumbing against the clairvoyant team and against
 targets whose straight-line prediction is their future."""
 
-import importlib.util
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,16 +9,12 @@ import pytest
 from cmommt.analysis.clairvoyant import scenario_clairvoyant
 from cmommt.config import Scenario
 
-_PATH = Path(__file__).resolve().parents[2] / "benchmarks" / "foresight_dp.py"
+from benchmark_scripts import load_benchmark
 
 
 @pytest.fixture(scope="module")
 def fdp():
-    spec = importlib.util.spec_from_file_location("cmommt_bench_foresight_dp", _PATH)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module
-    spec.loader.exec_module(module)
-    return module
+    return load_benchmark("foresight_dp")
 
 
 def test_one_plan_over_the_whole_run_is_the_greedy_clairvoyant_team(fdp):

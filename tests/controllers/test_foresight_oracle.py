@@ -2,9 +2,6 @@
 group choices on hand-built scenes, and the plumbing on a run where foresight is
 exactly what the straight-line prediction already says."""
 
-import importlib.util
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -13,16 +10,12 @@ from cmommt.config import Scenario
 from cmommt.controllers import make_controller
 from cmommt.sim.simulator import simulate
 
-_PATH = Path(__file__).resolve().parents[2] / "benchmarks" / "foresight_oracle.py"
+from benchmark_scripts import load_benchmark
 
 
 @pytest.fixture(scope="module")
 def oracle():
-    spec = importlib.util.spec_from_file_location("cmommt_bench_foresight_oracle", _PATH)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module
-    spec.loader.exec_module(module)
-    return module
+    return load_benchmark("foresight_oracle")
 
 
 def _paths(starts, velocities, turns=None, steps=30):

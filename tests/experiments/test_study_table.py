@@ -4,12 +4,10 @@ controller of the stores present, and cells that match differences computed by h
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import math
 import sqlite3
 import statistics
-import sys
 from pathlib import Path
 from types import ModuleType
 
@@ -17,9 +15,9 @@ import pytest
 
 from cmommt.controllers import available_controllers
 
-from .conftest import cli, stored_rows
+from benchmark_scripts import load_benchmark
 
-_PATH = Path(__file__).resolve().parents[2] / "benchmarks" / "study_mpc.py"
+from .conftest import cli, stored_rows
 
 pytestmark = pytest.mark.skipif("acmommt" not in available_controllers(),
                                 reason="the study tables compare against acmommt")
@@ -27,12 +25,7 @@ pytestmark = pytest.mark.skipif("acmommt" not in available_controllers(),
 
 @pytest.fixture(scope="module")
 def study() -> ModuleType:
-    spec = importlib.util.spec_from_file_location("cmommt_bench_study_mpc", _PATH)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module
-    spec.loader.exec_module(module)
-    return module
+    return load_benchmark("study_mpc")
 
 
 def _sweep(capsys: pytest.CaptureFixture[str], out: Path, controllers: str, robots: str,

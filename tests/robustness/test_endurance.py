@@ -4,24 +4,16 @@ and a long 5-robot, 20-target run completes."""
 
 from __future__ import annotations
 
-import importlib.util
-import sys
-from pathlib import Path
-
 import pytest
 
-from .conftest import tried
+from benchmark_scripts import load_benchmark
 
-_PATH = Path(__file__).resolve().parents[2] / "benchmarks" / "endurance.py"
+from .conftest import tried
 
 
 @pytest.fixture(scope="module")
 def endurance():
-    spec = importlib.util.spec_from_file_location("cmommt_bench_endurance", _PATH)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module  # dataclasses look their module up there
-    spec.loader.exec_module(module)
-    return module
+    return load_benchmark("endurance")
 
 
 @pytest.mark.slow
