@@ -21,6 +21,7 @@ import json
 import multiprocessing
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -69,6 +70,26 @@ def one(task: tuple[str, int, int, int, int, float, int]) -> dict[str, Any]:
             "history": list(res.history), "a_replay": run.a_metric,
             "commands_kept": bool(np.array_equal(run.accelerations, res.accelerations)),
             "a_bound": scenario_bound(sc).a_bound, "seconds": seconds, "rounds": rounds}
+
+
+def first_below_one(args: argparse.Namespace, names: tuple[str, ...]) -> str | None:
+    """The error line for the first option of ``names`` below 1, or ``None``."""
+    for name in names:
+        if getattr(args, name) < 1:
+            return f"--{name}: must be >= 1, got {getattr(args, name)}"
+    return None
+
+
+def append_rows(one: Callable[[Any], dict[str, Any]], tasks: list[Any], out: Path,
+                workers: int, line: Callable[[dict[str, Any]], str]) -> None:
+    """Run ``one`` over ``tasks`` on ``workers`` processes, appending each row to ``out``
+    as soon as it is done (so an interrupted run resumes) and printing ``line(row)``."""
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with multiprocessing.get_context("spawn").Pool(workers) as pool, out.open("a") as fh:
+        for row in pool.imap(one, tasks):
+            fh.write(json.dumps(row) + "\n")
+            fh.flush()
+            print(line(row), flush=True)
 
 
 def done_rows(path: Path) -> list[dict[str, Any]]:
@@ -122,10 +143,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--coop", default=COOP, help="store with mpc-coop runs")
     ap.add_argument("--report", action="store_true", help="only print the report")
     args = ap.parse_args(argv)
-    for name in ("runs", "workers"):
-        if getattr(args, name) < 1:
-            print(f"--{name}: must be >= 1, got {getattr(args, name)}", file=sys.stderr)
-            return 2
+    error = first_below_one(args, ("runs", "workers"))
+    if error:
+        print(error, file=sys.stderr)
+        return 2
     if args.rounds < 0:
         print(f"--rounds: must be >= 0, got {args.rounds}", file=sys.stderr)
         return 2
@@ -145,15 +166,10 @@ def main(argv: list[str] | None = None) -> int:
                     return 2
                 tasks.append((point, i, int(acm[point, i]["seed"]), n_r, n_t, radius,
                               args.rounds))
-        out.parent.mkdir(parents=True, exist_ok=True)
-        with multiprocessing.get_context("spawn").Pool(args.workers) as pool, \
-                out.open("a") as fh:
-            for row in pool.imap(one, tasks):
-                fh.write(json.dumps(row) + "\n")
-                fh.flush()
-                print(f"{row['point']} run {row['index']}: clairvoyant {row['a_clairvoyant']:.3f}"
-                      f" (replay {row['a_replay']:.3f}), bound {row['a_bound']:.3f}, "
-                      f"{row['seconds']:.0f} s", flush=True)
+        append_rows(one, tasks, out, args.workers, lambda row: (
+            f"{row['point']} run {row['index']}: clairvoyant {row['a_clairvoyant']:.3f} "
+            f"(replay {row['a_replay']:.3f}), bound {row['a_bound']:.3f}, "
+            f"{row['seconds']:.0f} s"))
     rows = done_rows(out)
     bad = [r for r in rows
            if abs(r["a_replay"] - r["a_clairvoyant"]) > 1e-12 or not r["commands_kept"]]

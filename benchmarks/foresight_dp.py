@@ -20,8 +20,6 @@ Usage::
 from __future__ import annotations
 
 import argparse
-import json
-import multiprocessing
 import sys
 import time
 from pathlib import Path
@@ -41,7 +39,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from clairvoyant import (  # noqa: E402
     COOP,
     STUDY,
+    append_rows,
     done_rows,
+    first_below_one,
     parse_point,
     point_name,
     runs_of,
@@ -178,10 +178,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--coop", default=COOP, help="store with mpc-coop runs")
     ap.add_argument("--report", action="store_true", help="only print the report")
     args = ap.parse_args(argv)
-    for name in ("runs", "workers", "every"):
-        if getattr(args, name) < 1:
-            print(f"--{name}: must be >= 1, got {getattr(args, name)}", file=sys.stderr)
-            return 2
+    error = first_below_one(args, ("runs", "workers", "every"))
+    if error:
+        print(error, file=sys.stderr)
+        return 2
     if min(args.horizon) < 1:
         print(f"--horizon: must be >= 1, got {min(args.horizon)}", file=sys.stderr)
         return 2
@@ -208,14 +208,9 @@ def main(argv: list[str] | None = None) -> int:
                     tasks.append((point, i, int(acm[point, i]["seed"]), n_r, n_t, radius,
                                   horizon, args.every, predict, args.knowledge,
                                   args.memory, args.sense, args.r3))
-    out.parent.mkdir(parents=True, exist_ok=True)
-    with multiprocessing.get_context("spawn").Pool(args.workers) as pool, out.open("a") as fh:
-        for row in pool.imap(one, tasks):
-            fh.write(json.dumps(row) + "\n")
-            fh.flush()
-            print(f"{row['point']} run {row['index']} {row['predict']} H={row['horizon']} "
-                  f"{row['knowledge']}: "
-                  f"A {row['a']:.3f}, {row['seconds']:.0f} s", flush=True)
+    append_rows(one, tasks, out, args.workers, lambda row: (
+        f"{row['point']} run {row['index']} {row['predict']} H={row['horizon']} "
+        f"{row['knowledge']}: A {row['a']:.3f}, {row['seconds']:.0f} s"))
     report(done_rows(out), args.study, args.coop)
     return 0
 

@@ -161,6 +161,12 @@ def plan_robot(targets_xy: np.ndarray, weights: np.ndarray, start: np.ndarray, *
     if weights.min() < 0 or weights[1:].sum() >= 2 ** 22:
         raise UsageError("weights: must be integers >= 0 summing to less than 2**22")
     h, reach, n_vel = lat.h, lat.reach, lat.velocities.shape[0]
+    hit = np.flatnonzero((lat.velocities == np.asarray(start_velocity)).all(axis=1))
+    if hit.size == 0:
+        raise UsageError(f"start_velocity: must be one of the lattice's velocity indices "
+                         f"{[tuple(v) for v in lat.velocities.tolist()]}, got "
+                         f"{start_velocity!r}")
+    m0 = int(hit[0])
     start = np.asarray(start, dtype=float)
     # Cells beyond every target's reach and outside the work area are never useful.
     extent = min(work_radius, float(np.abs(targets_xy).max()) * math.sqrt(2.0)
@@ -173,7 +179,12 @@ def plan_robot(targets_xy: np.ndarray, weights: np.ndarray, start: np.ndarray, *
                          f"{n_vel * side_max ** 2:.3g} states per step (at most "
                          f"{MAX_STATES:.3g}); use a smaller area or a larger "
                          f"robot_max_accel")
-    need = sum(n_vel * (2 * min(t * reach, l_max) + 1) ** 2 for t in range(steps))
+
+    def half(t: int) -> int:
+        """Half-width in cells of the box of the cells reachable at step t."""
+        return min(t * reach, l_max)
+
+    need = sum(n_vel * (2 * half(t) + 1) ** 2 for t in range(steps))
     if need > MAX_CHOICE_BYTES:
         raise UsageError(f"steps: a clairvoyant plan of {steps} steps in this area needs "
                          f"{need / 2 ** 30:.3g} GiB (at most {MAX_CHOICE_BYTES / 2 ** 30:g}); "
@@ -186,9 +197,6 @@ def plan_robot(targets_xy: np.ndarray, weights: np.ndarray, start: np.ndarray, *
     valid = [work_area_margin(cells_xy, np.broadcast_to(a_max * dt * vel, cells_xy.shape),
                               a_max, dt, work_radius).reshape(side_max, side_max) >= tol
              for vel in lat.velocities.astype(float)]
-
-    def half(t: int) -> int:
-        return min(t * reach, l_max)
 
     def reward(t: int) -> np.ndarray:
         lt = half(t)
@@ -232,12 +240,6 @@ def plan_robot(targets_xy: np.ndarray, weights: np.ndarray, start: np.ndarray, *
                            out=acc)
         choices[t] = (best & ((1 << _CHOICE_BITS) - 1)).astype(np.uint8)
         value_next = np.where(best > _NEG // 2, best >> _CHOICE_BITS, _NEG)
-    hit = np.flatnonzero((lat.velocities == np.asarray(start_velocity)).all(axis=1))
-    if hit.size == 0:
-        raise UsageError(f"start_velocity: must be one of the lattice's velocity indices "
-                         f"{[tuple(v) for v in lat.velocities.tolist()]}, got "
-                         f"{start_velocity!r}")
-    m0 = int(hit[0])
     cells = np.zeros((steps + 1, 2), dtype=np.int64)
     mvel = np.zeros((steps + 1, 2), dtype=np.int64)
     m = m0
@@ -248,7 +250,7 @@ def plan_robot(targets_xy: np.ndarray, weights: np.ndarray, start: np.ndarray, *
         mvel[t + 1] = lat.velocities[m2]
         m = m2
     positions = start + h * cells
-    accelerations = (mvel[1:] - mvel[:-1]) * (a_max * dt) / dt
+    accelerations = (mvel[1:] - mvel[:-1]) * a_max
     value = int(value_next[m0, half(0), half(0)])
     earned = int((_coverage(positions, targets_xy, observation_range)[1:]
                   * weights[1:]).sum())
