@@ -1,8 +1,9 @@
 """The committed sweep results agree with their stores: the CSVs in docs/results/ are what
 ``cmommt results`` makes of the committed ``results.sqlite``, and the tables that
 docs/results/README.md copies from them (runs per point, the paired fig3 table) are
-what the stores and CSVs say.  A store committed without regenerating what is made from
-it fails here."""
+what the stores and CSVs say; the README's headline table is what
+``benchmarks/headline_table.py`` makes of the study stores.  A store committed without
+regenerating what is made from it fails here."""
 
 from __future__ import annotations
 
@@ -87,3 +88,14 @@ def test_fig3_paired_table_is_the_scripts_output() -> None:
                          check=True, capture_output=True, text=True).stdout
     made = _table_after(out, "| controller |")
     assert documented == made
+
+
+def test_readme_headline_table_is_the_scripts_output() -> None:
+    text = (ROOT / "README.md").read_text()
+    documented = _table_after(text, "python benchmarks/headline_table.py")
+    out = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "headline_table.py")],
+                         check=True, capture_output=True, text=True, cwd=ROOT).stdout
+    made = _table_after(out, "| controller |")
+    assert documented == made
+    assert [row[0] for row in made] == ["controller", "bound", "A-CMOMMT", "mpc-seed", "mpc",
+                                        "learned", "mpc-coop"]
