@@ -536,6 +536,9 @@ def _legend_below(fig: Any, axes: Sequence[Any]) -> None:
                bbox_to_anchor=(0.5, 0.0), ncol=min(len(handles), 4), frameon=False)
 
 
+CURVE_MARKERS = ("o", "s", "^", "D", "v", "P", "X", "<", ">")
+
+
 def plot_sweep(stats: Sequence[Mapping[str, Any]], out: Path, name: str) -> list[Path]:
     """A vs R_work with standard-error bands: one panel per controller (lines per team,
     as the seed's Fig. 3), and one panel per team (lines per controller).  Where the
@@ -551,12 +554,16 @@ def plot_sweep(stats: Sequence[Mapping[str, Any]], out: Path, name: str) -> list
     for s in stats:
         by[(s["controller"], s["n_robots"], s["n_targets"])].append(s)
 
-    def draw(ax: Any, series: list[Mapping[str, Any]], label: str) -> Any:
+    def draw(ax: Any, series: list[Mapping[str, Any]], label: str, marker: str | None) -> Any:
+        """One curve; ``marker`` (hollow, one shape per controller) keeps curves that
+        coincide, such as several controllers at A = 1, apart to the eye."""
         series = sorted(series, key=lambda s: s["work_radius"])
         r = np.array([s["work_radius"] for s in series])
         m = np.array([s["a_mean"] for s in series])
         se = np.nan_to_num(np.array([s["a_se"] for s in series]))
-        (line,) = ax.plot(r, m, marker="o", ms=3, label=label)
+        style = ({"marker": "o", "ms": 3} if marker is None
+                 else {"marker": marker, "ms": 5, "mfc": "none", "mew": 1.0})
+        (line,) = ax.plot(r, m, label=label, **style)
         ax.fill_between(r, m - se, m + se, color=line.get_color(), alpha=0.25, lw=0)
         return line.get_color()
 
@@ -585,7 +592,9 @@ def plot_sweep(stats: Sequence[Mapping[str, Any]], out: Path, name: str) -> list
             drawn = False
             for c, t in members(panel):
                 if (c, *t) in by:
-                    colour = draw(ax, by[(c, *t)], label(c, t))
+                    shape = (None if suffix == "" else
+                             CURVE_MARKERS[controllers.index(c) % len(CURVE_MARKERS)])
+                    colour = draw(ax, by[(c, *t)], label(c, t), shape)
                     if suffix == "" and t in curves:
                         # One dashed bound per team, in that team's colour.
                         ax.plot(*curves[t], ls="--", lw=1, color=colour)
