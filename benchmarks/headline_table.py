@@ -4,8 +4,8 @@ Mean A-metric of each controller at 2/8, 5/20 and 3/3, R_work 20000, T = 200, se
 over the study's 32 paired seeds, with the share of the A-CMOMMT -> static bound gap it
 closes (``cmommt.experiments.report.gap_share``, ± its delta-method standard error).  Each
 controller's rows come from the stores that hold its current defaults (``SOURCES``); the
-bounds and A-CMOMMT from the study store.  ``tests/docs`` checks that the README holds
-exactly what this prints.
+bounds and A-CMOMMT from the study store.  The README must hold exactly what this prints
+(``tests/experiments/test_committed_results.py``).
 
 Usage::
 
