@@ -85,8 +85,8 @@ def table() -> str:
         row = [label]
         for point in POINTS:
             gap = point[0] != point[1]
-            a, share = cell(mine.get(point), base[point], bounds, gap and controller != "acmommt")
-            row += [a] + ([share if controller != "acmommt" else "0 %"] if gap else [])
+            a, share = cell(mine.get(point), base[point], bounds, gap)
+            row += [a] + ([share] if gap else [])
         lines.append("| " + " | ".join(row) + " |")
     return "\n".join(lines)
 
