@@ -100,7 +100,7 @@ def foresight_controller(truth: np.ndarray, lookahead: int, kind: str = "chord")
         centralized = kind.startswith("central")  # the simulator hands it the true state
         _central: tuple[int, list[np.ndarray]] = (-1, [])
 
-        def compute(self, obs):  # type: ignore[no-untyped-def]
+        def compute(self, obs):
             if kind in ("central", "central-straight"):
                 sc, t = self.scenario, obs.step
                 h = min(lookahead, truth.shape[0] - 1 - t)
@@ -114,7 +114,7 @@ def foresight_controller(truth: np.ndarray, lookahead: int, kind: str = "chord")
                     sc.robot_max_speed))
             return super().compute(obs)
 
-        def choose_group(self, view, cand, eligible):  # type: ignore[no-untyped-def]
+        def choose_group(self, view, cand, eligible):
             sc = self.scenario
             t = view.step
             h = min(lookahead, truth.shape[0] - 1 - t)

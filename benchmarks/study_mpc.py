@@ -519,8 +519,9 @@ def store_table(dbs: list[Path]) -> str:
     ctrls = sorted(found, key=order)
     short = short_names(ctrls)
     points = sorted({(r["n_robots"], r["n_targets"], r["work_radius"]) for r in rows})
-    means = {(s["n_robots"], s["n_targets"], s["work_radius"], s["controller"]): s
-             for s in report.point_stats(rows)}
+    means: dict[tuple[Any, ...], dict[str, Any]] = {
+        (s["n_robots"], s["n_targets"], s["work_radius"], s["controller"]): s
+        for s in report.point_stats(rows)}
     point_bound: dict[tuple[Any, ...], list[float]] = defaultdict(list)
     seen: set[tuple[Any, ...]] = set()
     for r in rows:

@@ -172,7 +172,7 @@ class ForceFieldController(DecentralizedController):
         """``w_lk`` for targets flagged as observed by a teammate or not."""
         return np.ones(observed_by_teammate.shape[0])
 
-    def reset(self, scenario, rngs) -> None:  # type: ignore[override]
+    def reset(self, scenario, rngs) -> None:
         super().reset(scenario, rngs)
         p = self.params
         do3 = float(p.do3) if p.do3 is not None else float(scenario.observation_range)

@@ -74,7 +74,7 @@ class RandomController(DecentralizedController):
     description = "correlated random walk that ignores targets (floor baseline)"
     Params = RandomWalkParams
 
-    def reset(self, scenario, rngs) -> None:  # type: ignore[override]
+    def reset(self, scenario, rngs) -> None:
         super().reset(scenario, rngs)
         p = self.params
         self.walk = RandomWalk(p.speed, p.turn_probability, p.max_turn_angle_deg)

@@ -314,7 +314,7 @@ class DecentralizedMPC(_MPCBase, DecentralizedController):
 
     Params = MPCParams
 
-    def reset(self, scenario, rngs) -> None:  # type: ignore[override]
+    def reset(self, scenario, rngs) -> None:
         super().reset(scenario, rngs)
         self._setup()
         self.search = RandomWalk(self.params.search_speed, scenario.turn_probability,
@@ -430,7 +430,7 @@ class CentralMPC(_MPCBase, Controller):
     centralized = True
     Params = MPCParams
 
-    def reset(self, scenario, rngs) -> None:  # type: ignore[override]
+    def reset(self, scenario, rngs) -> None:
         super().reset(scenario, rngs)
         self._setup()
 

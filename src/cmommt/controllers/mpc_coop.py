@@ -575,7 +575,7 @@ class CoopMPC(DecentralizedMPC):
 
     params: CoopMPCParams
 
-    def reset(self, scenario: Scenario, rngs: Sequence[np.random.Generator]) -> None:  # type: ignore[override]
+    def reset(self, scenario: Scenario, rngs: Sequence[np.random.Generator]) -> None:
         p = self.params
         r3 = scenario.communication_range
         if p.message_range is not None and p.message_range > r3:

@@ -85,7 +85,7 @@ def check_input_blocks(blocks: object) -> tuple[int, ...] | None:
     if isinstance(blocks, (str, bytes)) or not hasattr(blocks, "__iter__"):
         raise ConfigError("input_blocks", f"must be a list of block lengths (integers "
                           f">= 1), got {blocks!r}")
-    out = tuple(blocks)  # type: ignore[call-overload]
+    out = tuple(blocks)
     if not out:
         raise ConfigError("input_blocks", "must hold at least one block length, got []")
     for b in out:
