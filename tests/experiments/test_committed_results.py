@@ -15,6 +15,8 @@ import pytest
 
 from cmommt.experiments import report
 
+from numeric import CSV_RTOL, csv_mismatches, tables_mismatch
+
 from .conftest import cli
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -61,8 +63,9 @@ def test_committed_csvs_are_made_from_the_committed_store(name, tmp_path, capsys
         code, err = cli(capsys, "results", str(db), *args, "--csv", str(fresh))
         assert code == 0, err
         committed = RESULTS / name / csv_name
-        assert fresh.read_text() == committed.read_text(), (
-            f"{committed} is not what its store gives; regenerate it (docs/results/README.md)")
+        diff = csv_mismatches(fresh, committed)
+        assert not diff, (f"{committed} is not what its store gives (to {CSV_RTOL:g} "
+                          f"relative); regenerate it (docs/results/README.md): {diff[:5]}")
 
 
 def test_runs_per_point_table_matches_the_stores() -> None:
@@ -87,7 +90,7 @@ def test_fig3_paired_table_is_the_scripts_output() -> None:
                           str(RESULTS / "fig3" / "fig3_paired.csv"), radii],
                          check=True, capture_output=True, text=True).stdout
     made = _table_after(out, "| controller |")
-    assert documented == made
+    assert not tables_mismatch(documented, made), tables_mismatch(documented, made)
 
 
 def test_readme_headline_table_is_the_scripts_output() -> None:
@@ -96,6 +99,6 @@ def test_readme_headline_table_is_the_scripts_output() -> None:
     out = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "headline_table.py")],
                          check=True, capture_output=True, text=True, cwd=ROOT).stdout
     made = _table_after(out, "| controller |")
-    assert documented == made
+    assert not tables_mismatch(documented, made), tables_mismatch(documented, made)
     assert [row[0] for row in made] == ["controller", "bound", "A-CMOMMT", "mpc-seed", "mpc",
                                         "learned", "mpc-coop"]

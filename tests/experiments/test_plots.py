@@ -13,6 +13,7 @@ import pytest
 
 matplotlib.use("Agg")
 
+from numeric import CSV_RTOL, numbers_equal
 from cmommt.experiments import report  # noqa: E402
 
 RADII = (1000.0, 2000.0, 5000.0, 11000.0, 22000.0, 50000.0)
@@ -148,8 +149,8 @@ def test_solve_time_plot_from_the_csv(tmp_path, figures):
     assert len(again) == len(stats)
     for a, b in zip(again, stats):
         assert a.keys() == b.keys()
-        for k in a:
-            assert a[k] == b[k] or (math.isnan(a[k]) and math.isnan(b[k])), k
+        for k in a:  # floats are written with report.CSV_DIGITS significant digits
+            assert numbers_equal(a[k], b[k], CSV_RTOL), k
     report.plot_solve_stats(again, tmp_path / "fig2.png")
     fig = _drawn(figures["fig2.png"])
     assert len(fig.legends) == 1 and all(ax.get_legend() is None for ax in fig.axes)

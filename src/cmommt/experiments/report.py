@@ -392,10 +392,20 @@ def markdown_table(head: Sequence[str], body: Sequence[Sequence[str]]) -> str:
     return "\n".join(lines)
 
 
+#: Significant digits of a float in a CSV: enough for any statistic we report, few enough
+#: that a last-bit change of the numerics (numpy's summation order) does not churn files.
+CSV_DIGITS = 10
+
+
 def _csv_value(value: Any) -> Any:
-    """A missing number is an empty field, as in the store (NULL); never ``nan``."""
-    if isinstance(value, float) and math.isnan(value):
-        return None
+    """A missing number is an empty field, as in the store (NULL), never ``nan``; a float
+    has :data:`CSV_DIGITS` significant digits."""
+    if isinstance(value, float):
+        if math.isnan(value):
+            return None
+        text = format(value, f".{CSV_DIGITS}g")
+        # A whole float keeps its point, so that read_csv types it as a float again.
+        return text if any(c in text for c in ".eni") else text + ".0"
     return value
 
 
