@@ -7,8 +7,10 @@ This is the path ``docs/experiments.md`` documents for a cluster; everything sta
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import os
+import secrets
 import shutil
 import signal
 import socket
@@ -26,6 +28,8 @@ from .conftest import stable, stored_rows, tiny_args
 ray = pytest.importorskip("ray")  # the optional 'ray' extra
 
 RAY = shutil.which("ray", path=str(Path(sys.executable).parent)) or shutil.which("ray")
+#: Whether this Ray knows token authentication (2.52 and later; the default from 2.61).
+TOKEN_AUTH = importlib.util.find_spec("ray._private.authentication") is not None
 
 
 def _free_port() -> int:
@@ -87,7 +91,23 @@ def _stop_cluster(temp_dir: str) -> None:
             return
 
 
-@pytest.fixture
+def _token_env(folder: Path) -> dict[str, str]:
+    """A cluster token of the test's own, as docs/experiments.md tells a user to make one.
+
+    Ray 2.61 and later start with token authentication and refuse ``ray start`` without a
+    token; earlier Rays ignore these variables.  The token lives in the test's temporary
+    folder, never in ``~/.ray``, and every node and the driver read it from there.
+    """
+    path = folder / "auth_token"
+    path.write_text(secrets.token_hex(32))
+    path.chmod(0o600)
+    env = {"RAY_AUTH_TOKEN_PATH": str(path)}
+    if TOKEN_AUTH:  # on also where it is not the default yet
+        env["RAY_AUTH_MODE"] = "token"
+    return env
+
+
+@pytest.fixture(scope="module")
 def cluster() -> Iterator[tuple[str, dict[str, str]]]:
     """A head node and one more worker node on 127.0.0.1; yields (address, environment)."""
     if RAY is None:
@@ -98,6 +118,7 @@ def cluster() -> Iterator[tuple[str, dict[str, str]]]:
     tmp = tempfile.mkdtemp(prefix="rc", dir="/tmp")
     env = {k: v for k, v in os.environ.items() if k != "RAY_ADDRESS"}
     env["RAY_USAGE_STATS_ENABLED"] = "0"
+    env.update(_token_env(Path(tmp)))
     common = ["--node-ip-address=127.0.0.1", "--num-cpus=1", "--disable-usage-stats"]
     try:
         _ray("start", "--head", f"--port={port}", f"--temp-dir={tmp}",
@@ -128,3 +149,22 @@ def test_sweep_on_a_two_node_cluster_equals_the_local_engine(
     assert done.returncode == 0, done.stderr
     rows = stored_rows(remote / "results.sqlite")
     assert rows and stable(rows) == stable(stored_rows(local / "results.sqlite"))
+
+
+@pytest.mark.skipif(not TOKEN_AUTH, reason="this Ray has no token authentication")
+def test_a_driver_without_the_token_gets_one_line(cluster: tuple[str, dict[str, str]],
+                                                  tmp_path: Path) -> None:
+    # The user of docs/experiments.md who forgot to copy the head's token to this machine.
+    address, env = cluster
+    home = tmp_path / "home"
+    home.mkdir()
+    bare = {k: v for k, v in env.items() if k != "RAY_AUTH_TOKEN_PATH"}
+    done = subprocess.run([sys.executable, "-m", "cmommt", *tiny_args(tmp_path / "out", "--engine", "ray")],
+                          capture_output=True, text=True, timeout=300,
+                          env={**bare, "HOME": str(home), "RAY_ADDRESS": address})
+    assert done.returncode == 2, done.stderr
+    last = done.stderr.strip().splitlines()[-1]
+    assert last.startswith("cmommt experiment: error: RAY_ADDRESS: the Ray cluster at "), last
+    assert "ray get-auth-token" in last and "RAY_AUTH_TOKEN_PATH" in last
+    assert "Traceback" not in done.stderr
+    assert not (tmp_path / "out").exists()

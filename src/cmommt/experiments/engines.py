@@ -154,6 +154,14 @@ def _parse_ray_address(address: str) -> tuple[str, int] | None:
     return host.strip("[]"), int(port)
 
 
+def _token_advice(address: str, invalid: bool) -> str:
+    """What to do when Ray (2.61 and later: token authentication) refuses this driver."""
+    what = "does not accept this machine's token" if invalid else "needs a token this machine lacks"
+    return (f"RAY_ADDRESS: the Ray cluster at {address or 'local'} {what}: put the output of "
+            "`ray get-auth-token` on its head node in ~/.ray/auth_token here, or set "
+            "RAY_AUTH_TOKEN_PATH to a file holding it (docs/experiments.md, token authentication)")
+
+
 @register_engine
 class RayEngine(Engine):
     """Ray tasks, on the cluster in ``RAY_ADDRESS`` or a local Ray (see module docstring)."""
@@ -195,7 +203,10 @@ class RayEngine(Engine):
         try:
             ray.init(**kwargs)
         except Exception as exc:  # ray raises ConnectionError, RuntimeError, ...
-            first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+            text = str(exc).strip()
+            if "authentication token" in text.lower() or "token authentication" in text.lower():
+                raise UsageError(_token_advice(address, invalid="invalid" in text.lower())) from None
+            first = text.splitlines()[0] if text else type(exc).__name__
             raise UsageError(f"RAY_ADDRESS: cannot connect to Ray at {address or 'local'}: "
                              f"{first}") from None
         self._ray = ray
