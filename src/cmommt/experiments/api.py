@@ -295,6 +295,12 @@ def _make_out(req: ExperimentRequest) -> None:
         raise UsageError(f"out: cannot create {req.out}: {exc.strerror}") from None
 
 
+def _beside(path: Path, folder: Path) -> str:
+    """``path`` as the report in ``folder`` should cite it: relative to that folder, so
+    that the report still points at its store when both are moved or committed."""
+    return os.path.relpath(path.resolve(), folder.resolve())
+
+
 def _header(req: ExperimentRequest, info: ExperimentInfo) -> list[str]:
     d = req.definition
     lines = [f"# cmommt experiment {info.name}: {info.title}", "",
@@ -311,7 +317,7 @@ def _header(req: ExperimentRequest, info: ExperimentInfo) -> list[str]:
              + f"; {req.grid.runs} run(s) per point",
              "- run i of every point uses seed `run_seed(base, i)` (paired across "
              "controllers and radii); engine and worker count do not change results",
-             f"- store: `{req.db}`"]
+             f"- store: `{_beside(req.db, req.out)}`"]
     lines += [f"- {n}" for n in req.notes]
     return lines + [""]
 
