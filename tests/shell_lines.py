@@ -262,6 +262,46 @@ def _run_script(path: Path, args: list[str], line: str) -> None:
     raise LineError(f"{line!r}: {path.name} did not parse its arguments with argparse")
 
 
+#: CPU seconds that one documented sweep may cost the test suite; a block that would
+#: run a real study is marked parse-only (or made tiny) instead.
+DOC_SWEEP_BUDGET = 60.0
+
+_UNITS = {"s": 1.0, "min": 60.0, "h": 3600.0, "days": 86400.0}
+
+
+def _check_affordable(ws: Workspace, argv: list[str], line: str, stdin: str | None) -> None:
+    """Refuse to run a documented sweep whose own estimate exceeds the budget."""
+    with _in(ws, stdin) as (out, err):
+        code = _main([*argv, "--dry-run"])
+    if code != 0:
+        raise LineError(f"{line!r} --dry-run exited {code}:\n{err.getvalue()[-2000:]}")
+    total = re.search(r"^total\s+\d+\s+\d+\s+\d+\s+([\d.]+) (s|min|h|days)$",
+                      out.getvalue(), re.M)
+    if total is None:
+        raise LineError(f"{line!r}: no estimate in its --dry-run:\n{out.getvalue()[-2000:]}")
+    seconds = float(total.group(1)) * _UNITS[total.group(2)]
+    if seconds > DOC_SWEEP_BUDGET:
+        raise LineError(f"{line!r} would cost about {seconds:.0f} CPU s (its own estimate), "
+                        f"more than the {DOC_SWEEP_BUDGET:.0f} s a documented sweep may take "
+                        "in the tests: mark the block parse-only or make the sweep tiny")
+
+
+def _check_ray(words: list[str], line: str) -> None:
+    """A documented ``ray`` command names a subcommand and options that Ray's own command
+    line has (never run: it would start or change a cluster); unchecked without Ray."""
+    try:
+        from ray.scripts.scripts import cli
+    except ImportError:
+        return
+    sub = cli.commands.get(words[1]) if len(words) > 1 else None
+    if sub is None:
+        raise LineError(f"{line!r}: ray has no command {words[1:2]}")
+    options = {o for p in sub.params for o in (*p.opts, *p.secondary_opts)}
+    for w in words[2:]:
+        if w.startswith("--") and w.split("=")[0] not in options:
+            raise LineError(f"{line!r}: ray {words[1]} has no option {w.split('=')[0]}")
+
+
 def check_line(line: str, ws: Workspace, execute: bool) -> None:
     """Check every command of one shell line (see the module docstring)."""
     for cmd in commands(line):
@@ -271,6 +311,8 @@ def check_line(line: str, ws: Workspace, execute: bool) -> None:
             argv = _resolved(ws, argv, validate=not execute)
             if not execute and argv[:1] == ["experiment"]:
                 argv = [*argv, "--dry-run"]
+            elif argv[:1] == ["experiment"] and "--dry-run" not in argv:
+                _check_affordable(ws, argv, line, cmd.stdin)
             elif not execute:
                 _validate_cmommt(argv, line)
                 continue
@@ -286,6 +328,9 @@ def check_line(line: str, ws: Workspace, execute: bool) -> None:
         if words[0] in SETUP or head2 in SETUP or head3 in SETUP:
             continue
         if words[0] == "echo":
+            continue
+        if words[0] == "ray":
+            _check_ray(words, line)
             continue
         if words[0] in ("python", "python3") and len(words) > 1:
             if words[1:3] == ["-m", "pytest"]:

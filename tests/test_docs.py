@@ -211,3 +211,22 @@ def test_wide_table_rows_finds_rows_outside_fences(tmp_path: Path,
     assert wide_table_rows(doc) == [(4, "A", 81), (12, "B", 81), (15, "B", 81)]
     monkeypatch.setitem(globals(), "GENERATED_BLOCKS", {"wide table"})
     assert wide_table_rows(doc) == [(4, "A", 81), (12, "B", 81)]
+
+
+def test_a_documented_ray_command_is_checked_against_rays_own_cli() -> None:
+    pytest.importorskip("ray", reason="the optional ray extra")
+    from shell_lines import LineError, _check_ray
+
+    _check_ray(["ray", "start", "--head", "--port=6379", "--num-cpus=2"], "ok")
+    for words in (["ray", "get-auth-token", "--generat"], ["ray", "no-such-command"]):
+        with pytest.raises(LineError):
+            _check_ray(words, " ".join(words))
+
+
+def test_a_documented_sweep_that_would_cost_minutes_is_refused(tmp_path: Path) -> None:
+    from shell_lines import LineError
+
+    ws = Workspace(tmp_path, {})
+    with pytest.raises(LineError, match="mark the block parse-only"):
+        check_line("cmommt experiment study --controllers mpc --out s", ws, execute=True)
+    assert not (tmp_path / "s").exists()
