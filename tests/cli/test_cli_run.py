@@ -3,6 +3,7 @@
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -72,6 +73,22 @@ def test_controllers_lists_registry():
     assert p.returncode == 0 and "random" in p.stdout
 
 
+def _wait_for_handler(pid: int, sig: int, timeout: float = 120.0) -> None:
+    """Until process ``pid`` catches ``sig`` (Linux: SigCgt in /proc/PID/status), so that
+    a loaded machine's slow start is not mistaken for a missing handler."""
+    import time
+
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        status = Path(f"/proc/{pid}/status").read_text()
+        caught = int(next(ln.split()[1] for ln in status.splitlines()
+                          if ln.startswith("SigCgt:")), 16)
+        if caught >> (sig - 1) & 1:
+            return
+        time.sleep(0.05)
+    raise AssertionError(f"process {pid} never installed a handler for signal {sig}")
+
+
 def test_sigterm_exits_143_and_leaves_no_files(tmp_path):
     import signal
     import time
@@ -81,7 +98,8 @@ def test_sigterm_exits_143_and_leaves_no_files(tmp_path):
                              "--robots", "5", "--targets", "20", "--steps", "200000",
                              "--out", str(out), "--no-progress"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(3.0)
+    _wait_for_handler(proc.pid, signal.SIGTERM)
+    time.sleep(0.5)
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 143, err

@@ -26,6 +26,7 @@ import pytest
 from .conftest import stable, stored_rows, tiny_args
 
 ray = pytest.importorskip("ray")  # the optional 'ray' extra
+pytestmark = pytest.mark.slow  # two Ray nodes start in 20-60 s
 
 RAY = shutil.which("ray", path=str(Path(sys.executable).parent)) or shutil.which("ray")
 #: Whether this Ray knows token authentication (2.52 and later; the default from 2.61).

@@ -68,6 +68,7 @@ def test_one_and_two_workers_store_identical_rows(tmp_path: Path,
     assert stable(ra) == stable(rb)
 
 
+@pytest.mark.slow  # a local Ray starts in ~10 s; the cluster test covers Ray too
 def test_ray_engine_matches_local(tmp_path: Path, capsys: pytest.CaptureFixture[str],
                                   monkeypatch: pytest.MonkeyPatch) -> None:
     pytest.importorskip("ray")
@@ -79,6 +80,7 @@ def test_ray_engine_matches_local(tmp_path: Path, capsys: pytest.CaptureFixture[
     assert stable(stored_rows(a / "results.sqlite")) == stable(stored_rows(b / "results.sqlite"))
 
 
+@pytest.mark.slow  # test_rows_resume_and_extend resumes quickly; this kills a real sweep
 def test_sigkill_mid_sweep_then_resume(tmp_path: Path) -> None:
     out, runs = tmp_path / "k", 20
     db = out / "results.sqlite"

@@ -129,6 +129,7 @@ def test_sigint_during_save_leaves_no_temp_file(tmp_path: Path, monkeypatch) -> 
     tried("interruption", "KeyboardInterrupt inside RunResult.save")
 
 
+@pytest.mark.slow  # two real sweeps interrupted and rerun, 15 s of CPU each
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGKILL], ids=["SIGINT", "SIGKILL"])
 def test_signal_during_experiment_then_rerun_completes(tmp_path: Path, sig: int) -> None:
     out, db, runs = tmp_path / "out", tmp_path / "store" / "x.sqlite", 12
