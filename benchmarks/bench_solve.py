@@ -47,11 +47,11 @@ import numpy as np
 
 from cmommt.config import Scenario
 from cmommt.controllers.mpc import ImprovedMPCParams
-from cmommt.mld.cmommt_model import CmommtMILPModel, CmommtModelParams
-from cmommt.planning import Planner
+from cmommt.mld.cmommt_model import CmommtMILPModel, CmommtModelParams, Formulation
+from cmommt.planning import Planner, SolveStrategy
 from cmommt.solvers import SolverOptions, Status, get_backend, installed_backends
 
-#: Every exact option of CmommtModelParams (all off: the plain formulation).
+#: Every flag of Formulation (all off: the plain formulation).
 EXACT_FLAGS = ("fixed_targets", "reach_bounds", "continuous_s", "drop_nonbinding_rows",
                "call_big_m", "envelope_cuts", "one_observer", "compact_model")
 #: The options that change the formulation (``compact_model`` changes what is passed).
@@ -151,7 +151,7 @@ def parse_model(text: str) -> ModelSpec:
 
 
 def family_params(family: str) -> CmommtModelParams:
-    """The model's own parameters with every exact option off."""
+    """The model's own parameters (what it means; the formulation is the variant's)."""
     if family == "seed":
         return CmommtModelParams()
     if family == "coop":
@@ -160,8 +160,7 @@ def family_params(family: str) -> CmommtModelParams:
         params = CoopMPCParams().model_params(Scenario())
     else:
         params = ImprovedMPCParams().model_params(Scenario())
-    off: dict[str, Any] = dict.fromkeys(EXACT_FLAGS, False)
-    return dataclasses.replace(params, **off)
+    return params
 
 
 def _disc(rng: np.random.Generator, n: int, radius: float) -> np.ndarray:
@@ -202,7 +201,7 @@ def random_states(n_robots: int, n_targets: int, horizon: int, count: int, seed:
     """Timed states: generated states advanced one step under their optimal plan."""
     params = CmommtModelParams() if params is None else params
     options = SolverOptions(mip_rel_gap=1e-4, threads=1) if options is None else options
-    model = CmommtMILPModel(n_robots, n_targets, horizon, dataclasses.replace(params, **EXACT4))
+    model = CmommtMILPModel(n_robots, n_targets, horizon, params, Formulation(**EXACT4))
     session = get_backend("highs")(model.milp, options)
     states = []
     for robots, targets in generate_states(n_robots, n_targets, count, seed, params):
@@ -256,17 +255,18 @@ class _Runner:
     def __init__(self, spec: ModelSpec, backend: str, variant: Variant,
                  options: SolverOptions, plain: CmommtMILPModel):
         self.variant = variant
-        self.params = dataclasses.replace(family_params(spec.family), **variant.params)
+        self.params = family_params(spec.family)
         self.options = dataclasses.replace(options, tuned=variant.tuned,
                                            extra=variant.extra.get(backend, {}))
-        self.planner = Planner(backend, self.options)
+        self.planner = Planner(SolveStrategy(backend=backend, options=self.options,
+                                             formulation=Formulation(**variant.params),
+                                             warm_start=variant.warm))
         self.horizon = spec.size[2]
         self.plain = plain
         self.row = Row(spec, backend, variant.name)
 
     def call(self, st: BenchState, record: bool = True) -> None:
         out = self.planner.plan(st.robots, st.targets, self.horizon, self.params,
-                                warm_start=self.variant.warm,
                                 previous_inputs=st.previous_inputs, floor=True)
         if out.status is Status.ERROR:
             self.row.error = out.message.split(".")[0][:60]

@@ -38,15 +38,17 @@ def test_answers_in_order_and_stdout_is_only_json():
     assert answers[2]["objective"] == pytest.approx(answers[0]["objective"], rel=1e-6)
 
 
-def test_tuned_tightened_requests_keep_the_optimum():
-    tight = {"fixed_targets": True, "reach_bounds": True, "continuous_s": True,
-             "drop_nonbinding_rows": True, "call_big_m": True, "envelope_cuts": True}
-    fast = {**REQ, "model": tight, "solver": {"tuned": True, "mip_rel_gap": 1e-6}}
-    p = solve(json.dumps({**REQ, "solver": {"mip_rel_gap": 1e-6}}) + "\n" + json.dumps(fast))
+def test_the_default_exact_path_and_tighter_requests_keep_the_seed_optimum():
+    seed = {**REQ, "solver": {"preset": "seed", "mip_rel_gap": 1e-6}}
+    default = {**REQ, "solver": {"mip_rel_gap": 1e-6}}
+    tight = {**REQ, "solver": {"call_big_m": True, "envelope_cuts": True,
+                               "mip_rel_gap": 1e-6}}
+    p = solve("\n".join(json.dumps(r) for r in (seed, default, tight)) + "\n")
     assert p.returncode == 0, p.stderr
-    a, b = (json.loads(line) for line in p.stdout.strip().splitlines())
-    assert a["status"] == b["status"] == "optimal"
+    a, b, c = (json.loads(line) for line in p.stdout.strip().splitlines())
+    assert a["status"] == b["status"] == c["status"] == "optimal"
     assert b["objective"] == pytest.approx(a["objective"], rel=3e-6, abs=1e-7)
+    assert c["objective"] == pytest.approx(a["objective"], rel=3e-6, abs=1e-7)
 
 
 def test_box_plan_is_optimal_for_the_seed_equations():
@@ -114,6 +116,11 @@ def test_two_backends_agree():
     ({**REQ, "solver": {"backend": "nope"}}, "solver.backend"),
     ({**REQ, "solver": {"time_limit": -1}}, "solver.time_limit"),
     ({**REQ, "solver": {"tuned": "yes"}}, "solver.tuned"),
+    ({**REQ, "solver": {"preset": "fast"}}, "solver.preset"),
+    ({**REQ, "solver": {"tuning": "x"}}, "solver.tuning"),
+    ({**REQ, "solver": {"fixed_targets": 1}}, "solver.fixed_targets"),
+    ({**REQ, "model": {"fixed_targets": True}}, "put it in solver"),
+    ({**REQ, "weights": {"count": [[1]], "distance": [[1]]}}, "weights"),
     ({**REQ, "extra": 1}, "extra"),
     ([1, 2], "request"),
 ])

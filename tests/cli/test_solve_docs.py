@@ -9,7 +9,6 @@ tests/test_docs.py (``answer-of=requests.jsonl``).
 from __future__ import annotations
 
 import dataclasses
-import inspect
 import json
 import re
 import subprocess
@@ -17,8 +16,9 @@ import sys
 
 import pytest
 
-from cmommt.cli.solve import MPCService
-from cmommt.mld.cmommt_model import CmommtModelParams
+from cmommt.mld.cmommt_model import CmommtModelParams, Formulation
+from cmommt.planning import parse_strategy
+from cmommt.planning.service import DEFAULT_STRATEGY
 from shell_lines import REPO, help_text
 
 DOC = (REPO / "docs" / "solve.md").read_text(encoding="utf-8")
@@ -35,7 +35,8 @@ def solve(*requests: dict, args: tuple[str, ...] = ()) -> tuple[int, list[dict]]
 def allowed(request: dict) -> set[str]:
     """The fields the command lists as allowed when ``request`` has an unknown one."""
     _, [answer] = solve(request)
-    m = re.search(r"unknown field; allowed: (.*)$", answer["message"])
+    m = re.search(r"unknown key(?: \(did you mean .*?\))?; allowed keys: (.*)$",
+                  answer["message"])
     assert m, answer
     return {f.strip() for f in m.group(1).split(",")}
 
@@ -62,12 +63,14 @@ def test_request_fields_documented_are_those_accepted() -> None:
 
 
 def test_solver_fields_and_defaults() -> None:
-    documented = table("### `solver`")
+    documented = {**table("### `solver`"), **table("#### Formulation flags")}
     assert set(documented) == allowed({**OK, "solver": {"zz_unknown": 1}})
-    defaults = inspect.signature(MPCService.solve).parameters
+    defaults = {"preset": "exact", **parse_strategy({}, base=DEFAULT_STRATEGY).to_dict()}
     for name, cells in documented.items():
         shown = cells[1].strip("`")
-        assert json.loads(shown) == defaults[name].default, name
+        assert json.loads(shown) == defaults[name], name
+    seed = parse_strategy({"preset": "seed"}, base=DEFAULT_STRATEGY)
+    assert seed.formulation == Formulation() and not seed.options.tuned
 
 
 def test_model_fields_and_defaults() -> None:

@@ -201,9 +201,10 @@ def test_seed_letter_has_no_memory_and_no_slack():
     assert ctrl.params.memory_steps == 0 and ctrl.params.observation_slack == 0.0
     from cmommt.controllers.mpc import MPC_DEFAULTS
     assert MPC_DEFAULTS == {"model.velocity_constraint": "polygon", "observation_margin": True,
-                            "memory_steps": 20, "model.fixed_targets": True,
-                            "model.reach_bounds": True, "model.continuous_s": True,
-                            "model.drop_nonbinding_rows": True, "model.q_center": 1e-4,
+                            "memory_steps": 20, "formulation.fixed_targets": True,
+                            "formulation.reach_bounds": True,
+                            "formulation.continuous_s": True,
+                            "formulation.drop_nonbinding_rows": True, "model.q_center": 1e-4,
                             "model.center_weighting": "terminal", "n_targets_max": 5,
                             "solver_tuning": True}
     me = [[0.0, 0.0, 0.0, 0.0]]
@@ -255,10 +256,15 @@ def test_model_options_compose_and_old_flat_names_still_work():
     flat = make_controller("mpc", {"q_center": 3e-4, "n_d": 16}).params
     assert nested == dotted == flat and flat.model.q_center == 3e-4
     # Options not given keep the controller's defaults (mpc's, not the seed's).
-    assert flat.model.center_weighting == "terminal" and flat.model.reach_bounds
-    off = make_controller("mpc", {"exact_speedups": False}).params.model
+    assert flat.model.center_weighting == "terminal" and flat.formulation.reach_bounds
+    off = make_controller("mpc", {"exact_speedups": False}).params.formulation
     assert not (off.fixed_targets or off.reach_bounds or off.continuous_s
                 or off.drop_nonbinding_rows)
+    # The formulation flags were model fields when the stored studies ran: the old
+    # dotted names, flat or inside the model table, still name them.
+    for given in ({"model.call_big_m": True}, {"model": {"call_big_m": True}},
+                  {"formulation.call_big_m": True}, {"formulation": {"call_big_m": True}}):
+        assert make_controller("mpc", given).params.formulation.call_big_m, given
 
 
 @pytest.mark.parametrize("given, field", [({"model.dt": 2.0}, "controller.model.dt"),

@@ -7,7 +7,7 @@ import pytest
 from cmommt.cli.main import main as cli_main
 from cmommt.config import Scenario
 from cmommt.controllers import make_controller
-from cmommt.controllers.mpc_coop import FAST_SOLVER_OPTIONS, Mailbox, PlanMessage, best_group
+from cmommt.controllers.mpc_coop import Mailbox, PlanMessage, best_group
 from cmommt.errors import ConfigError
 from cmommt.planning import PlanOutcome
 from cmommt.sim.interface import Observation
@@ -174,8 +174,6 @@ def test_reported_targets_guide_the_search_not_the_plan():
 
 def test_zero_weight_target_is_as_if_absent():
     from cmommt.mld.cmommt_model import TargetWeights
-    from cmommt.planning import Planner
-
     sc = Scenario(n_robots=1, n_targets=2)
     ctrl = _coop(sc)
     mp, N = ctrl.model_params, ctrl.params.horizon
@@ -183,9 +181,10 @@ def test_zero_weight_target_is_as_if_absent():
     both = np.array([[-1500.0, 200.0, -40.0, 0.0], [2200.0, -300.0, 60.0, 20.0]])
     w = np.ones((N + 1, 2))
     w[:, 0] = 0.0
-    with Planner() as pl:
-        masked = pl.plan(robot, both, N, mp, weights=TargetWeights.uniform(w))
-        single = pl.plan(robot, both[[1]], N, mp)
+    ctrl.reset(sc, [np.random.default_rng(0)])
+    pl = ctrl.planner
+    masked = pl.plan(robot, both, N, mp, weights=TargetWeights.uniform(w))
+    single = pl.plan(robot, both[[1]], N, mp)
     assert masked.status is Status.OPTIMAL and single.status is Status.OPTIMAL
     assert masked.result.objective == pytest.approx(single.result.objective, abs=1e-6)
 
@@ -716,7 +715,8 @@ def test_solver_options_keep_the_optimum():
 
     sc = Scenario(n_robots=1, n_targets=4)
     fast, plain = _coop(sc), _coop(sc, solver_options={})
-    assert fast.planner.options.extra and not plain.planner.options.extra
+    assert fast.planner.options.tuned and not plain.planner.options.tuned
+    assert not fast.planner.options.extra and not plain.planner.options.extra
     rng = np.random.default_rng(7)
     N = fast.params.horizon
     for _ in range(6):
@@ -751,13 +751,44 @@ def test_cli_bad_input_is_one_line_exit_2(param, field, capsys, tmp_path):
     assert not out.exists()
 
 
-@pytest.mark.parametrize("params, extra", [
-    ({}, FAST_SOLVER_OPTIONS["highs"]),
-    ({"solver_tuning": False}, {}),
-    ({"solver_options": {"mip_heuristic_effort": 0.5}}, {"mip_heuristic_effort": 0.5}),
-    ({"solver_tuning": False, "solver_options": {"presolve": "on"}}, {"presolve": "on"}),
+#: The native settings mpc-coop's calls ran with before ``solver_tuning`` became
+#: ``SolverOptions.tuned`` for it too (raw ``extra`` then): its stored runs need the same.
+_ONE_ROBOT_HIGHS = {"mip_heuristic_effort": 0.0, "mip_heuristic_run_feasibility_jump": False,
+                    "mip_allow_restart": False}
+
+
+@pytest.mark.parametrize("params, tuned, extra, native", [
+    ({}, True, {}, _ONE_ROBOT_HIGHS),
+    ({"solver_tuning": False}, False, {}, {}),
+    ({"solver_options": {"mip_heuristic_effort": 0.5}}, False, {"mip_heuristic_effort": 0.5},
+     {"mip_heuristic_effort": 0.5}),
+    ({"solver_tuning": False, "solver_options": {"presolve": "on"}}, False,
+     {"presolve": "on"}, {"presolve": "on"}),
 ])
-def test_solver_tuning_selects_the_fast_options_and_raw_options_replace_them(params, extra):
+def test_solver_tuning_is_tuned_and_raw_options_replace_it(params, tuned, extra, native):
     ctrl = make_controller("mpc-coop", params)
     ctrl.reset(Scenario(n_robots=2, n_targets=2), [np.random.default_rng(0)] * 2)
-    assert ctrl.planner.options.extra == extra
+    opts = ctrl.planner.options
+    assert (opts.tuned, opts.tuning, dict(opts.extra)) == (tuned, "one-robot", extra)
+    _, session = ctrl.planner.bank.session(1, 1, ctrl.params.horizon, ctrl.model_params,
+                                           ctrl.params.formulation)
+    set_now = {k: v for k, v in session._param_current.items() if k in native}
+    assert set_now == native
+
+
+def test_reset_builds_one_planner(monkeypatch):
+    """The planner that ``_MPCBase._setup`` builds is the one the controller plans with."""
+    import cmommt.controllers.mpc as mpc_module
+
+    built = []
+    real = mpc_module.Planner
+
+    def counting(*args, **kwargs):
+        built.append(real(*args, **kwargs))
+        return built[-1]
+
+    monkeypatch.setattr(mpc_module, "Planner", counting)
+    ctrl = make_controller("mpc-coop")
+    ctrl.reset(Scenario(n_robots=2, n_targets=2), [np.random.default_rng(0)] * 2)
+    assert len(built) == 1 and ctrl.planner is built[0]
+    assert ctrl.planner.strategy == ctrl.params.strategy(ctrl.budget)

@@ -20,6 +20,7 @@ import pytest
 
 from cmommt.errors import ConfigError
 from cmommt.mld import CmommtMILPModel, CmommtModelParams
+from cmommt.mld.cmommt_model import Formulation
 from _mld_helpers import solve_lp_with_fixed, solve_scipy_milp
 
 FLAGS = dict(fixed_targets=True, reach_bounds=True, continuous_s=True, drop_nonbinding_rows=True)
@@ -50,7 +51,10 @@ BEFORE = {
 @pytest.mark.parametrize("name", BEFORE)
 def test_q_center_zero_is_bit_identical_to_the_model_before(name):
     kw, digest = BEFORE[name]
-    model = CmommtMILPModel(2, 3, 3, CmommtModelParams(q_center=0.0, **kw))
+    form = {k: v for k, v in kw.items() if k in FLAGS}
+    meaning = {k: v for k, v in kw.items() if k not in FLAGS}
+    model = CmommtMILPModel(2, 3, 3, CmommtModelParams(q_center=0.0, **meaning),
+                            Formulation(**form))
     assert model.system.r_c == 2 * 2 * 3          # no g variables at all
     assert milp_hash(model) == digest
 
@@ -82,9 +86,8 @@ def test_centring_params_validated(field, value):
 ])
 @pytest.mark.parametrize("flags", [False, True], ids=["plain", "flags"])
 def test_optimum_equals_hand_computed_cost(weighting, expected, flags):
-    params = dataclasses.replace(SMALL, q_center=1e-3, center_weighting=weighting,
-                                 **(FLAGS if flags else {}))
-    model = CmommtMILPModel(1, 1, 1, params)
+    params = dataclasses.replace(SMALL, q_center=1e-3, center_weighting=weighting)
+    model = CmommtMILPModel(1, 1, 1, params, Formulation(**(FLAGS if flags else {})))
     robots = np.array([[0.0, 0.0, 0.0, 0.0]])
     targets = np.array([[500.0, 0.0, 0.0, 0.0]])
     milp = model.milp_for_state(robots, targets)
@@ -139,7 +142,7 @@ def test_milp_matches_brute_force_with_centring(nr, nt, N, weighting, seed):
     rng = np.random.default_rng(seed)
     params = dataclasses.replace(SMALL, q_center=1e-3, center_weighting=weighting)
     model = CmommtMILPModel(nr, nt, N, params)
-    fast = CmommtMILPModel(nr, nt, N, dataclasses.replace(params, **FLAGS))
+    fast = CmommtMILPModel(nr, nt, N, params, Formulation(**FLAGS))
     for _ in range(2):
         robots = np.column_stack([rng.uniform(-500, 500, (nr, 2)), rng.uniform(-100, 100, (nr, 2))])
         targets = np.column_stack([rng.uniform(-700, 700, (nt, 2)), rng.uniform(-100, 100, (nt, 2))])

@@ -6,13 +6,15 @@ import numpy as np
 import pytest
 
 from cmommt.errors import ConfigError
-from cmommt.mld.cmommt_model import CmommtMILPModel, CmommtModelParams, TargetWeights
-from cmommt.planning import Planner
+from cmommt.mld.cmommt_model import EXACT_FORMULATION, CmommtMILPModel, CmommtModelParams, \
+    TargetWeights
+from cmommt.planning import Planner, SolveStrategy
 from cmommt.solvers import Status
 
 BASE = CmommtModelParams(velocity_constraint="polygon", q_center=1e-4,
-                         center_weighting="terminal", fixed_targets=True, reach_bounds=True,
-                         continuous_s=True, drop_nonbinding_rows=True)
+                         center_weighting="terminal")
+#: The formulation mpc-coop solves with (the exact speed-ups).
+FORM = EXACT_FORMULATION
 
 
 def _instances(n, nr, nt, seed=0):
@@ -31,9 +33,9 @@ def _arrays(milp):
 
 @pytest.mark.parametrize("params", [CmommtModelParams(), BASE])
 def test_options_off_or_trivial_leave_the_milp_unchanged(params):
-    plain = CmommtMILPModel(2, 3, 4, params)
-    weighted = CmommtMILPModel(2, 3, 4, dataclasses.replace(params, target_weights=True))
-    ones = CmommtMILPModel(2, 3, 4, dataclasses.replace(params, input_blocks=(1, 1, 1, 1)))
+    plain = CmommtMILPModel(2, 3, 4, params, FORM)
+    weighted = CmommtMILPModel(2, 3, 4, dataclasses.replace(params, target_weights=True), FORM)
+    ones = CmommtMILPModel(2, 3, 4, dataclasses.replace(params, input_blocks=(1, 1, 1, 1)), FORM)
     for other in (weighted, ones):
         for a, b in zip(_arrays(plain.milp), _arrays(other.milp)):
             np.testing.assert_array_equal(a, b)
@@ -46,7 +48,7 @@ def test_weighted_objective_is_the_weighted_cost_of_the_plan():
     p = dataclasses.replace(BASE, target_weights=True)
     N, nt = 4, 3
     rng = np.random.default_rng(3)
-    with Planner() as pl:
+    with Planner(SolveStrategy(formulation=FORM)) as pl:
         for robots, targets in _instances(6, 1, nt, seed=1):
             ws = rng.choice([0.0, 0.5, 1.0], size=(N + 1, nt))
             wh = rng.choice([0.0, 1.0, 3.0], size=(N + 1, nt))
@@ -62,7 +64,7 @@ def test_weighted_objective_is_the_weighted_cost_of_the_plan():
 def test_zero_weights_equal_dropping_the_target():
     p = dataclasses.replace(BASE, target_weights=True)
     N = 4
-    with Planner() as pl:
+    with Planner(SolveStrategy(formulation=FORM)) as pl:
         for robots, targets in _instances(8, 1, 3, seed=2):
             w = np.ones((N + 1, 3))
             w[:, 1] = 0.0
@@ -81,7 +83,7 @@ def test_terminal_pull_moves_the_end_of_the_plan_towards_the_goal():
     count = np.ones((N + 1, 2))
     count[:, 1] = 0.0
     ends = []
-    with Planner() as pl:
+    with Planner(SolveStrategy(formulation=FORM)) as pl:
         for pull in (0.0, 1.0, 10.0):
             dist = count.copy()
             dist[N, 1] = pull
@@ -96,15 +98,15 @@ def test_terminal_pull_moves_the_end_of_the_plan_towards_the_goal():
 
 
 def test_weights_need_the_option_and_the_right_shape():
-    model = CmommtMILPModel(1, 2, 3, BASE)
+    model = CmommtMILPModel(1, 2, 3, BASE, FORM)
     with pytest.raises(ValueError, match="target_weights"):
         model.weight_objective(None)
-    weighted = CmommtMILPModel(1, 2, 3, dataclasses.replace(BASE, target_weights=True))
+    weighted = CmommtMILPModel(1, 2, 3, dataclasses.replace(BASE, target_weights=True), FORM)
     with pytest.raises(ValueError, match="shape"):
         weighted.weight_objective(TargetWeights.ones(3, 3))
     with pytest.raises(ValueError, match=">= 0"):
         TargetWeights(-np.ones((4, 2)), np.ones((4, 2)))
-    with Planner() as pl:   # a planning fault is an outcome, not a crash
+    with Planner(SolveStrategy(formulation=FORM)) as pl:   # a planning fault is an outcome, not a crash
         out = pl.plan(np.zeros((1, 4)), np.zeros((2, 4)), 3, BASE,
                       weights=TargetWeights.ones(3, 2))
     assert out.status is Status.ERROR and out.failed_stage.value == "state"
@@ -115,9 +117,9 @@ def test_move_blocking_holds_inputs_and_only_restricts():
     blocks = (1, 2, 3)
     plain = BASE
     blocked = dataclasses.replace(BASE, input_blocks=blocks)
-    model = CmommtMILPModel(1, 2, N, blocked)
-    assert model.milp.num_rows == CmommtMILPModel(1, 2, N, plain).milp.num_rows + 2 * 3
-    with Planner() as pl:
+    model = CmommtMILPModel(1, 2, N, blocked, FORM)
+    assert model.milp.num_rows == CmommtMILPModel(1, 2, N, plain, FORM).milp.num_rows + 2 * 3
+    with Planner(SolveStrategy(formulation=FORM)) as pl:
         for robots, targets in _instances(5, 1, 2, seed=4):
             free = pl.plan(robots, targets, N, plain)
             held = pl.plan(robots, targets, N, blocked)
@@ -137,7 +139,7 @@ def test_move_blocking_holds_inputs_and_only_restricts():
 ])
 def test_blocks_must_fit_the_horizon(blocks, message):
     with pytest.raises(ConfigError, match=message) as err:
-        CmommtMILPModel(1, 1, 6, dataclasses.replace(BASE, input_blocks=blocks))
+        CmommtMILPModel(1, 1, 6, dataclasses.replace(BASE, input_blocks=blocks), FORM)
     assert err.value.field == "input_blocks"
 
 

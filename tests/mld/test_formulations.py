@@ -19,7 +19,8 @@ import pytest
 
 from cmommt.errors import ConfigError
 from cmommt.mld import CmommtMILPModel, CmommtModelParams
-from cmommt.planning import Planner
+from cmommt.mld.cmommt_model import Formulation
+from cmommt.planning import Planner, SolveStrategy
 
 import cmommt.solvers as solvers
 
@@ -71,7 +72,7 @@ def session(model):
 @pytest.mark.parametrize("arena, size", CASES, ids=[f"{a}-{'x'.join(map(str, s))}" for a, s in CASES])
 def test_exact_options_keep_the_plain_optimum(arena, size):
     base = ARENAS[arena]
-    models = {name: CmommtMILPModel(*size, dataclasses.replace(base, **flags))
+    models = {name: CmommtMILPModel(*size, base, Formulation(**flags))
               for name, flags in VARIANTS.items()}
     sessions = {name: session(m) for name, m in models.items()}
     plain = models["plain"]
@@ -103,7 +104,7 @@ def test_exact_options_keep_the_plain_optimum(arena, size):
                     plan.objective, abs=tol)
                 # and never above the solver's vector (canonical s, h only lower the cost).
                 assert plan.objective <= m.milp.objective_value(res.x) + 1e-9
-                if m.params.one_observer:
+                if m.formulation.one_observer:
                     assert plan.b.sum(axis=1).max() <= 1.0
 
 
@@ -123,7 +124,7 @@ def test_compact_model_keeps_the_plain_optimum(arena, size):
     live = session(plain)
     opts = solvers.SolverOptions(mip_rel_gap=GAP, threads=1, tuned=True)
     shrunk = 0
-    with Planner("highs", opts) as planner:
+    with Planner(SolveStrategy(options=opts)) as planner:
         for robots, targets in states(base, nr, nt, STATES_PER_SIZE, seed=17):
             plain.write_state(live, robots, targets)
             ref = live.solve()
@@ -131,9 +132,10 @@ def test_compact_model_keeps_the_plain_optimum(arena, size):
             tol = 2 * GAP * max(1.0, abs(ref.objective)) + 1e-7
             ref_inputs = plain.decode(ref.x).inputs
             for name, flags in COMPACT_VARIANTS.items():
-                params = dataclasses.replace(base, **flags)
+                form = Formulation(**flags)
                 warm = name == "all+compact"
-                out = planner.plan(robots, targets, N, params, warm_start=warm,
+                how = SolveStrategy(options=opts, formulation=form, warm_start=warm)
+                out = planner.plan(robots, targets, N, base, how,
                                    previous_inputs=ref_inputs if warm else None)
                 assert out.status is solvers.Status.OPTIMAL, (name, out.message)
                 assert out.start_used == warm
@@ -143,12 +145,12 @@ def test_compact_model_keeps_the_plain_optimum(arena, size):
                 assert plain.evaluate_cost(out.plan, from_states=False) == pytest.approx(
                     out.plan.objective, abs=tol)
                 # The answer is in the full model's columns and feasible for this state.
-                model = planner.bank.model(*size, params)
+                model = planner.bank.model(*size, base, form)
                 milp = model.milp_for_state(robots, targets)
                 assert out.result.x.shape == (model.milp.num_cols,)
                 assert milp.max_violation(out.result.x) <= 1e-6 * (1 + np.abs(out.result.x).max())
                 assert out.result.objective == pytest.approx(milp.objective_value(out.result.x))
-            image = planner.bank.compact_session(*size, params)[1]
+            image = planner.bank.compact_session(*size, base, form)[1]
             shrunk += image.compact().milp.num_rows < 0.6 * model.milp.num_rows
     assert shrunk >= STATES_PER_SIZE // 2  # the option does remove rows on these states
 
@@ -157,7 +159,7 @@ def test_reach_bounds_contain_the_plain_optimum():
     """The per-call bounds of ``reach_bounds`` hold for the plain model's optimal plans."""
     p = ARENAS["small"]
     plain = CmommtMILPModel(2, 3, 3, p)
-    tight = CmommtMILPModel(2, 3, 3, dataclasses.replace(p, reach_bounds=True,
+    tight = CmommtMILPModel(2, 3, 3, p, Formulation(reach_bounds=True,
                                                          fixed_targets=True))
     s = session(plain)
     for robots, targets in states(p, 2, 3, 6, seed=11):
@@ -179,7 +181,7 @@ def test_per_call_rows_hold_for_the_plain_optimum(arena):
     ``d`` at the polygonal distance), i.e. they cut no optimal plan off."""
     p = ARENAS[arena]
     plain = CmommtMILPModel(2, 3, 3, p)
-    tight = CmommtMILPModel(2, 3, 3, dataclasses.replace(p, call_big_m=True,
+    tight = CmommtMILPModel(2, 3, 3, p, Formulation(call_big_m=True,
                                                          envelope_cuts=True))
     s = session(plain)
     for robots, targets in states(p, 2, 3, 8, seed=13):
@@ -195,7 +197,7 @@ def test_per_call_rows_hold_for_the_plain_optimum(arena):
 
 def test_per_call_coefficients_are_tighter_than_the_static_ones():
     p = ARENAS["seed"]
-    m = CmommtMILPModel(2, 3, 3, dataclasses.replace(p, call_big_m=True))
+    m = CmommtMILPModel(2, 3, 3, p, Formulation(call_big_m=True))
     robots, targets = states(p, 2, 3, 1, seed=3)[0]
     up = m.state_update(robots, targets)
     static = np.asarray(m.milp.A[up.coef_rows, up.coef_cols]).ravel()
@@ -207,7 +209,7 @@ def test_per_call_coefficients_are_tighter_than_the_static_ones():
 
 def test_warm_start_brakes_where_no_plan_is_known():
     p = ARENAS["seed"]
-    m = CmommtMILPModel(2, 2, 4, dataclasses.replace(p, **ALL))
+    m = CmommtMILPModel(2, 2, 4, p, Formulation(**ALL))
     robots = np.array([[0.0, 0.0, 150.0, 0.0], [4000.0, 0.0, 0.0, -120.0]])
     targets = np.array([[500.0, 0.0, 100.0, 0.0], [4000.0, -800.0, 0.0, -100.0]])
     x = m.warm_start(robots, targets, None)
@@ -228,7 +230,7 @@ def test_warm_start_brakes_where_no_plan_is_known():
 
 def test_known_optimum_when_coasting_observes_everything():
     p = ARENAS["seed"]
-    m = CmommtMILPModel(2, 3, 4, dataclasses.replace(p, **ALL))
+    m = CmommtMILPModel(2, 3, 4, p, Formulation(**ALL))
     robots = np.array([[0.0, 0.0, 50.0, 0.0], [5000.0, 0.0, -30.0, 20.0]])
     targets = np.array([[100.0, 0.0, 50.0, 0.0], [5200.0, 100.0, -30.0, 20.0],
                         [-300.0, 200.0, 40.0, 0.0]])
@@ -245,24 +247,26 @@ def test_known_optimum_when_coasting_observes_everything():
 
 def test_defaults_are_the_seed_formulation():
     p = CmommtModelParams()
-    assert not any(getattr(p, f) for f in FLAGS)
+    assert not any(getattr(Formulation(), f) for f in FLAGS)
+    assert not set(FLAGS) & {f.name for f in dataclasses.fields(CmommtModelParams)}
     m = CmommtMILPModel(2, 2, 2, p)
+    assert m.formulation == Formulation()
     up = m.state_update(np.zeros((2, 4)), np.zeros((2, 4)))
     np.testing.assert_array_equal(up.col_idx, m.cftoc.initial_state_columns)
     assert up.row_idx.size == 0 and up.coef_rows.size == 0
-    relaxed = CmommtMILPModel(2, 2, 2, dataclasses.replace(p, continuous_s=True))
+    relaxed = CmommtMILPModel(2, 2, 2, p, Formulation(continuous_s=True))
     assert relaxed.milp.num_integer == m.milp.num_integer - 2 * 3
-    dropped = CmommtMILPModel(2, 2, 2, dataclasses.replace(p, drop_nonbinding_rows=True))
+    dropped = CmommtMILPModel(2, 2, 2, p, Formulation(drop_nonbinding_rows=True))
     # Per stage: one (12) row per target and two (14) rows per pair; 3 stages.
     assert dropped.milp.num_rows == m.milp.num_rows - 3 * (2 + 2 * 4)
-    one = CmommtMILPModel(2, 2, 2, dataclasses.replace(p, one_observer=True))
+    one = CmommtMILPModel(2, 2, 2, p, Formulation(one_observer=True))
     assert one.milp.num_rows == m.milp.num_rows + 3 * 2
-    env = CmommtMILPModel(2, 2, 2, dataclasses.replace(p, envelope_cuts=True))
+    env = CmommtMILPModel(2, 2, 2, p, Formulation(envelope_cuts=True))
     assert env.milp.num_rows == m.milp.num_rows + 3 * 4
 
 
 @pytest.mark.parametrize("field", BOOL_FLAGS)
 def test_flags_must_be_bool(field):
     with pytest.raises(ConfigError) as err:
-        CmommtModelParams(**{field: 1})
+        Formulation(**{field: 1})
     assert err.value.field == field

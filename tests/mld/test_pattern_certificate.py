@@ -11,14 +11,21 @@ import itertools
 import numpy as np
 import pytest
 
-from cmommt.mld.cmommt_model import CmommtMILPModel, CmommtModelParams, TargetWeights
-from cmommt.planning import Planner
+from cmommt.mld.cmommt_model import EXACT_FORMULATION, CmommtMILPModel, CmommtModelParams, \
+    TargetWeights
+from cmommt.planning import Planner, SolveStrategy
 from cmommt.solvers import SolverOptions, Status
 
 MODEL = CmommtModelParams(velocity_constraint="polygon", q_center=1e-4,
-                          center_weighting="terminal", fixed_targets=True, reach_bounds=True,
-                          continuous_s=True, drop_nonbinding_rows=True, target_weights=True)
+                          center_weighting="terminal", target_weights=True)
+FORM = EXACT_FORMULATION
 EXACT = SolverOptions(mip_rel_gap=0.0, threads=1)
+STRATEGY = SolveStrategy(options=EXACT, formulation=FORM)
+
+
+def how(**flags):
+    """The file's strategy with the certificate flags ``flags``."""
+    return dataclasses.replace(STRATEGY, **flags)
 
 
 def _calls(n, nt, N, seed):
@@ -37,7 +44,7 @@ def _calls(n, nt, N, seed):
 
 def _fixed_lp_value(pl, model, robot, targets, N, weights, pattern):
     """Optimum of the LP with every ``b`` fixed to ``pattern`` (None if infeasible)."""
-    _, lp = pl.bank.pattern_session(1, len(targets), N, MODEL)
+    _, lp = pl.bank.pattern_session(1, len(targets), N, MODEL, FORM)
     model.state_update(robot, targets).write(lp)
     model.write_weights(lp, weights)
     model.write_pattern(lp, pattern)
@@ -48,10 +55,10 @@ def _fixed_lp_value(pl, model, robot, targets, N, weights, pattern):
 def test_certified_calls_have_the_milp_optimum_and_the_others_fall_back():
     N, nt = 4, 4
     certified = fallback = 0
-    with Planner(options=EXACT) as pl:
+    with Planner(STRATEGY) as pl:
         for robot, targets, w in _calls(30, nt, N, seed=2):
             ref = pl.plan(robot, targets, N, MODEL, weights=w)
-            got = pl.plan(robot, targets, N, MODEL, weights=w, lp_first=True)
+            got = pl.plan(robot, targets, N, MODEL, weights=w, strategy=how(lp_first=True))
             assert ref.status is Status.OPTIMAL and got.status is Status.OPTIMAL
             assert got.result.objective == pytest.approx(ref.result.objective, abs=1e-6)
             # Feasible for the MILP: b integral, and its cost is the plan's.
@@ -64,8 +71,8 @@ def test_certified_calls_have_the_milp_optimum_and_the_others_fall_back():
 def test_bound_holds_for_every_other_pattern_by_enumeration():
     N, nt = 2, 2
     checked = 0
-    with Planner(options=EXACT) as pl:
-        model = pl.bank.model(1, nt, N, MODEL)
+    with Planner(STRATEGY) as pl:
+        model = pl.bank.model(1, nt, N, MODEL, FORM)
         for robot, targets, w in _calls(12, nt, N, seed=5):
             update = model.state_update(robot, targets)
             guess = model.guess_pattern(update, w)
@@ -92,10 +99,10 @@ def test_bound_holds_for_every_other_pattern_by_enumeration():
 def test_no_guess_where_the_certificate_does_not_apply():
     N, nt = 3, 2
     robot, targets, _ = next(_calls(1, nt, N, seed=0))
-    two = CmommtMILPModel(2, nt, N, MODEL)
+    two = CmommtMILPModel(2, nt, N, MODEL, FORM)
     both = np.vstack([robot, robot + [300.0, 0.0, 0.0, 0.0]])
     assert two.guess_pattern(two.state_update(both, targets), None) is None
-    one = CmommtMILPModel(1, nt, N, MODEL)
+    one = CmommtMILPModel(1, nt, N, MODEL, FORM)
     update = one.state_update(robot, targets)
     count = np.ones((N + 1, nt))
     count[:, 0] = 0.0  # a distance weight without a count weight on a reachable pair
@@ -121,17 +128,17 @@ def test_mpc_coop_with_lp_first_is_deterministic_and_solves_every_call():
 def test_plain_options_ignore_lp_first():
     N, nt = 3, 2
     robot, targets, w = next(_calls(1, nt, N, seed=1))
-    with Planner(options=EXACT) as pl:
-        out = pl.plan(robot, targets, N, MODEL, weights=w, lp_first=True, floor=True)
+    with Planner(STRATEGY) as pl:
+        out = pl.plan(robot, targets, N, MODEL, weights=w, floor=True, strategy=how(lp_first=True))
         assert not out.certified and out.lp_bound is not None
         p = dataclasses.replace(MODEL, target_weights=False)
         two = np.vstack([robot, robot + [500.0, 0.0, 0.0, 0.0]])
-        assert not pl.plan(two, targets, N, p, lp_first=True).certified
+        assert not pl.plan(two, targets, N, p, strategy=how(lp_first=True)).certified
 
 
 def _drop_bound(pl, robot, targets, N, weights, pattern):
     """The drop bound's LP value for ``pattern`` (None when that LP is infeasible)."""
-    tight, lp = pl.bank.drop_session(1, len(targets), N, MODEL)
+    tight, lp = pl.bank.drop_session(1, len(targets), N, MODEL, FORM)
     tight.state_update(robot, targets).write(lp)
     tight.write_weights(lp, weights)
     tight.write_drop(lp, pattern)
@@ -163,8 +170,8 @@ def test_drop_bound_holds_for_every_other_pattern_by_enumeration():
     does not."""
     N, nt = 2, 2
     checked = only_drop = 0
-    with Planner(options=EXACT) as pl:
-        model = pl.bank.model(1, nt, N, MODEL)
+    with Planner(STRATEGY) as pl:
+        model = pl.bank.model(1, nt, N, MODEL, FORM)
         for robot, targets, w in itertools.chain(_calls(8, nt, N, seed=5),
                                                  _far_calls(20, nt, N, seed=7)):
             update = model.state_update(robot, targets)
@@ -191,13 +198,12 @@ def test_drop_bound_holds_for_every_other_pattern_by_enumeration():
 def test_drop_bound_certifies_more_calls_with_the_milp_optimum():
     N, nt = 4, 4
     counts = {False: 0, True: 0}
-    with Planner(options=EXACT) as pl:
+    with Planner(STRATEGY) as pl:
         for robot, targets, w in itertools.chain(_calls(15, nt, N, seed=2),
                                                  _far_calls(25, nt, N, seed=3)):
             ref = pl.plan(robot, targets, N, MODEL, weights=w)
             for drop in (False, True):
-                got = pl.plan(robot, targets, N, MODEL, weights=w, lp_first=True,
-                              drop_bound=drop)
+                got = pl.plan(robot, targets, N, MODEL, weights=w, strategy=how(lp_first=True, drop_bound=drop))
                 assert got.status is Status.OPTIMAL
                 assert got.result.objective == pytest.approx(ref.result.objective, abs=1e-6)
                 assert set(np.unique(got.plan.b)) <= {0.0, 1.0}

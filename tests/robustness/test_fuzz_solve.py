@@ -11,6 +11,7 @@ one line and starts with the offending field.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import subprocess
@@ -21,7 +22,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from cmommt.cli.solve import MAX_HORIZON, MPCService, RequestError, parse_request
+from cmommt.planning.service import MAX_HORIZON, MPCService, RequestError, SolveRequest, \
+    parse_request
 from cmommt.solvers import installed_backends
 
 from .conftest import tried
@@ -75,6 +77,10 @@ solver = st.one_of(
         "mip_rel_gap": st.sampled_from([1e-4, 0, -1, float("nan"), 1.0, "x"]),
         "threads": st.sampled_from([1, 2, 0, 1.5, True]),
         "verbose": st.just(True),
+        "preset": st.sampled_from(["exact", "seed", "fast", 1]),
+        "tuning": st.sampled_from(["general", "one-robot", "x"]),
+        "reach_bounds": st.sampled_from([True, False, 1]),
+        "lp_first": st.sampled_from([True, "yes"]),
     }),
     junk,
 )
@@ -111,8 +117,6 @@ good_model = st.one_of(
         "n_d": st.sampled_from([3, 8, 64]),
         "observation_range": st.sampled_from([1.0, 2600.0, 1e7]),
         "dt": st.sampled_from([0.01, 1.0, 100.0]),
-        "fixed_targets": st.booleans(), "reach_bounds": st.booleans(),
-        "continuous_s": st.booleans(), "drop_nonbinding_rows": st.booleans(),
     }),
 )
 good_request = st.fixed_dictionaries(
@@ -122,7 +126,11 @@ good_request = st.fixed_dictionaries(
     optional={"model": good_model,
               "solver": st.fixed_dictionaries({}, optional={
                   "backend": st.sampled_from(["highs", "highs", "scip"]),
-                  "time_limit": st.sampled_from([BUDGET, 0.01, None])})})
+                  "time_limit": st.sampled_from([BUDGET, 0.01, None]),
+                  "preset": st.sampled_from(["exact", "seed"]),
+                  "fixed_targets": st.booleans(), "reach_bounds": st.booleans(),
+                  "continuous_s": st.booleans(), "drop_nonbinding_rows": st.booleans(),
+                  "lp_first": st.booleans()})})
 
 SERVICE = MPCService()
 
@@ -131,19 +139,16 @@ def _assert_one_line_error(exc: RequestError) -> None:
     text = str(exc)
     assert "\n" not in text and "Traceback" not in text, text
     head = exc.field.split(".")[0].split("[")[0]
-    assert head in FIELDS or text.endswith(tuple(FIELDS)) and "unknown field" in text, text
+    assert head in FIELDS or text.endswith(tuple(FIELDS)) and "unknown key" in text, text
     assert text.startswith(exc.field + ": "), text
 
 
-def _budgeted(solver_opts: dict) -> dict:
-    """The request's solver options, with a valid time limit cut to :data:`BUDGET`."""
-    out = dict(solver_opts)
-    tl = out.get("time_limit", 10.0)
-    valid = (not isinstance(tl, bool) and isinstance(tl, (int, float)) and tl > 0
-             and not math.isnan(tl))
-    if tl is None or (valid and tl > BUDGET):
-        out["time_limit"] = BUDGET
-    return out
+def _budgeted(req: SolveRequest) -> SolveRequest:
+    """The request with its (valid) time limit cut to :data:`BUDGET`."""
+    tl = req.strategy.options.time_limit
+    if tl is None or tl > BUDGET:
+        return dataclasses.replace(req, strategy=req.strategy.with_time_limit(BUDGET))
+    return req
 
 
 def check_answer(answer: dict, n_r: int, n_t: int, n: int) -> None:
@@ -164,15 +169,16 @@ def check_answer(answer: dict, n_r: int, n_t: int, n: int) -> None:
 
 def answer_or_error(obj: object) -> None:
     try:
-        robots, targets, n, params, opts = parse_request(obj)
+        req = parse_request(obj)
     except RequestError as exc:
         _assert_one_line_error(exc)
         tried("solve request", f"rejected by parse_request ({exc.field.split('[')[0]})")
         return
+    robots, targets, n = req.robots, req.targets, req.horizon
     assert robots.shape[1:] == (4,) and targets.shape[1:] == (4,)
     assert 1 <= n <= MAX_HORIZON
     try:
-        answer = SERVICE.solve(robots, targets, n, params, **_budgeted(opts))
+        answer = SERVICE.solve(_budgeted(req))
     except RequestError as exc:
         _assert_one_line_error(exc)
         tried("solve request", f"rejected by MPCService.solve ({exc.field.split('[')[0]})")
@@ -212,8 +218,7 @@ def test_boundary_and_outside_states_give_plans(robots: list, targets: list, n: 
     """Robots on the boundary (any speed) and targets on it or far outside: still a plan."""
     req = {"robots": robots, "targets": targets, "horizon": n,
            "solver": {"time_limit": BUDGET}}
-    r, t, n, params, opts = parse_request(req)
-    answer = SERVICE.solve(r, t, n, params, **opts)
+    answer = SERVICE.solve(parse_request(req))
     check_answer(answer, len(robots), len(targets), n)
     # A robot at rest within R_work can stay put: there is a feasible plan.  One moving
     # outwards on the boundary, or between R_work and the polygon's circumradius (outside

@@ -26,6 +26,7 @@ from cmommt.errors import ConfigError, UsageError
 from cmommt.solvers.milp import MILP
 from cmommt.solvers import (
     DEFAULT_BACKEND,
+    TUNING_PROFILES,
     Backend,
     SolveResult,
     SolverOptions,
@@ -424,13 +425,9 @@ _START_PREV = [[[100.0, 37.201731325932485]] + [[0.0, 0.0]] * 4,
 
 @pytest.mark.parametrize("name", BACKENDS)
 def test_mip_start_never_ends_a_search_at_a_worse_point(name: str) -> None:
-    import dataclasses
+    from cmommt.mld.cmommt_model import EXACT_FORMULATION, CmommtMILPModel, CmommtModelParams
 
-    from cmommt.mld.cmommt_model import CmommtMILPModel, CmommtModelParams
-
-    params = dataclasses.replace(CmommtModelParams(), fixed_targets=True, reach_bounds=True,
-                                 continuous_s=True, drop_nonbinding_rows=True)
-    model = CmommtMILPModel(3, 3, 5, params)
+    model = CmommtMILPModel(3, 3, 5, CmommtModelParams(), EXACT_FORMULATION)
     robots, targets = np.array(_START_ROBOTS), np.array(_START_TARGETS)
     start = model.shifted_start(robots, targets, np.array(_START_PREV))
     opts = SolverOptions(mip_rel_gap=1e-6, threads=1)
@@ -510,18 +507,19 @@ def test_options_reach_solver_and_do_not_leak(name: str) -> None:
     assert {k: b._native_get_param(k) for k in keys} == before
 
 
+@pytest.mark.parametrize("profile", TUNING_PROFILES)
 @pytest.mark.parametrize("name", BACKENDS)
-def test_tuned_settings_apply_and_reset(name: str) -> None:
+def test_tuned_settings_apply_and_reset(name: str, profile: str) -> None:
     b = get_backend(name)(KNAPSACK)
-    tuned = dict(b.tuned_params())
+    tuned = dict(b.tuned_params(profile))
     before = {k: b._native_get_param(k) for k in tuned}
-    b.solve(options=SolverOptions(tuned=True))
+    b.solve(options=SolverOptions(tuned=True, tuning=profile))
     assert {k: b._native_get_param(k) for k in tuned} == tuned
     b.solve()
     assert {k: b._native_get_param(k) for k in tuned} == before
     if tuned:  # extra overrides a tuned setting
         key, value = next(iter(before.items()))
-        b.solve(options=SolverOptions(tuned=True, extra={key: value}))
+        b.solve(options=SolverOptions(tuned=True, tuning=profile, extra={key: value}))
         assert b._native_get_param(key) == value
 
 

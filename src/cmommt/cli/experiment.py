@@ -139,7 +139,7 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--param", action="append", metavar="CONTROLLER.KEY=VALUE",
                    help="controller parameter (repeatable; see `cmommt controllers -v`), "
                         "e.g. --param acmommt.memory_steps=10; fig2: solver.KEY=VALUE "
-                        "or solver.model.KEY=VALUE")
+                        "(a solve strategy, e.g. solver.preset=seed; see docs/solve.md)")
     p.add_argument("--out", type=Path, metavar="DIR", help="output folder (default results/NAME)")
     p.add_argument("--db", type=Path, metavar="FILE",
                    help="SQLite store (default OUT/results.sqlite)")
@@ -183,13 +183,10 @@ def build_request(args: argparse.Namespace) -> Any:
             if args.time_limit is not None else {}
         for key, value in parse_key_values(args.param).items():
             group, _, name = key.partition(".")
-            if group != "solver" or not name or name == "model":
-                raise UsageError(f"param: fig2 takes solver.KEY=VALUE or "
-                                 f"solver.model.KEY=VALUE, got {key!r}")
-            if name.startswith("model."):
-                solver.setdefault("model", {})[name[len("model."):]] = value
-            else:
-                solver[name] = value
+            if group != "solver" or not name or "." in name:
+                raise UsageError(f"param: fig2 takes solver.KEY=VALUE (a solve strategy: "
+                                 f"docs/solve.md), got {key!r}")
+            solver[name] = value
         defn = Definition(args.name, seed=args.seed or 0, solver=solver)
         grid = Grid(controllers=tuple(backends), teams=api.teams_for(info, args.robots),
                     runs=args.runs or info.runs, horizons=args.horizons or info.horizons)

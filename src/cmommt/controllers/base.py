@@ -127,14 +127,17 @@ def normalize_params(cls: type[Controller], params: Mapping[str, Any] | None) ->
 
     ``{"model": {"q_center": 1e-4}}`` (a TOML table) and ``{"model.q_center": 1e-4}`` (a
     ``--param``) both become ``{"model.q_center": 1e-4}``; names listed in the Params
-    class's ``legacy_names`` are renamed to the fields they stand for.
+    class's ``legacy_names`` (flat, or dotted inside a table) are renamed to the fields
+    they stand for.
     """
     nested = _nested_fields(cls.Params)
     legacy: Mapping[str, tuple[str, ...]] = getattr(cls.Params, "legacy_names", {})
     flat: dict[str, Any] = {}
     for key, value in dict(params or {}).items():
         if key in nested and isinstance(value, Mapping):
-            flat.update({f"{key}.{k}": v for k, v in value.items()})
+            for k, v in value.items():
+                name = f"{key}.{k}"
+                flat.update(dict.fromkeys(legacy.get(name, (name,)), v))
         elif isinstance(key, str) and key in legacy:
             flat.update(dict.fromkeys(legacy[key], value))
         else:

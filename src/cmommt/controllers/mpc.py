@@ -36,8 +36,9 @@ from cmommt.controllers.base import Controller, DecentralizedController, registe
 from cmommt.controllers.baselines import RandomWalk, velocity_tracking
 from cmommt.controllers.memory import TargetMemory
 from cmommt.errors import ConfigError
-from cmommt.mld.cmommt_model import CmommtModelParams
-from cmommt.planning import Planner, PlanOutcome
+from cmommt.mld.cmommt_model import EXACT_FORMULATION, EXACT_SPEEDUPS, CmommtModelParams, \
+    Formulation
+from cmommt.planning import Planner, PlanOutcome, SolveStrategy
 from cmommt.sim.interface import Command, Observation, RobotCommand
 from cmommt.sim.views import LocalView
 from cmommt.solvers import SolverOptions
@@ -46,14 +47,15 @@ from cmommt.validation import check_bool_fields, check_int, check_real
 #: Model fields that the scenario sets (the controller's sample time is the simulation
 #: step, and its limits are the robots'); a controller configuration may not set them.
 SCENARIO_MODEL_FIELDS = ("dt", "observation_range", "work_radius", "u_max", "v_max")
-#: CmommtModelParams flags that keep the optimum and only speed the solve up.
-EXACT_SPEEDUPS = ("fixed_targets", "reach_bounds", "continuous_s", "drop_nonbinding_rows")
 #: Flat parameter names of earlier versions, kept working: each maps onto model fields.
+#: The formulation flags were fields of the ``model`` table when the stored studies in
+#: ``benchmarks/results`` and ``docs/results`` were run; ``model.NAME`` keeps naming them.
 LEGACY_NAMES: dict[str, tuple[str, ...]] = {
     **{name: (f"model.{name}",) for name in ("rho", "n_s", "n_d", "q_delta", "q_z", "q_u",
                                               "q_center", "center_weighting",
                                               "velocity_constraint")},
-    "exact_speedups": tuple(f"model.{name}" for name in EXACT_SPEEDUPS),
+    "exact_speedups": tuple(f"formulation.{name}" for name in EXACT_SPEEDUPS),
+    **{f"model.{f.name}": (f"formulation.{f.name}",) for f in dataclasses.fields(Formulation)},
 }
 
 
@@ -74,8 +76,11 @@ class MPCParams:
     n_targets_max: int = 3
     """Largest number of targets in a local model (seed: 3)."""
     model: CmommtModelParams = field(default_factory=CmommtModelParams)
-    """Options of the MLD model (cost weights, polygons, centring cost, exact speed-ups);
-    the seed's plain model by default."""
+    """Options of the MLD model (cost weights, polygons, centring cost); the seed's plain
+    model by default."""
+    formulation: Formulation = field(default_factory=Formulation)
+    """How the model is written for the solver (the exact speed-ups,
+    ``--param formulation.fixed_targets=true``); the seed's plain formulation by default."""
     observation_margin: bool = False
     """Use ``R1 cos(pi / n_d)`` inside the model, so that every target the model counts as
     observed is within R1 in truth (the polygonal distance (8) underestimates by up to
@@ -132,6 +137,9 @@ class MPCParams:
         check_int("n_targets_max", self.n_targets_max, 1, 200)
         if not isinstance(self.model, CmommtModelParams):
             raise ConfigError("model", f"must be a table of model options, got {self.model!r}")
+        if not isinstance(self.formulation, Formulation):
+            raise ConfigError("formulation", "must be a table of formulation options, got "
+                              f"{self.formulation!r}")
         plain = CmommtModelParams()
         for name in SCENARIO_MODEL_FIELDS:
             if getattr(self.model, name) != getattr(plain, name):
@@ -144,11 +152,15 @@ class MPCParams:
         check_real("observation_slack", self.observation_slack, 0.0, lo_open=False)
         check_int("memory_steps", self.memory_steps, 0, 1_000_000)
         check_real("search_speed", self.search_speed, 0.0)
-        if self.time_limit is not None:
-            check_real("time_limit", self.time_limit, 0.0)
-        check_real("mip_rel_gap", self.mip_rel_gap, 0.0, lo_open=False)
-        if not isinstance(self.backend, str):
-            raise ConfigError("backend", f"must be a backend name, got {self.backend!r}")
+        self.strategy(self.time_limit)  # the solver fields: checked where they are used
+
+    def strategy(self, time_limit: float | None) -> SolveStrategy:
+        """How every call of this controller is solved, with ``time_limit`` [s] per call."""
+        return SolveStrategy(
+            backend=self.backend, formulation=self.formulation, lp_first=self.lp_first,
+            drop_bound=self.drop_bound, warm_start=self.warm_start,
+            options=SolverOptions(time_limit=time_limit, mip_rel_gap=self.mip_rel_gap,
+                                  threads=1, tuned=self.solver_tuning))
 
     def model_params(self, scenario: Scenario) -> CmommtModelParams:
         """``model`` completed with the scenario's fields and the in-model range."""
@@ -166,9 +178,7 @@ class MPCParams:
 
 def _improved_model() -> CmommtModelParams:
     return CmommtModelParams(velocity_constraint="polygon", q_center=1e-4,
-                             center_weighting="terminal",
-                             fixed_targets=True, reach_bounds=True, continuous_s=True,
-                             drop_nonbinding_rows=True)  # the EXACT_SPEEDUPS
+                             center_weighting="terminal")
 
 
 @dataclass(frozen=True)
@@ -182,6 +192,7 @@ class ImprovedMPCParams(MPCParams):
     """
 
     model: CmommtModelParams = field(default_factory=_improved_model)
+    formulation: Formulation = EXACT_FORMULATION
     observation_margin: bool = True
     memory_steps: int = 20
     n_targets_max: int = 5
@@ -273,9 +284,7 @@ class _MPCBase:
     def _setup(self) -> None:
         p, sc = self.params, self.scenario
         self.budget = p.time_limit if p.time_limit is not None else sc.dt
-        self.planner = Planner(p.backend, SolverOptions(time_limit=self.budget,
-                                                        mip_rel_gap=p.mip_rel_gap, threads=1,
-                                                        tuned=p.solver_tuning))
+        self.planner = Planner(p.strategy(self.budget))
         self.model_params = p.model_params(sc)
         self.memory = _FallbackMemory()
 
@@ -284,9 +293,7 @@ class _MPCBase:
         warm = self.params.warm_start
         prev = self.memory.previous_inputs(robot, step, team_ids) if warm else None
         return self.planner.plan(robots, targets, self.params.horizon, self.model_params,
-                                 warm_start=warm, previous_inputs=prev,
-                                 lp_first=self.params.lp_first,
-                                 drop_bound=self.params.drop_bound)
+                                 previous_inputs=prev)
 
     def close(self) -> None:
         planner = getattr(self, "planner", None)

@@ -33,6 +33,7 @@ roles and the per-call solver statistics are those of :mod:`cmommt.controllers.m
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -46,13 +47,13 @@ from cmommt.controllers.baselines import velocity_tracking
 from cmommt.controllers.mpc import DecentralizedMPC, ImprovedMPCParams
 from cmommt.errors import ConfigError
 from cmommt.mld.cmommt_model import CmommtModelParams, TargetWeights
-from cmommt.planning import Planner, PlanOutcome
+from cmommt.planning import PlanOutcome, SolveStrategy
 from cmommt.sim.interface import Command, Observation, RobotCommand
 from cmommt.sim.views import LocalView
-from cmommt.solvers import SolverOptions, Status
+from cmommt.solvers import Status
 from cmommt.validation import check_choice, check_int, check_real
 
-__all__ = ["FAST_SOLVER_OPTIONS", "CoopMPC", "CoopMPCParams", "Mailbox", "ModelData", "PlanMessage", "SEARCH_MODES",
+__all__ = ["CoopMPC", "CoopMPCParams", "Mailbox", "ModelData", "PlanMessage", "SEARCH_MODES",
            "TIE_RULES", "UPDATE_SCHEMES", "best_group"]
 
 #: Update schemes, see :attr:`CoopMPCParams.update`.
@@ -61,12 +62,6 @@ UPDATE_SCHEMES = ("simultaneous", "sequential")
 TIE_RULES = ("priority", "nearest", "none")
 #: What a robot with no target in its model does, see :attr:`CoopMPCParams.search`.
 SEARCH_MODES = ("seek", "follow", "random")
-#: Backend options used when ``solver_options`` is None: speed only, the optimum stays.
-#: HiGHS spends most of a hard single-robot call in primal heuristics that rarely pay.
-FAST_SOLVER_OPTIONS: dict[str, dict[str, Any]] = {
-    "highs": {"mip_heuristic_effort": 0.0, "mip_heuristic_run_feasibility_jump": False,
-              "mip_allow_restart": False},
-}
 
 
 # --------------------------------------------------------------------------- messages
@@ -185,9 +180,7 @@ class Mailbox:
 # --------------------------------------------------------------------------- parameters
 def _coop_model() -> CmommtModelParams:
     return CmommtModelParams(velocity_constraint="polygon", q_center=1e-4,
-                             center_weighting="terminal", target_weights=True,
-                             fixed_targets=True, reach_bounds=True, continuous_s=True,
-                             drop_nonbinding_rows=True)  # the EXACT_SPEEDUPS
+                             center_weighting="terminal", target_weights=True)
 
 
 @dataclass(frozen=True)
@@ -257,11 +250,12 @@ class CoopMPCParams(ImprovedMPCParams):
     """Commitment: the targets of the robot's last solved model are kept in the model
     before any other (while they stay usable), instead of the closest ones."""
     solver_options: dict[str, Any] | None = None
-    """Raw options of the MILP backend (``SolverOptions.extra``); ``None`` = with
-    ``solver_tuning`` those of :data:`FAST_SOLVER_OPTIONS` for the backend (HiGHS: its
-    primal heuristics, the feasibility jump and restarts off, which keep the optimum and
-    cut the slowest calls several-fold; these are mpc-coop's tuned settings), without it
-    the backend's own defaults; ``{}`` = the backend's own defaults."""
+    """Raw options of the MILP backend (``SolverOptions.extra``), in place of the tuned
+    settings; ``None`` = with ``solver_tuning`` the backend's measured settings for
+    one-robot calls (``SolverOptions(tuned=True, tuning="one-robot")``; HiGHS: its primal
+    heuristics, the feasibility jump and restarts off, which keep the optimum and cut the
+    slowest calls several-fold), without it the backend's own defaults; ``{}`` = the
+    backend's own defaults."""
     reuse_tolerance: float = 30.0
     """[units] Largest deviation of a target from the plan's prediction that reuses it."""
     group_steps: int = 30
@@ -366,6 +360,15 @@ class CoopMPCParams(ImprovedMPCParams):
         check_real("group_goal_weight", self.group_goal_weight, 0.0, 1e6, lo_open=False)
         check_real("group_keep", self.group_keep, 0.0, 1.0, lo_open=False)
         check_real("group_discount", self.group_discount, 0.0, 1.0)
+
+    def strategy(self, time_limit: float | None) -> SolveStrategy:
+        """As for ``mpc``, with the tuned settings measured on one-robot calls, or the raw
+        ``solver_options`` in their place."""
+        base = super().strategy(time_limit)
+        raw = self.solver_options if isinstance(self.solver_options, Mapping) else None
+        return dataclasses.replace(base, options=dataclasses.replace(
+            base.options, tuned=self.solver_tuning and raw is None, tuning="one-robot",
+            extra=raw or {}))
 
 
 # --------------------------------------------------------------------------- controller
@@ -582,18 +585,8 @@ class CoopMPC(DecentralizedMPC):
             raise ConfigError("controller.message_range", f"must be <= the scenario's "
                               f"communication_range R3 = {r3:g}, got {p.message_range:g}")
         super().reset(scenario, rngs)
-        # mpc-coop's tuned settings are FAST_SOLVER_OPTIONS (one-robot models); the raw
-        # solver_options, when given, replace them.
-        if p.solver_options is not None:
-            extra = p.solver_options
-        else:
-            extra = FAST_SOLVER_OPTIONS.get(p.backend, {}) if p.solver_tuning else {}
-        self.planner.close()
-        self.planner = Planner(p.backend, SolverOptions(time_limit=self.budget,
-                                                        mip_rel_gap=p.mip_rel_gap,
-                                                        threads=1, extra=extra))
         try:  # bad backend options: an error now, not a fallback at every call
-            self.planner.bank.session(1, 1, p.horizon, self.model_params)
+            self.planner.bank.session(1, 1, p.horizon, self.model_params, p.formulation)
         except ConfigError as exc:
             raise ConfigError("controller.solver_options", exc.message) from None
         self.mailbox = Mailbox(r3 if p.message_range is None else p.message_range)
@@ -901,8 +894,7 @@ class CoopMPC(DecentralizedMPC):
             return reused[0], self._message(view, reused[1], sel_ids,
                                             self._member_claims(reused[2], data), data)
         outcome = self.planner.plan(view.state[None, :], data.targets, N, self.model_params,
-                                    weights=data.weights, lp_first=self.params.lp_first,
-                                    drop_bound=self.params.drop_bound)
+                                    weights=data.weights)
         cmd = self._command_from(view.robot, t, view.state, outcome, row=0)
         w = data.weights.count[:, :n_sel]
         positions, claims = self._plan_claims(view, outcome, w)

@@ -393,7 +393,7 @@ def _run_solves(req: ExperimentRequest) -> ExperimentOutcome:
     for h in grid.horizons:
         if h < 1:
             raise ConfigError("horizons", f"must be integers >= 1, got {h}")
-    fig2_mod.solver_options(defn.solver), fig2_mod.model_params(defn.solver)  # fail early
+    fig2_mod.solve_strategy(defn.solver)  # fail early
     exists = check_store(req.db, defn.to_json(), defn.hash)
     total = len(grid.controllers) * len(grid.horizons) * len(grid.teams) * grid.runs
     stored_keys, stored_rows = _stored(req.db, "solves") if exists else (set(), [])

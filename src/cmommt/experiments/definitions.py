@@ -107,7 +107,7 @@ class Definition:
     controller_params: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
     """User-given parameters per controller name (defaults are not hashed)."""
     solver: Mapping[str, Any] = field(default_factory=dict)
-    """Solver options of ``fig2`` (e.g. ``time_limit`` [s]; ``model``: formulation options)."""
+    """Solver options of ``fig2``: a solve strategy (:func:`~cmommt.planning.parse_strategy`)."""
 
     def __post_init__(self) -> None:
         get_experiment(self.experiment)

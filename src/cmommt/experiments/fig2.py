@@ -3,9 +3,10 @@
 For n_R = 1..5 robots, n_T = 2 n_R targets and horizons N = 3 and 5, the CMOMMT model
 of :mod:`cmommt.mld.cmommt_model` is built once per size and backend; then ``runs``
 random system states are written into one solver session and solved one after another.
-The seed used 200 states per size (CPLEX via MPT, Dual Core 2.53 GHz).  The solver options
-may carry a ``model`` table of :class:`~cmommt.mld.cmommt_model.CmommtModelParams` fields
-(the formulation; the seed's plain model by default).
+The seed used 200 states per size (CPLEX via MPT, Dual Core 2.53 GHz).  The solver table
+is a solve strategy (:func:`~cmommt.planning.parse_strategy`, one thread unless it says
+otherwise): the fast exact path by default (the exact speed-ups and the tuned settings,
+the same optima), ``{"preset": "seed"}`` for the seed's plain model.
 
 Random states (the seed does not say how its were drawn): state ``i`` comes from
 ``run_seed(base, i)`` only, so every backend and horizon solves the *same* states.
@@ -27,11 +28,12 @@ import numpy as np
 
 from cmommt._version import source_version
 from cmommt.config import Scenario
-from cmommt.errors import ConfigError, UsageError
 from cmommt.experiments.definitions import SolveSpec
-from cmommt.mld.cmommt_model import CmommtModelParams
-from cmommt.planning import Planner
+from cmommt.planning import Planner, SolveStrategy, parse_strategy
 from cmommt.solvers import SolverOptions, installed_backends
+
+#: What a solver table leaves out: one thread (one worker per core), no time limit.
+_BASE = SolveStrategy(options=SolverOptions(threads=1))
 
 
 def installed_backend_names() -> list[str]:
@@ -65,45 +67,19 @@ def random_state(seed: int, n_robots: int, n_targets: int,
     return robots, targets
 
 
-def solver_options(given: Mapping[str, Any]) -> SolverOptions:
-    """``SolverOptions`` with one thread and the user's options (``model`` set apart)."""
-    names = {f.name for f in dataclasses.fields(SolverOptions)}
-    opts: dict[str, Any] = {"threads": 1}
-    for key, value in given.items():
-        if key == "model":
-            continue
-        if key not in names:
-            raise UsageError(f"solver.{key}: unknown solver option; allowed: "
-                             f"{', '.join(sorted([*names, 'model']))}")
-        opts[key] = value
-    return SolverOptions(**opts)
-
-
-def model_params(given: Mapping[str, Any]) -> CmommtModelParams:
-    """The formulation of ``solver["model"]`` (fields of :class:`CmommtModelParams`; the
-    seed's plain model when absent)."""
-    model = given.get("model", {})
-    if not isinstance(model, Mapping):
-        raise UsageError(f"solver.model: must be a table of model options, got {model!r}")
-    known = {f.name for f in dataclasses.fields(CmommtModelParams)}
-    for key in model:
-        if key not in known:
-            raise UsageError(f"solver.model.{key}: unknown model option; allowed: "
-                             f"{', '.join(sorted(known))}")
-    try:
-        return CmommtModelParams(**dict(model))
-    except ConfigError as exc:
-        raise ConfigError(f"solver.model.{exc.field}", exc.message) from None
+def solve_strategy(given: Mapping[str, Any]) -> SolveStrategy:
+    """The strategy of a ``fig2`` solver table (fields: :data:`~cmommt.planning.STRATEGY_KEYS`)."""
+    return parse_strategy(given, field="solver", base=_BASE)
 
 
 def execute_solves(spec: SolveSpec) -> list[dict[str, Any]]:
     """One engine task: one model and session, a batch of random states solved in turn."""
     rows = []
-    params = model_params(spec.solver)
-    with Planner(spec.backend, solver_options(spec.solver)) as planner:
+    strategy = dataclasses.replace(solve_strategy(spec.solver), backend=spec.backend)
+    with Planner(strategy) as planner:
         for index, seed in spec.samples:
             robots, targets = random_state(seed, spec.n_robots, spec.n_targets)
-            out = planner.plan(robots, targets, spec.horizon, params)
+            out = planner.plan(robots, targets, spec.horizon)
             res = out.result
             objective = res.objective if res is not None else None
             rows.append({

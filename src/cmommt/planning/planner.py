@@ -11,8 +11,15 @@ from enum import Enum
 
 import numpy as np
 
-from cmommt.mld.cmommt_model import CmommtMILPModel, CmommtModelParams, CmommtPlan, TargetWeights
+from cmommt.mld.cmommt_model import (
+    CmommtMILPModel,
+    CmommtModelParams,
+    CmommtPlan,
+    Formulation,
+    TargetWeights,
+)
 from cmommt.mld.cmommt_model.update import StateUpdate
+from cmommt.planning.strategy import SolveStrategy
 from cmommt.solvers import (
     DEFAULT_BACKEND,
     Backend,
@@ -25,13 +32,13 @@ from cmommt.solvers.compact import MILPImage
 
 __all__ = ["ModelBank", "PlanOutcome", "PlanStage", "Planner"]
 
-BankKey = tuple[int, int, int, CmommtModelParams]
+BankKey = tuple[int, int, int, CmommtModelParams, Formulation]
 
 
 @functools.lru_cache(maxsize=64)
-def _with_call_big_m(params: CmommtModelParams) -> CmommtModelParams:
-    """``params`` with ``call_big_m`` on (cached: validating a parameter set is not free)."""
-    return dataclasses.replace(params, call_big_m=True)
+def _with_call_big_m(formulation: Formulation) -> Formulation:
+    """``formulation`` with ``call_big_m`` on (cached: validating one is not free)."""
+    return dataclasses.replace(formulation, call_big_m=True)
 
 
 @functools.lru_cache(maxsize=64)
@@ -52,7 +59,7 @@ def _built_model(key: BankKey) -> CmommtMILPModel:
 
 
 class ModelBank:
-    """Models and live solver sessions keyed by ``(n_R, n_T, N, params)``.
+    """Models and live solver sessions keyed by ``(n_R, n_T, N, params, formulation)``.
 
     The seed sets up one MLD model per subsystem size offline (section 4); here each is
     built on first use and then reused, with its backend session, by every later call
@@ -87,15 +94,17 @@ class ModelBank:
         self._compact_sessions: dict[BankKey, Backend] = {}
 
     @staticmethod
-    def _key(n_robots: int, n_targets: int, horizon: int,
-             params: CmommtModelParams | None) -> BankKey:
+    def _key(n_robots: int, n_targets: int, horizon: int, params: CmommtModelParams | None,
+             formulation: Formulation | None) -> BankKey:
         return (int(n_robots), int(n_targets), int(horizon),
-                CmommtModelParams() if params is None else params)
+                CmommtModelParams() if params is None else params,
+                Formulation() if formulation is None else formulation)
 
     def model(self, n_robots: int, n_targets: int, horizon: int,
-              params: CmommtModelParams | None = None) -> CmommtMILPModel:
+              params: CmommtModelParams | None = None,
+              formulation: Formulation | None = None) -> CmommtMILPModel:
         """The model of that size, built on first request."""
-        key = self._key(n_robots, n_targets, horizon, params)
+        key = self._key(n_robots, n_targets, horizon, params, formulation)
         model = self._models.get(key)
         if model is None:
             model = _built_model(key)
@@ -104,37 +113,40 @@ class ModelBank:
         return model
 
     def session(self, n_robots: int, n_targets: int, horizon: int,
-                params: CmommtModelParams | None = None, *,
+                params: CmommtModelParams | None = None,
+                formulation: Formulation | None = None, *,
                 relaxed: bool = False) -> tuple[CmommtMILPModel, Backend]:
         """``(model, live backend session)``, both created on first request.
 
         With ``relaxed`` the session holds the model's LP relaxation (every integrality
         dropped), a session of its own next to the MILP's.
         """
-        return self._session(n_robots, n_targets, horizon, params,
+        return self._session(n_robots, n_targets, horizon, params, formulation,
                              "relaxed" if relaxed else "milp")
 
     def pattern_session(self, n_robots: int, n_targets: int, horizon: int,
-                        params: CmommtModelParams | None = None
+                        params: CmommtModelParams | None = None,
+                        formulation: Formulation | None = None
                         ) -> tuple[CmommtMILPModel, Backend]:
         """``(model, LP session)`` for calls that fix ``b`` to a guessed pattern
         (``lp_first``): the LP relaxation again, in a session of its own, because every
         call there overwrites the bounds of all ``b``."""
-        return self._session(n_robots, n_targets, horizon, params, "pattern")
+        return self._session(n_robots, n_targets, horizon, params, formulation, "pattern")
 
     def drop_session(self, n_robots: int, n_targets: int, horizon: int,
-                     params: CmommtModelParams | None = None
+                     params: CmommtModelParams | None = None,
+                     formulation: Formulation | None = None
                      ) -> tuple[CmommtMILPModel, Backend]:
         """``(model, LP session)`` of the drop bound (``drop_bound``): the same model with
         ``call_big_m`` on, as its LP relaxation with the row of
         :meth:`~cmommt.mld.cmommt_model.CmommtMILPModel.drop_bound_milp`."""
-        tight = _with_call_big_m(CmommtModelParams() if params is None else params)
-        return self._session(n_robots, n_targets, horizon, tight, "drop")
+        tight = _with_call_big_m(Formulation() if formulation is None else formulation)
+        return self._session(n_robots, n_targets, horizon, params, tight, "drop")
 
     def _session(self, n_robots: int, n_targets: int, horizon: int,
-                 params: CmommtModelParams | None, kind: str
+                 params: CmommtModelParams | None, formulation: Formulation | None, kind: str
                  ) -> tuple[CmommtMILPModel, Backend]:
-        key = self._key(n_robots, n_targets, horizon, params)
+        key = self._key(n_robots, n_targets, horizon, params, formulation)
         model = self.model(*key)
         session = self._sessions.get((key, kind))
         if session is None:
@@ -149,14 +161,15 @@ class ModelBank:
         return model, session
 
     def compact_session(self, n_robots: int, n_targets: int, horizon: int,
-                        params: CmommtModelParams | None = None
+                        params: CmommtModelParams | None = None,
+                        formulation: Formulation | None = None
                         ) -> tuple[CmommtMILPModel, MILPImage, Backend]:
         """``(model, image, session)`` for ``compact_model`` calls, created on first request.
 
         The image (:class:`~cmommt.solvers.compact.MILPImage`) takes the call's state; the
         session is built from the full model and reloaded with each call's compact model.
         """
-        key = self._key(n_robots, n_targets, horizon, params)
+        key = self._key(n_robots, n_targets, horizon, params, formulation)
         model = self.model(*key)
         image = self._images.get(key)
         if image is None:
@@ -253,22 +266,30 @@ class Planner:
 
     Parameters
     ----------
-    backend : str
-        MILP backend name.
-    options : SolverOptions, optional
-        Options of every solve unless a call passes its own.
+    strategy : SolveStrategy or str, optional
+        How every call is solved unless it passes its own (a backend name: the default
+        strategy on that backend); the seed's plain way by default.  The bank's sessions
+        are opened on its backend and with its options.
     """
 
-    def __init__(self, backend: str = DEFAULT_BACKEND, options: SolverOptions | None = None) -> None:
-        self.bank = ModelBank(backend, options)
-        self.options = self.bank.options
+    def __init__(self, strategy: SolveStrategy | str | None = None) -> None:
+        if strategy is None:
+            strategy = SolveStrategy()
+        elif isinstance(strategy, str):
+            strategy = SolveStrategy(backend=strategy)
+        self.strategy = strategy
+        self.bank = ModelBank(strategy.backend, strategy.options)
+
+    @property
+    def options(self) -> SolverOptions:
+        """The options of the planner's strategy."""
+        return self.strategy.options
 
     def plan(self, robots: np.ndarray, targets: np.ndarray, horizon: int,
-             params: CmommtModelParams | None = None, *, options: SolverOptions | None = None,
-             mip_start: np.ndarray | None = None, warm_start: bool = False,
-             previous_inputs: np.ndarray | None = None, floor: bool = False,
-             weights: TargetWeights | None = None, lp_first: bool = False,
-             drop_bound: bool = False) -> PlanOutcome:
+             params: CmommtModelParams | None = None, strategy: SolveStrategy | None = None,
+             *, weights: TargetWeights | None = None,
+             previous_inputs: np.ndarray | None = None,
+             mip_start: np.ndarray | None = None, floor: bool = False) -> PlanOutcome:
         """Write the measured states, solve and decode; never raises.
 
         Parameters
@@ -278,27 +299,32 @@ class Planner:
         horizon : int
             Prediction horizon ``N``.
         params : CmommtModelParams, optional
-            Model parameters (the seed's by default).
-        options : SolverOptions, optional
-            Options of this solve; the planner's by default.
+            What the model means (the seed's by default).
+        strategy : SolveStrategy, optional
+            How to solve it; the planner's by default.  Its backend must be the planner's.
+        weights : TargetWeights, optional
+            Per-call weights of the target terms; only for a model with
+            ``params.target_weights`` on, which writes all ones when none are given.
+        previous_inputs : (n_R, N, 2) array, optional
+            For ``strategy.warm_start``: the inputs the call one step earlier planned for
+            these robots, row by row (a row of NaN for a robot it did not plan for).
         mip_start : array, optional
             A full MILP vector handed to the solver as a starting incumbent.
-        warm_start : bool
+        floor : bool
+            Also solve the LP relaxation of the same model and state (untimed in
+            ``solve_time``) and report its time and bound (``lp_time``, ``lp_bound``).
+
+        Notes
+        -----
+        The strategy's flags act as follows.
+
+        ``warm_start``
             Hand the solver a start built without a solve
             (:meth:`~cmommt.mld.cmommt_model.CmommtMILPModel.warm_start`): the previous plan
             shifted by one step with a braking step at its end, else every robot braking.
             Building it counts in ``solve_time``; ignored with ``mip_start`` or a backend
             without MIP starts.
-        previous_inputs : (n_R, N, 2) array, optional
-            For ``warm_start``: the inputs the call one step earlier planned for these robots,
-            row by row (a row of NaN for a robot it did not plan for).
-        floor : bool
-            Also solve the LP relaxation of the same model and state (untimed in
-            ``solve_time``) and report its time and bound (``lp_time``, ``lp_bound``).
-        weights : TargetWeights, optional
-            Per-call weights of the target terms; only for a model with
-            ``params.target_weights`` on, which writes all ones when none are given.
-        lp_first : bool
+        ``lp_first``
             For a one-robot model, first solve the LP with every ``b`` fixed to the model's
             guessed pattern (:meth:`~cmommt.mld.cmommt_model.CmommtMILPModel.guess_pattern`)
             and return it when its value lies below the model's bound for every other
@@ -307,40 +333,42 @@ class Planner:
             Otherwise the MILP is solved as usual, within what is left of the time limit;
             ``solve_time`` includes both.  Ignored with ``mip_start``, ``warm_start``,
             ``floor``, ``compact_model``, or where the model's certificate does not apply.
-        drop_bound : bool
+        ``drop_bound``
             With ``lp_first``, where the model's bound does not certify the LP: solve one
             more LP, the drop bound (:meth:`ModelBank.drop_session`: the relaxation with
             per-call big-Ms and at least one pair of the guess dropped), and return the LP
             when its value lies below that bound; only then the MILP.  ``solve_time``
             includes every solve.
-
-        Notes
-        -----
-        With ``params.compact_model`` the call writes into the model's
-        :class:`~cmommt.solvers.compact.MILPImage` instead of a live session, and the
-        compact MILP of this call is solved in the model's compact session, rebuilt from it
-        (:meth:`ModelBank.compact_session`); the answer is in the full model's columns, and
-        ``solve_time`` includes the compaction and the rebuild.
+        ``formulation.compact_model``
+            The call writes into the model's :class:`~cmommt.solvers.compact.MILPImage`
+            instead of a live session, and the compact MILP of this call is solved in the
+            model's compact session, rebuilt from it (:meth:`ModelBank.compact_session`);
+            the answer is in the full model's columns, and ``solve_time`` includes the
+            compaction and the rebuild.
         """
         stage = PlanStage.BUILD
         t_build = time.perf_counter()
         t0 = t_build
         build_time = 0.0
-        opts = self.options if options is None else options
+        how = self.strategy if strategy is None else strategy
+        opts, form, warm_start = how.options, how.formulation, how.warm_start
         size = (len(robots), len(targets), horizon)
-        compact = params is not None and params.compact_model
         try:
+            if how.backend != self.bank.backend:
+                raise ValueError(f"the strategy's backend {how.backend!r} is not the "
+                                 f"planner's ({self.bank.backend!r})")
             builds, sessions = self.bank.build_count, self.bank.session_count
             image: MILPImage | None = None
-            if compact:
-                model, image, session = self.bank.compact_session(*size, params)
+            if form.compact_model:
+                model, image, session = self.bank.compact_session(*size, params, form)
             else:
-                model, session = self.bank.session(*size, params)
-            guessing = lp_first and mip_start is None and not warm_start and image is None \
-                and not floor and len(robots) == 1
-            fixed_session = self.bank.pattern_session(*size, params)[1] if guessing else None
-            drop = functools.partial(self.bank.drop_session, *size, params) \
-                if guessing and drop_bound else None
+                model, session = self.bank.session(*size, params, form)
+            guessing = how.lp_first and mip_start is None and not warm_start \
+                and image is None and not floor and len(robots) == 1
+            fixed_session = self.bank.pattern_session(*size, params, form)[1] if guessing \
+                else None
+            drop = functools.partial(self.bank.drop_session, *size, params, form) \
+                if guessing and how.drop_bound else None
             t0 = time.perf_counter()
             if self.bank.build_count > builds or self.bank.session_count > sessions:
                 build_time = t0 - t_build
@@ -371,8 +399,7 @@ class Planner:
             plan = model.decode(result.x) if result.x is not None else None
             lp_time = lp_bound = None
             if floor:
-                _, relaxed = self.bank.session(len(robots), len(targets), horizon, params,
-                                               relaxed=True)
+                _, relaxed = self.bank.session(*size, params, form, relaxed=True)
                 t1 = time.perf_counter()
                 model.state_update(robots, targets).write(relaxed)  # timed as a call is
                 if weights is not None or model.params.target_weights:

@@ -16,6 +16,7 @@ import numpy as np
 
 from cmommt.solvers.milp import MILP
 from cmommt.solvers.base import (
+    TUNING_PROFILES,
     Backend,
     SolveResult,
     SolverOptions,
@@ -35,6 +36,7 @@ from cmommt.solvers import cplex as _cplex  # noqa: E402,F401  isort: skip
 
 __all__ = [
     "DEFAULT_BACKEND",
+    "TUNING_PROFILES",
     "Backend",
     "SolveResult",
     "SolverOptions",

@@ -36,6 +36,7 @@ from cmommt.solvers.milp import MILP
 
 __all__ = [
     "Backend",
+    "TUNING_PROFILES",
     "SolveResult",
     "SolverOptions",
     "Status",
@@ -59,6 +60,12 @@ class Status(str, Enum):
     UNBOUNDED = "unbounded"
     ERROR = "error"
     """The solver failed (including size-limited licenses); see ``message``."""
+
+
+#: Named sets of measured solver settings (:attr:`SolverOptions.tuning`): ``"general"``
+#: chosen on the models of 1 to 5 robots (``docs/results/bench_solve.md``), ``"one-robot"``
+#: on ``mpc-coop``'s one-robot calls with per-call target weights (``docs/mpc_coop.md``).
+TUNING_PROFILES = ("general", "one-robot")
 
 
 @dataclass(frozen=True)
@@ -85,6 +92,8 @@ class SolverOptions:
     model's size (:meth:`Backend.tuned_params`; see ``docs/results/bench_solve.md``).  They
     change only how the solver searches, so an optimum stays one within the gap, but
     where several plans tie the solver may return another one."""
+    tuning: str = "general"
+    """Which measured settings ``tuned`` applies, one of :data:`TUNING_PROFILES`."""
     extra: Mapping[str, Any] = field(default_factory=dict)
     """Raw backend options passed verbatim, applied after (and so overriding) the
     fields above: HiGHS option names, SCIP parameter paths (``"limits/nodes"``),
@@ -105,6 +114,9 @@ class SolverOptions:
             raise ConfigError("threads", f"must be an integer >= 1, got {th!r}")
         object.__setattr__(self, "threads", int(th))
         check_bool_fields(self)
+        if self.tuning not in TUNING_PROFILES:
+            raise ConfigError("tuning", f"must be one of {', '.join(TUNING_PROFILES)}, "
+                              f"got {self.tuning!r}")
         if not isinstance(self.extra, Mapping):
             raise ConfigError("extra", f"must be a mapping of option name to value, got {self.extra!r}")
         bad = [k for k in self.extra if not isinstance(k, str) or not k]
@@ -444,11 +456,11 @@ class Backend(ABC):
         """The current constraint matrix (CSR, after :meth:`set_coefficients`); read-only."""
         return self._A
 
-    def tuned_params(self) -> Mapping[str, Any]:
-        """Native settings that :attr:`SolverOptions.tuned` applies for this model (default: none).
+    def tuned_params(self, profile: str = "general") -> Mapping[str, Any]:
+        """Native settings that :attr:`SolverOptions.tuned` applies (default: none).
 
-        Backends override this with the settings their benchmark measurement chose, as a
-        function of the model's size; ``extra`` still overrides them.
+        Backends override this with the settings their benchmark measurement chose for
+        ``profile``, one of :data:`TUNING_PROFILES`; ``extra`` still overrides them.
         """
         return {}
 
@@ -569,7 +581,7 @@ class Backend(ABC):
         """Set every native parameter ``opts`` implies and reset ones it no longer sets."""
         wanted = dict(self._native_params(opts))
         if opts.tuned:
-            wanted.update(self.tuned_params())
+            wanted.update(self.tuned_params(opts.tuning))
         standard = set(wanted)
         wanted.update(opts.extra)
         for key in [k for k in self._param_current if k not in wanted]:

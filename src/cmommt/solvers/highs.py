@@ -131,15 +131,21 @@ class HighsBackend(Backend):
             "presolve": "on" if opts.presolve else "off",
         }
 
-    def tuned_params(self) -> Mapping[str, Any]:
-        """Settings measured best on the CMOMMT models (``docs/results/bench_solve.md``).
+    def tuned_params(self, profile: str = "general") -> Mapping[str, Any]:
+        """Settings measured best on the CMOMMT models, per profile.
 
-        The same at every size measured (1 to 5 robots, up to 10 targets, N = 3 and 5): the
-        feasibility-jump heuristic that HiGHS runs before the root LP costs about as much as
-        the rest of a call on these models and finds nothing the root does not; the RINS and
-        RENS sub-MIPs and the restart after the root make the slowest calls (a handful of
-        binaries is left after presolve, which branching settles faster).
+        ``"general"`` (``docs/results/bench_solve.md``), the same at every size measured (1 to
+        5 robots, up to 10 targets, N = 3 and 5): the feasibility-jump heuristic that HiGHS
+        runs before the root LP costs about as much as the rest of a call on these models and
+        finds nothing the root does not; the RINS and RENS sub-MIPs and the restart after the
+        root make the slowest calls (a handful of binaries is left after presolve, which
+        branching settles faster).  ``"one-robot"`` (``docs/mpc_coop.md``): on ``mpc-coop``'s
+        one-robot calls HiGHS spends most of a hard call in primal heuristics that rarely
+        pay, so all of them, the feasibility jump and the restart are off.
         """
+        if profile == "one-robot":
+            return {"mip_heuristic_effort": 0.0, "mip_heuristic_run_feasibility_jump": False,
+                    "mip_allow_restart": False}
         return {"mip_heuristic_run_feasibility_jump": False, "mip_heuristic_run_rins": False,
                 "mip_heuristic_run_rens": False, "mip_allow_restart": False}
 

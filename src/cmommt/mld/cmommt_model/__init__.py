@@ -29,6 +29,12 @@ robots without a plan.  The big-M constants are sized so that such a target stay
 """
 
 from cmommt.mld.cmommt_model.coop import TargetWeights
+from cmommt.mld.cmommt_model.formulation import (
+    EXACT_FORMULATION,
+    EXACT_SPEEDUPS,
+    SEED_FORMULATION,
+    Formulation,
+)
 from cmommt.mld.cmommt_model.model import MAX_MODEL_COUNT, CmommtMILPModel
 from cmommt.mld.cmommt_model.params import (
     MAX_POLYGON_SIDES,
@@ -42,6 +48,8 @@ from cmommt.mld.cmommt_model.plan import CmommtPlan, FeasibilityReport
 from cmommt.mld.cmommt_model.system import cmommt_mld_system
 
 __all__ = [
+    "EXACT_FORMULATION",
+    "EXACT_SPEEDUPS",
     "MAX_MODEL_COUNT",
     "MAX_POLYGON_SIDES",
     "BigM",
@@ -50,8 +58,10 @@ __all__ = [
     "CmommtModelParams",
     "CmommtPlan",
     "FeasibilityReport",
+    "Formulation",
     "TargetWeights",
     "VelocityConstraint",
     "cmommt_mld_system",
+    "SEED_FORMULATION",
     "polygon_directions",
 ]

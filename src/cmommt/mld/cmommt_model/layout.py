@@ -8,6 +8,7 @@ if TYPE_CHECKING:  # annotations only: params imports coop, which mixes this in
     import numpy as np
 
     from cmommt.mld.cftoc import CFTOCProblem
+    from cmommt.mld.cmommt_model.formulation import Formulation
     from cmommt.mld.cmommt_model.params import BigM, CmommtModelParams
     from cmommt.solvers.milp import MILP
 
@@ -16,6 +17,7 @@ class ModelLayout:
     """Declared once for every mixin of the model (starts, checks, target weights)."""
 
     params: CmommtModelParams
+    formulation: Formulation
     horizon: int
     n_robots: int
     n_targets: int

@@ -13,6 +13,7 @@ from cmommt.errors import ConfigError
 from cmommt.mld.cftoc import CFTOCProblem, build_cftoc
 from cmommt.mld.cmommt_model.certify import PatternCertificate
 from cmommt.mld.cmommt_model.coop import TargetWeighting, with_input_blocks
+from cmommt.mld.cmommt_model.formulation import Formulation
 from cmommt.mld.cmommt_model.params import (
     BigM,
     CmommtModelParams,
@@ -46,8 +47,11 @@ class CmommtMILPModel(ModelStarts, ModelChecks, TargetWeighting, PatternCertific
         Model size, >= 1 each.
     horizon : int
         Prediction horizon ``N`` >= 1.
-    params : CmommtModelParams
-        Model parameters.
+    params : CmommtModelParams, optional
+        Model parameters (what the model means; the seed's by default).
+    formulation : Formulation, optional
+        How it is written for the solver (the exact speed-ups; the seed's plain one by
+        default).
 
     Attributes
     ----------
@@ -64,7 +68,8 @@ class CmommtMILPModel(ModelStarts, ModelChecks, TargetWeighting, PatternCertific
     """
 
     def __init__(self, n_robots: int, n_targets: int, horizon: int,
-                 params: CmommtModelParams | None = None) -> None:
+                 params: CmommtModelParams | None = None,
+                 formulation: Formulation | None = None) -> None:
         t0 = time.perf_counter()
         self.n_robots = _check_count("n_robots", n_robots)
         self.n_targets = _check_count("n_targets", n_targets)
@@ -72,9 +77,14 @@ class CmommtMILPModel(ModelStarts, ModelChecks, TargetWeighting, PatternCertific
         self.params = CmommtModelParams() if params is None else params
         if not isinstance(self.params, CmommtModelParams):
             raise ConfigError("params", f"must be a CmommtModelParams, got {type(params).__name__}")
+        self.formulation = Formulation() if formulation is None else formulation
+        if not isinstance(self.formulation, Formulation):
+            raise ConfigError("formulation", "must be a Formulation, got "
+                              f"{type(formulation).__name__}")
         nr, nt, N, p = self.n_robots, self.n_targets, self.horizon, self.params
+        f = self.formulation
         self.big_m = BigM.for_model(p, N)
-        self.system = cmommt_mld_system(nr, nt, p, N)
+        self.system = cmommt_mld_system(nr, nt, p, N, f)
         n_aux = nr * nt
         Q2 = sp.diags(np.concatenate([np.zeros(n_aux), np.full(nt, p.q_delta)]))
         q3 = [np.zeros(n_aux), np.full(n_aux, p.q_z)]
@@ -100,7 +110,7 @@ class CmommtMILPModel(ModelStarts, ModelChecks, TargetWeighting, PatternCertific
             self.cftoc = dataclasses.replace(self.cftoc, milp=milp)
         self._robot_cols = self.cftoc.x_idx[:, :4 * nr]      # (N+1, 4 nR)
         self._target_cols = self.cftoc.x_idx[:, 4 * nr:]     # (N+1, 4 nT)
-        if p.continuous_s:
+        if f.continuous_s:
             integrality = milp.integrality.copy()
             integrality[self._s_cols.ravel()] = 0
             milp = dataclasses.replace(milp, integrality=integrality)
@@ -114,9 +124,9 @@ class CmommtMILPModel(ModelStarts, ModelChecks, TargetWeighting, PatternCertific
         self._A_t = target_prediction(p.dt, p.rho)
         # Columns written per call: x(0) always, then what the options add (fixed order).
         cols = [self.cftoc.initial_state_columns]
-        if p.fixed_targets:
+        if f.fixed_targets:
             cols.append(self._target_cols[1:].ravel())
-        if p.reach_bounds:
+        if f.reach_bounds:
             cols += [self._robot_cols[1:].ravel(), self._d_cols.ravel(), self._h_cols.ravel(),
                      self._b_cols.ravel()]
         self._write_cols = np.concatenate(cols)
@@ -126,25 +136,25 @@ class CmommtMILPModel(ModelStarts, ModelChecks, TargetWeighting, PatternCertific
     def _stage_rows(self, block: str, per: int = 1, offset: int = 0) -> np.ndarray:
         """``(N+1, count)`` MILP rows of one block of :func:`row_blocks`, every ``per``-th
         row from ``offset`` within it (all stages carry these rows)."""
-        first, n = row_blocks(self.n_robots, self.n_targets, self.params)[block]
+        first, n = row_blocks(self.n_robots, self.n_targets, self.params, self.formulation)[block]
         return self.cftoc.ineq_idx[:, first + offset:first + n:per]
 
     def _per_call_entries(self) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
         """Rows and columns, each ``(N+1, n_R n_T)``, of the coefficients written per call."""
-        p = self.params
+        p, f = self.params, self.formulation
         rows: dict[str, np.ndarray] = {}
         cols: dict[str, np.ndarray] = {}
         s_pair = np.tile(self._s_cols, (1, self.n_robots))   # s_t for pair r nT + t
-        if p.call_big_m:
+        if f.call_big_m:
             rows["obs"], cols["obs"] = self._stage_rows("obs"), self._b_cols
-            keep_h = not p.drop_nonbinding_rows
+            keep_h = not f.drop_nonbinding_rows
             rows["h_lower"] = self._stage_rows("h14", 3, 2) if keep_h else self._stage_rows("h14")
             cols["h_lower"] = s_pair
             if keep_h:
                 rows["h_upper"], cols["h_upper"] = self._stage_rows("h14", 3, 0), s_pair
             if p.centring:
                 rows["centring"], cols["centring"] = self._stage_rows("centring"), self._b_cols
-        if p.envelope_cuts:
+        if f.envelope_cuts:
             rows["env_h"], cols["env_h"] = self._stage_rows("env_h"), s_pair
             if p.centring:
                 rows["env_g"], cols["env_g"] = self._stage_rows("env_g"), self._b_cols
@@ -256,23 +266,23 @@ class CmommtMILPModel(ModelStarts, ModelChecks, TargetWeighting, PatternCertific
         to 0 are left as they are (they multiply 0).
         """
         x0 = self.initial_state(robots, targets)
-        p = self.params
-        plain = not (p.fixed_targets or p.reach_bounds or p.call_big_m or p.envelope_cuts)
+        p, f = self.params, self.formulation
+        plain = not (f.fixed_targets or f.reach_bounds or f.call_big_m or f.envelope_cuts)
         if plain:
             return StateUpdate(self.cftoc.initial_state_columns, x0, x0.copy())
         lo_parts, hi_parts = [x0], [x0]
         xt = self.predict_targets(x0)
-        if p.fixed_targets:
+        if f.fixed_targets:
             fixed = xt[:, 1:].transpose(1, 0, 2).ravel()       # (N, nT, 4) stage-major
             lo_parts.append(fixed)
             hi_parts.append(fixed)
         d_lo: np.ndarray = np.zeros(0)
         d_hi: np.ndarray = np.zeros(0)
         far: np.ndarray = np.zeros(0, dtype=bool)
-        if p.reach_bounds or p.call_big_m or p.envelope_cuts:
+        if f.reach_bounds or f.call_big_m or f.envelope_cuts:
             r_lo, r_hi, d_lo, d_hi = self.distance_bounds(x0, xt)   # (N+1, nR, nT)
             d_lo, d_hi = d_lo.reshape(self.horizon + 1, -1), d_hi.reshape(self.horizon + 1, -1)
-        if p.reach_bounds:
+        if f.reach_bounds:
             pad = 1e-7 * self.big_m.d_max + 1e-6
             lo_parts.append(r_lo[:, 1:].transpose(1, 0, 2).ravel() - pad)
             hi_parts.append(r_hi[:, 1:].transpose(1, 0, 2).ravel() + pad)
@@ -283,13 +293,13 @@ class CmommtMILPModel(ModelStarts, ModelChecks, TargetWeighting, PatternCertific
             lo_parts.append(np.zeros(far.size))
             hi_parts.append(np.where(far, 0.0, 1.0).ravel())
         cols, lo, hi = self._write_cols, np.concatenate(lo_parts), np.concatenate(hi_parts)
-        if not (p.call_big_m or p.envelope_cuts):
+        if not (f.call_big_m or f.envelope_cuts):
             return StateUpdate(cols, lo, hi)
         rows: list[str] = []
         vals: list[np.ndarray] = []
         rhs_rows: list[np.ndarray] = []
         rhs: list[np.ndarray] = []
-        if p.call_big_m:
+        if f.call_big_m:
             m_obs = np.maximum(d_hi - p.r1_model, 0.0)
             big = {"obs": m_obs, "h_lower": d_hi, "h_upper": -d_hi, "centring": d_hi}
             for name in ("obs", "h_lower", "h_upper", "centring"):
@@ -302,14 +312,14 @@ class CmommtMILPModel(ModelStarts, ModelChecks, TargetWeighting, PatternCertific
             if "centring" in self._coef_rows:
                 rhs_rows.append(self._coef_rows["centring"])
                 rhs.append(d_hi)
-        if p.envelope_cuts:
+        if f.envelope_cuts:
             for name in ("env_h", "env_g"):
                 if name in self._coef_rows:
                     rows.append(name)
                     vals.append(d_lo)
         # Where reach_bounds fixes b = 0, a coefficient of b multiplies 0: it need not be
         # written (the right-hand side, written always, keeps the row valid).
-        keep = [~far if p.reach_bounds and n in ("obs", "centring", "env_g")
+        keep = [~far if f.reach_bounds and n in ("obs", "centring", "env_g")
                 else np.ones(v.shape, bool) for n, v in zip(rows, vals)]
         coef_rows = np.concatenate([self._coef_rows[n][k] for n, k in zip(rows, keep)])
         coef_cols = np.concatenate([self._coef_cols[n][k] for n, k in zip(rows, keep)])
@@ -345,10 +355,10 @@ class CmommtMILPModel(ModelStarts, ModelChecks, TargetWeighting, PatternCertific
         s = sol.delta[:, na:].copy()
         d = sol.z[:, :na].reshape(N + 1, nr, nt)
         h = sol.z[:, na:2 * na].reshape(N + 1, nr, nt)
-        p = self.params
+        p, f = self.params, self.formulation
         g = sol.z[:, 2 * na:].reshape(N + 1, nr, nt) if p.centring else None
         objective = sol.objective
-        if p.canonical_s_h:
+        if f.canonical_s_h:
             # s and h are only bounded from below here: rebuild (11) and (13) from b and d.
             # Never costlier than the solver's vector; the objective is that of the plan.
             s = (b.sum(axis=1) < 0.5).astype(float)

@@ -54,7 +54,7 @@ class ModelStarts(ModelLayout):
         b = (d <= p.r1_model).astype(float)
         if p.centring:
             b = self._cheapest_b(d, b)
-        elif p.one_observer:
+        elif self.formulation.one_observer:
             b = self._nearest_b(d, b)
         s = (b.sum(axis=1) == 0).astype(float)                    # (N+1, nT)
         h = s[:, None, :] * d

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
+from cmommt.mld.cmommt_model.formulation import Formulation
 from cmommt.mld.cmommt_model.params import BigM, CmommtModelParams, polygon_directions
 from cmommt.mld.system import MLDSystem
 from cmommt.sim.dynamics import double_integrator, target_prediction
@@ -67,7 +68,8 @@ class _Rows:
         return sp.csr_matrix((vals, (rows, cols)), shape=(len(self.rhs), width))
 
 
-def row_blocks(n_robots: int, n_targets: int, params: CmommtModelParams) -> dict[str, tuple[int, int]]:
+def row_blocks(n_robots: int, n_targets: int, params: CmommtModelParams,
+               formulation: Formulation | None = None) -> dict[str, tuple[int, int]]:
     """``name -> (first row, count)`` of each block of rows of :func:`cmommt_mld_system`.
 
     Blocks: ``area`` (4), ``speed`` (the speed polygon), ``dist`` (8), ``obs`` (10),
@@ -79,19 +81,20 @@ def row_blocks(n_robots: int, n_targets: int, params: CmommtModelParams) -> dict
     ``h14`` holds ``h <= M s``, ``h <= d`` and ``h >= d - M (1 - s)``, or only the last.
     """
     nr, nt, p = n_robots, n_targets, params
+    f = Formulation() if formulation is None else formulation
     na = nr * nt
-    keep_h = not p.drop_nonbinding_rows
+    keep_h = not f.drop_nonbinding_rows
     sizes = [
         ("area", nr * p.n_s),
         ("speed", nr * p.n_v if p.velocity_constraint == "polygon" else 0),
         ("dist", na * p.n_d),
         ("obs", na),
-        ("any", nt * (1 if p.drop_nonbinding_rows else 2)),
+        ("any", nt * (1 if f.drop_nonbinding_rows else 2)),
         ("h14", na * (3 if keep_h else 1)),
         ("centring", na if p.centring else 0),
-        ("env_h", na if p.envelope_cuts else 0),
-        ("env_g", na if p.envelope_cuts and p.centring else 0),
-        ("one_observer", nt if p.one_observer and nr > 1 else 0),
+        ("env_h", na if f.envelope_cuts else 0),
+        ("env_g", na if f.envelope_cuts and p.centring else 0),
+        ("one_observer", nt if f.one_observer and nr > 1 else 0),
     ]
     out, q = {}, 0
     for name, n in sizes:
@@ -101,14 +104,16 @@ def row_blocks(n_robots: int, n_targets: int, params: CmommtModelParams) -> dict
 
 
 def cmommt_mld_system(n_robots: int, n_targets: int, params: CmommtModelParams,
-                      horizon: int) -> MLDSystem:
+                      horizon: int, formulation: Formulation | None = None) -> MLDSystem:
     """One stage of the CMOMMT model as an :class:`MLDSystem` (layout in the module doc).
 
-    ``horizon`` only sizes the big-M constants (:class:`BigM`).
+    ``horizon`` only sizes the big-M constants (:class:`BigM`); ``formulation`` (the
+    seed's plain one by default) leaves rows out or adds cuts.
     """
     nr, nt = n_robots, n_targets
     L = _Layout(nr, nt)
     p = params
+    f = Formulation() if formulation is None else formulation
     bm = BigM.for_model(p, horizon)
     n_x, n_u, r_b = 4 * (nr + nt), 2 * nr, nr * nt + nt
     r_c = (3 if p.centring else 2) * nr * nt
@@ -147,14 +152,14 @@ def cmommt_mld_system(n_robots: int, n_targets: int, params: CmommtModelParams,
         bs = [(L.b(r, t), -1.0) for r in range(nr)]
         # 1 - sum b <= s
         rows.row(-1.0, d=bs + [(L.s(t), -1.0)])
-        if not p.drop_nonbinding_rows:  # an upper bound on the minimised s: never binds
+        if not f.drop_nonbinding_rows:  # an upper bound on the minimised s: never binds
             # 1 - sum b >= eps + (m - eps)(1 - s)  <=>  sum b + (eps - m) s <= 1 - m
             rows.row(1.0 - m_low, d=[(j, 1.0) for j, _ in bs] + [(L.s(t), p.epsilon - m_low)])
     M = bm.d_max
     for r in range(nr):  # (14): h = s d
         for t in range(nt):
             jh, jd, js = L.h(r, t), L.d(r, t), L.s(t)
-            if not p.drop_nonbinding_rows:  # upper bounds on the minimised h: never bind
+            if not f.drop_nonbinding_rows:  # upper bounds on the minimised h: never bind
                 rows.row(0.0, z=[(jh, 1.0)], d=[(js, -M)])             # h <= M s
                 rows.row(0.0, z=[(jh, 1.0), (jd, -1.0)])               # h <= d
             rows.row(M, z=[(jh, -1.0), (jd, 1.0)], d=[(js, M)])        # -h <= -d + M(1 - s)
@@ -163,7 +168,7 @@ def cmommt_mld_system(n_robots: int, n_targets: int, params: CmommtModelParams,
             for t in range(nt):
                 rows.row(M, z=[(L.d(r, t), 1.0), (L.g(r, t), -1.0)], d=[(L.b(r, t), M)])
     # Rows of the options below come last, so the rows above keep their positions.
-    if p.envelope_cuts:
+    if f.envelope_cuts:
         # h >= c s (and g >= c b): c is the per-call lower bound of d, written by each call;
         # the explicit 0 keeps the entry in the matrix until then (h >= 0 is valid).
         for r in range(nr):
@@ -173,7 +178,7 @@ def cmommt_mld_system(n_robots: int, n_targets: int, params: CmommtModelParams,
             for r in range(nr):
                 for t in range(nt):
                     rows.row(0.0, z=[(L.g(r, t), -1.0)], d=[(L.b(r, t), 0.0)])
-    if p.one_observer and nr > 1:  # sum_r b_rt <= 1
+    if f.one_observer and nr > 1:  # sum_r b_rt <= 1
         for t in range(nt):
             rows.row(1.0, d=[(L.b(r, t), 1.0) for r in range(nr)])
 
