@@ -2,8 +2,10 @@
 
 Every ``.py`` file under ``src/cmommt`` is parsed with :mod:`ast` and every import of a
 ``cmommt`` module is collected, at module level and inside functions alike (a lazy import
-is still a dependency).  Imports under ``if TYPE_CHECKING:`` are ignored: they never run,
-and annotations may name a higher layer's types.
+is still a dependency).  Imports under ``if TYPE_CHECKING:`` are left out of the layer
+check (they never run, and annotations may name a higher layer's types), but not out of
+the cycle check between files: a loop that only the type checker sees is still two
+modules that each need the other to be understood.
 
 Resolution: ``import cmommt.a.b`` is an edge to module ``cmommt.a.b``; ``from cmommt.a
 import b`` is an edge to ``cmommt.a.b`` when ``b`` is a submodule, otherwise to
@@ -14,7 +16,8 @@ that re-exports its submodules would otherwise form a cycle with each of them.  
 ``cmommt`` is ``cmommt/__init__.py``, which only re-exports the version
 (:mod:`cmommt._version`), so that modules importing the version do not depend on it.
 
-Checked: (a) no cycle among files; (b) no cycle among the parts of the package -- the
+Checked: (a) no cycle among files, with or without the imports under ``TYPE_CHECKING``;
+(b) no cycle among the parts of the package -- the
 subpackages (``cmommt.sim``, ``cmommt.mld``, ...) and each top-level module as its own
 node; (c) every import between parts goes down the declared :data:`LAYERS`.
 """
@@ -67,9 +70,11 @@ def _is_type_checking(test: ast.expr) -> bool:
 class _Imports(ast.NodeVisitor):
     """Names of the ``cmommt`` modules one file imports (resolved, see module docstring)."""
 
-    def __init__(self, module: str, is_package: bool, modules: dict[str, Path]) -> None:
+    def __init__(self, module: str, is_package: bool, modules: dict[str, Path],
+                 type_checking: bool = False) -> None:
         self.package = module if is_package else module.rpartition(".")[0]
         self.modules = modules
+        self.type_checking = type_checking
         self.found: set[str] = set()
         self.unresolved: set[str] = set()
 
@@ -82,7 +87,7 @@ class _Imports(ast.NodeVisitor):
             self.unresolved.add(name)
 
     def visit_If(self, node: ast.If) -> None:
-        if _is_type_checking(node.test):
+        if _is_type_checking(node.test) and not self.type_checking:
             for child in node.orelse:
                 self.visit(child)
         else:
@@ -104,13 +109,14 @@ class _Imports(ast.NodeVisitor):
             self._add(sub if sub in self.modules else base_name)
 
 
-def import_graph() -> dict[str, set[str]]:
-    """``{module: modules it imports}`` over every file of the package (no self-edges)."""
+def import_graph(type_checking: bool = False) -> dict[str, set[str]]:
+    """``{module: modules it imports}`` over every file of the package (no self-edges);
+    with ``type_checking``, the imports under ``if TYPE_CHECKING:`` too."""
     modules = _modules()
     graph: dict[str, set[str]] = {}
     unresolved: dict[str, set[str]] = {}
     for name, path in modules.items():
-        visitor = _Imports(name, path.name == "__init__.py", modules)
+        visitor = _Imports(name, path.name == "__init__.py", modules, type_checking)
         visitor.visit(ast.parse(path.read_text(encoding="utf-8"), filename=str(path)))
         graph[name] = visitor.found - {name}
         if visitor.unresolved:
@@ -210,6 +216,12 @@ def _message(kind: str, graph: dict[str, set[str]]) -> str:
 def test_no_import_cycle_between_files():
     graph = import_graph()
     assert not all_cycles(graph), _message("files", graph)
+
+
+def test_no_import_cycle_between_files_under_type_checking():
+    graph = import_graph(type_checking=True)
+    assert not all_cycles(graph), _message("files (imports under TYPE_CHECKING counted)",
+                                           graph)
 
 
 def test_no_import_cycle_between_packages():

@@ -34,7 +34,7 @@ from cmommt.errors import ConfigError
 from cmommt.mld.cmommt_model.layout import ModelLayout
 from cmommt.solvers.milp import MILP
 
-__all__ = ["TargetWeights", "block_starts", "check_input_blocks", "with_input_blocks"]
+__all__ = ["TargetWeights", "block_starts", "with_input_blocks"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -76,23 +76,6 @@ class TargetWeights:
         """The same ``(N+1, n_T)`` weights for both terms."""
         w = np.asarray(weights, dtype=float)
         return cls(w, w.copy())
-
-
-def check_input_blocks(blocks: object) -> tuple[int, ...] | None:
-    """``blocks`` as a tuple of block lengths >= 1, or None; ConfigError otherwise."""
-    if blocks is None:
-        return None
-    if isinstance(blocks, (str, bytes)) or not hasattr(blocks, "__iter__"):
-        raise ConfigError("input_blocks", f"must be a list of block lengths (integers "
-                          f">= 1), got {blocks!r}")
-    out = tuple(blocks)  # type: ignore[call-overload]
-    if not out:
-        raise ConfigError("input_blocks", "must hold at least one block length, got []")
-    for b in out:
-        if isinstance(b, bool) or not isinstance(b, (int, np.integer)) or b < 1:
-            raise ConfigError("input_blocks", f"block lengths must be integers >= 1, "
-                              f"got {list(out)!r}")
-    return tuple(int(b) for b in out)
 
 
 def block_starts(blocks: tuple[int, ...]) -> np.ndarray:

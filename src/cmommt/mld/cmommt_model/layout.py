@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-if TYPE_CHECKING:  # annotations only: params imports coop, which mixes this in
+if TYPE_CHECKING:  # annotations only
     import numpy as np
 
     from cmommt.mld.cftoc import CFTOCProblem

@@ -9,7 +9,6 @@ from typing import Literal
 import numpy as np
 
 from cmommt.errors import ConfigError
-from cmommt.mld.cmommt_model.coop import check_input_blocks
 from cmommt.validation import check_bool_fields, check_int, check_real
 
 VelocityConstraint = Literal["box", "polygon"]
@@ -27,8 +26,21 @@ def polygon_directions(n: int) -> np.ndarray:
 
 
 # --------------------------------------------------------------------------- parameters
-
-
+def check_input_blocks(blocks: object) -> tuple[int, ...] | None:
+    """``blocks`` as a tuple of block lengths >= 1, or None; ConfigError otherwise."""
+    if blocks is None:
+        return None
+    if isinstance(blocks, (str, bytes)) or not hasattr(blocks, "__iter__"):
+        raise ConfigError("input_blocks", f"must be a list of block lengths (integers "
+                          f">= 1), got {blocks!r}")
+    out = tuple(blocks)
+    if not out:
+        raise ConfigError("input_blocks", "must hold at least one block length, got []")
+    for b in out:
+        if isinstance(b, bool) or not isinstance(b, (int, np.integer)) or b < 1:
+            raise ConfigError("input_blocks", f"block lengths must be integers >= 1, "
+                              f"got {list(out)!r}")
+    return tuple(int(b) for b in out)
 
 
 #: Largest polygon order of n_s, n_d, n_v: each adds rows per pair and stage, and 1024
