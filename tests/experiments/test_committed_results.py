@@ -49,7 +49,7 @@ def _runs_per_point(name: str) -> dict[str, str]:
     """Runs per point of each controller ("250" or "31-33"), as the plots' titles count
     them, from the points CSV (which the test above holds to the store)."""
     stats = report.read_csv(RESULTS / name / f"{name}_points.csv")
-    return {c: report._runs_per_point(stats, c) for c in {s["controller"] for s in stats}}
+    return {c: report.stats._runs_per_point(stats, c) for c in {s["controller"] for s in stats}}
 
 
 @pytest.mark.parametrize("name", EXPERIMENTS)

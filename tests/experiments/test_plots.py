@@ -46,7 +46,7 @@ def figures(monkeypatch):
         captured[Path(path).name] = fig
         return original(fig, path, dpi)
 
-    monkeypatch.setattr(report, "save_figure", capture)
+    monkeypatch.setattr(report.plots, "save_figure", capture)
     return captured
 
 

@@ -367,7 +367,7 @@ def _plot_fig4(req: ExperimentRequest, specs: list[RunSpec]) -> list[Path]:
     from cmommt.sim.result import RunResult
     from cmommt.viz.plot import plot_runs
 
-    plt = report._pyplot()
+    plt = report.plots._pyplot()
     files = []
     for ctrl in req.grid.controllers:
         for radius in req.grid.radii:
