@@ -37,9 +37,10 @@ from cmommt.config import Scenario
 from cmommt.controllers import make_controller
 from cmommt.sim.result import RunResult
 from cmommt.sim.simulator import simulate
-from cmommt.solvers import base as solver_base
-from cmommt.solvers.base import NativeOutcome, Status, register_backend
+from cmommt.solvers import backends as solver_base
+from cmommt.solvers.backends import register_backend
 from cmommt.solvers.highs import HighsBackend
+from cmommt.solvers.results import NativeOutcome, Status
 
 from .conftest import tried
 

@@ -20,10 +20,10 @@ import pytest
 import scipy.sparse as sp
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from scipy.optimize import Bounds, LinearConstraint, milp as scipy_milp
+from scipy.optimize import Bounds, LinearConstraint
+from scipy.optimize import milp as scipy_milp
 
 from cmommt.errors import ConfigError, UsageError
-from cmommt.solvers.milp import MILP
 from cmommt.solvers import (
     DEFAULT_BACKEND,
     TUNING_PROFILES,
@@ -37,7 +37,8 @@ from cmommt.solvers import (
     register_backend,
     solve_milp,
 )
-from cmommt.solvers.base import BACKENDS as REGISTRY
+from cmommt.solvers.backends import BACKENDS as REGISTRY
+from cmommt.solvers.milp import MILP
 
 INF = np.inf
 EXACT = SolverOptions(mip_rel_gap=0.0)

@@ -14,19 +14,17 @@ from __future__ import annotations
 
 import numpy as np
 
-from cmommt.solvers.milp import MILP
-from cmommt.solvers.base import (
-    TUNING_PROFILES,
-    Backend,
-    SolveResult,
-    SolverOptions,
-    Status,
+from cmommt.solvers.backends import (
     available_backends,
     get_backend,
     installed_backends,
     register_backend,
-    stdout_to_stderr,
 )
+from cmommt.solvers.base import Backend
+from cmommt.solvers.milp import MILP
+from cmommt.solvers.options import TUNING_PROFILES, SolverOptions
+from cmommt.solvers.results import SolveResult, Status
+from cmommt.solvers.stdout import stdout_to_stderr
 
 # Imported for their @register_backend side effect; the order is the listing order.
 from cmommt.solvers import highs as _highs  # noqa: E402,F401  isort: skip

@@ -9,231 +9,30 @@ Concrete backends implement a handful of ``_native_*`` hooks; everything that mu
 behave the same for every solver (argument checks, option application and reset,
 timing, objective evaluation, error capture, disambiguating "infeasible or unbounded")
 lives here, once.
-"""
+
+The option, result, stdout and registry parts live in :mod:`.options`,
+:mod:`.results`, :mod:`.stdout` and :mod:`.backends`."""
 
 from __future__ import annotations
 
 import importlib
 import math
-import os
-import sys
-import threading
 import time
 from abc import ABC, abstractmethod
-from collections.abc import Iterator, Mapping
-from contextlib import contextmanager
-from dataclasses import dataclass, field, replace
-from enum import Enum
-from types import MappingProxyType
-from typing import Any, ClassVar, TypeVar
+from collections.abc import Mapping
+from dataclasses import replace
+from typing import Any, ClassVar
 
 import numpy as np
 
 from cmommt.errors import ConfigError, UsageError
-from cmommt.registry import Registry
-from cmommt.validation import check_bool_fields
 from cmommt.solvers.milp import MILP
+from cmommt.solvers.options import SolverOptions
+from cmommt.solvers.results import NativeOutcome, SolveResult, Status
+from cmommt.solvers.stdout import stdout_to_stderr
 
-__all__ = [
-    "Backend",
-    "TUNING_PROFILES",
-    "SolveResult",
-    "SolverOptions",
-    "Status",
-    "available_backends",
-    "get_backend",
-    "installed_backends",
-    "register_backend",
-    "stdout_to_stderr",
-]
+__all__ = ["Backend"]
 
-
-class Status(str, Enum):
-    """Outcome of one solve, common to all backends."""
-
-    OPTIMAL = "optimal"
-    """Optimal within the requested ``mip_rel_gap``."""
-    TIME_LIMIT = "time_limit"
-    """Stopped at a limit (time, or a node/solution limit set through ``extra``);
-    ``x`` holds the incumbent if one was found."""
-    INFEASIBLE = "infeasible"
-    UNBOUNDED = "unbounded"
-    ERROR = "error"
-    """The solver failed (including size-limited licenses); see ``message``."""
-
-
-#: Named sets of measured solver settings (:attr:`SolverOptions.tuning`): ``"general"``
-#: chosen on the models of 1 to 5 robots (``docs/results/bench_solve.md``), ``"one-robot"``
-#: on ``mpc-coop``'s one-robot calls with per-call target weights (``docs/mpc_coop.md``).
-TUNING_PROFILES = ("general", "one-robot")
-
-
-@dataclass(frozen=True)
-class SolverOptions:
-    """Solver-independent options for one solve.
-
-    Every field is applied on every solve, so options given to one call never leak
-    into the next; keys in ``extra`` that a later call drops are restored to the
-    solver's default.
-    """
-
-    time_limit: float | None = None
-    """[s] Wall-clock limit per solve; ``None`` for no limit.  Must be > 0."""
-    mip_rel_gap: float = 1e-4
-    """Relative MIP gap at which the solve counts as optimal; >= 0."""
-    threads: int = 1
-    """Solver threads, >= 1.  One by default: experiments run one worker per core."""
-    verbose: bool = False
-    """Show the solver log, on standard error (standard output is reserved for JSON)."""
-    presolve: bool = True
-    """Run the solver's presolve."""
-    tuned: bool = False
-    """Apply the backend's settings chosen by measurement on the CMOMMT models for the
-    model's size (:meth:`Backend.tuned_params`; see ``docs/results/bench_solve.md``).  They
-    change only how the solver searches, so an optimum stays one within the gap, but
-    where several plans tie the solver may return another one."""
-    tuning: str = "general"
-    """Which measured settings ``tuned`` applies, one of :data:`TUNING_PROFILES`."""
-    extra: Mapping[str, Any] = field(default_factory=dict)
-    """Raw backend options passed verbatim, applied after (and so overriding) the
-    fields above: HiGHS option names, SCIP parameter paths (``"limits/nodes"``),
-    Gurobi parameter names, CPLEX dotted parameter paths (``"mip.tolerances.absmipgap"``)."""
-
-    def __post_init__(self) -> None:
-        tl = self.time_limit
-        if tl is not None:
-            if isinstance(tl, bool) or not isinstance(tl, (int, float)) or not tl > 0:
-                raise ConfigError("time_limit", f"must be a number > 0 [s] or None, got {tl!r}")
-            object.__setattr__(self, "time_limit", float(tl))
-        gap = self.mip_rel_gap
-        if isinstance(gap, bool) or not isinstance(gap, (int, float)) or not (0 <= gap < math.inf):
-            raise ConfigError("mip_rel_gap", f"must be a finite number >= 0, got {gap!r}")
-        object.__setattr__(self, "mip_rel_gap", float(gap))
-        th = self.threads
-        if isinstance(th, bool) or not isinstance(th, (int, np.integer)) or th < 1:
-            raise ConfigError("threads", f"must be an integer >= 1, got {th!r}")
-        object.__setattr__(self, "threads", int(th))
-        check_bool_fields(self)
-        if self.tuning not in TUNING_PROFILES:
-            raise ConfigError("tuning", f"must be one of {', '.join(TUNING_PROFILES)}, "
-                              f"got {self.tuning!r}")
-        if not isinstance(self.extra, Mapping):
-            raise ConfigError("extra", f"must be a mapping of option name to value, got {self.extra!r}")
-        bad = [k for k in self.extra if not isinstance(k, str) or not k]
-        if bad:
-            raise ConfigError("extra", f"option names must be non-empty strings, got {bad!r}")
-        # A private copy, read-only, so a caller mutating its dict cannot change a frozen options object.
-        object.__setattr__(self, "extra", MappingProxyType(dict(self.extra)))
-
-
-@dataclass(frozen=True, eq=False)
-class SolveResult:
-    """What one :meth:`Backend.solve` call found."""
-
-    status: Status
-    objective: float | None
-    """``c @ x + offset`` of the returned ``x`` (current objective); None without ``x``."""
-    x: np.ndarray | None
-    """Best solution found; also set on TIME_LIMIT when an incumbent exists."""
-    mip_gap: float | None
-    """Relative gap reported by the solver; 0 for a solved LP, None when unknown."""
-    solve_time: float
-    """[s] Wall time of the ``solve`` call only (not model construction)."""
-    node_count: int | None
-    """Branch-and-bound nodes, None when the solver does not report them (LPs)."""
-    backend: str
-    message: str = ""
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "status", Status(self.status))
-        if self.x is not None:
-            object.__setattr__(self, "x", np.asarray(self.x, dtype=float))
-
-    @property
-    def has_solution(self) -> bool:
-        """True when ``x`` holds a (feasible) solution."""
-        return self.x is not None
-
-
-@dataclass(frozen=True)
-class NativeOutcome:
-    """What a backend's ``_native_solve`` reports; :meth:`Backend.solve` completes it.
-
-    ``inf_or_unbd`` marks the solver answer "infeasible or unbounded", which the base
-    class resolves with a zero-objective feasibility solve.
-    """
-
-    status: Status
-    x: np.ndarray | None = None
-    mip_gap: float | None = None
-    node_count: int | None = None
-    message: str = ""
-    inf_or_unbd: bool = False
-
-
-# ----------------------------------------------------------------------------- stdout guard
-
-_redirect_lock = threading.Lock()
-_redirect_depth = 0
-_redirect_saved_fd: int | None = None
-_redirect_saved_stdout: Any = None
-
-
-def _flush_c_stdio() -> None:
-    # Native solvers write through C stdio; its buffer must be emptied while fd 1 still
-    # points at stderr, or the text would come out on the real stdout later.
-    try:
-        import ctypes
-
-        ctypes.CDLL(None).fflush(None)
-    except (OSError, AttributeError, TypeError):  # pragma: no cover - non-POSIX
-        pass
-
-
-@contextmanager
-def stdout_to_stderr(active: bool = True) -> Iterator[None]:
-    """Point file descriptor 1 at standard error for the duration of the block.
-
-    Native solver libraries print with ``printf``, past ``sys.stdout``; the only
-    reliable way to keep their text off standard output is at the descriptor level.
-    ``sys.stdout`` is swapped for ``sys.stderr`` as well, because some Python bindings
-    (gurobipy) print their log through it.  Nested and concurrent uses share one
-    redirection.
-    """
-    global _redirect_depth, _redirect_saved_fd, _redirect_saved_stdout
-    if not active:
-        yield
-        return
-    with _redirect_lock:
-        if _redirect_depth == 0:
-            try:
-                sys.stdout.flush()
-            except (OSError, ValueError):
-                pass
-            try:
-                _redirect_saved_fd = os.dup(1)
-                os.dup2(2, 1)
-            except OSError:  # no fd 1/2 (embedded interpreters): nothing to protect
-                _redirect_saved_fd = None
-            _redirect_saved_stdout = sys.stdout
-            sys.stdout = sys.stderr
-        _redirect_depth += 1
-    try:
-        yield
-    finally:
-        with _redirect_lock:
-            _redirect_depth -= 1
-            if _redirect_depth == 0:
-                sys.stdout = _redirect_saved_stdout
-                _redirect_saved_stdout = None
-                if _redirect_saved_fd is not None:
-                    _flush_c_stdio()
-                    os.dup2(_redirect_saved_fd, 1)
-                    os.close(_redirect_saved_fd)
-                    _redirect_saved_fd = None
-
-
-# ----------------------------------------------------------------------------- backend
 
 def _index_array(idx: np.ndarray, size: int, what: str, unique: bool = True) -> np.ndarray:
     arr = np.asarray(idx)
@@ -674,44 +473,3 @@ def _same(a: Any, b: Any) -> bool:
 def _describe(exc: BaseException) -> str:
     text = str(exc).strip()
     return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
-
-
-# ----------------------------------------------------------------------------- registry
-
-BACKENDS: Registry[type[Backend]] = Registry("backend")
-B = TypeVar("B", bound=type[Backend])
-
-
-def register_backend(cls: B) -> B:
-    """Class decorator adding a :class:`Backend` subclass to the registry under ``cls.name``."""
-    if not (isinstance(cls, type) and issubclass(cls, Backend)):
-        raise TypeError(f"register_backend expects a Backend subclass, got {cls!r}")
-    BACKENDS.add(getattr(cls, "name", None), cls)  # type: ignore[arg-type]
-    return cls
-
-
-def available_backends() -> list[str]:
-    """Names of all registered backends, installed or not, in registration order."""
-    return BACKENDS.names()
-
-
-def installed_backends() -> list[str]:
-    """Names of the registered backends whose solver module imports."""
-    return [name for name in BACKENDS.names() if BACKENDS.get(name).is_installed()]
-
-
-def get_backend(name: str) -> type[Backend]:
-    """The backend class registered as ``name``.
-
-    Raises
-    ------
-    ConfigError
-        (a :class:`~cmommt.errors.UsageError`) for an unknown name, listing the known ones.
-    UsageError
-        When the backend is registered but its solver is not installed.
-    """
-    cls = BACKENDS.get(name)
-    if not cls.is_installed():
-        raise UsageError(f"backend '{name}' is registered but {cls.module_name} is not installed; "
-                         f"{cls.install_hint()}")
-    return cls

@@ -11,13 +11,10 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from cmommt.solvers.base import (
-    Backend,
-    NativeOutcome,
-    SolverOptions,
-    Status,
-    register_backend,
-)
+from cmommt.solvers.backends import register_backend
+from cmommt.solvers.base import Backend
+from cmommt.solvers.options import SolverOptions
+from cmommt.solvers.results import NativeOutcome, Status
 
 _env: Any = None
 

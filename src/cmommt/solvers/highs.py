@@ -12,14 +12,11 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from cmommt.solvers.base import (
-    Backend,
-    NativeOutcome,
-    SolverOptions,
-    Status,
-    _flush_c_stdio,
-    register_backend,
-)
+from cmommt.solvers.backends import register_backend
+from cmommt.solvers.base import Backend
+from cmommt.solvers.options import SolverOptions
+from cmommt.solvers.results import NativeOutcome, Status
+from cmommt.solvers.stdout import _flush_c_stdio
 
 _banner_guarded = False
 _scheduler_threads: int | None = None  # thread count HiGHS's process-wide scheduler was started with
