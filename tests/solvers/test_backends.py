@@ -14,6 +14,7 @@ import subprocess
 import sys
 import textwrap
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -611,6 +612,28 @@ def test_unknown_backend_names_field_and_choices() -> None:
         get_backend("glpk")
     assert isinstance(err.value, ConfigError) and err.value.field == "backend"
     assert all(name in str(err.value) for name in available_backends())
+
+
+@pytest.mark.parametrize("body, what", [
+    ("raise RuntimeError('licence server down')", "RuntimeError: licence server down"),
+    ("import cmommt_no_such_dependency", "No module named 'cmommt_no_such_dependency'"),
+    ("raise ImportError('libscip.so.9: cannot open shared object file')", "libscip.so.9"),
+])
+def test_an_installed_but_broken_backend_fails_loudly(body: str, what: str, tmp_path: Path,
+                                                      monkeypatch: pytest.MonkeyPatch) -> None:
+    """A module that is there but does not import is not \"not installed\": an error that
+    names the backend, so its tests cannot skip silently."""
+    (tmp_path / "cmommt_broken_solver.py").write_text(body + "\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    cls = REGISTRY.get("scip")
+    monkeypatch.setattr(cls, "module_name", "cmommt_broken_solver")
+    for call in (cls.is_installed, installed_backends, lambda: get_backend("scip")):
+        with pytest.raises(UsageError) as err:
+            call()
+        text = str(err.value)
+        assert "backend 'scip'" in text and "cmommt_broken_solver" in text and what in text
+        assert "\n" not in text
+        sys.modules.pop("cmommt_broken_solver", None)
 
 
 @pytest.mark.parametrize("name, extra", [("scip", "SCIP"), ("gurobi", "GUROBI"), ("cplex", "CPLEX")])

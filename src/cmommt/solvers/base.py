@@ -84,12 +84,31 @@ class Backend(ABC):
 
     @classmethod
     def is_installed(cls) -> bool:
-        """Whether the solver's Python module imports; never raises."""
+        """Whether the solver's Python module is installed (and imports).
+
+        False only when the module itself (or its package) is missing.  A module that is
+        there but fails to import -- a missing shared library, a dependency's
+        ImportError, any other exception -- is a broken install, not an absent one:
+        :class:`~cmommt.errors.UsageError` naming the backend, so that tests and
+        experiments fail loudly instead of skipping the backend.
+        """
         try:
             importlib.import_module(cls.module_name)
-        except Exception:  # noqa: BLE001 - a broken install counts as missing
-            return False
+        except ImportError as exc:
+            top = cls.module_name.split(".")
+            missing = isinstance(exc, ModuleNotFoundError) and exc.name is not None \
+                and exc.name in {".".join(top[:i]) for i in range(1, len(top) + 1)}
+            if missing:
+                return False
+            raise cls._broken_install(exc) from exc
+        except Exception as exc:  # noqa: BLE001 - any failure of the import is reported
+            raise cls._broken_install(exc) from exc
         return True
+
+    @classmethod
+    def _broken_install(cls, exc: BaseException) -> UsageError:
+        return UsageError(f"backend '{cls.name}': {cls.module_name} is installed but does "
+                          f"not import ({_describe(exc)}); {cls.install_hint()}")
 
     @classmethod
     def install_hint(cls) -> str:
