@@ -30,26 +30,12 @@ import numpy as np
 from cmommt.analysis.bound import scenario_bound
 from cmommt.analysis.clairvoyant import replay, scenario_clairvoyant
 from cmommt.config import Scenario
+from cmommt.experiments.definitions import parse_point, point_name
 from cmommt.experiments.report import gap_share
 from cmommt.experiments.store import ResultStore
 
 STUDY = "benchmarks/results/study/results.sqlite"
 COOP = "benchmarks/results/study_coop_drop/results.sqlite"
-
-
-def parse_point(text: str) -> tuple[int, int, float]:
-    """``"2x8@20000"`` -> (n_R, n_T, R_work)."""
-    team, _, radius = text.partition("@")
-    n_r, _, n_t = team.partition("x")
-    try:
-        return int(n_r), int(n_t), float(radius)
-    except ValueError:
-        raise SystemExit(f"--points: expected NRxNT@RWORK such as 2x8@20000, got {text!r}") \
-            from None
-
-
-def point_name(n_r: int, n_t: int, radius: float) -> str:
-    return f"{n_r}x{n_t}@{radius:g}"
 
 
 def runs_of(store: str, controller: str) -> dict[tuple[str, int], dict[str, Any]]:

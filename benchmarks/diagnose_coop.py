@@ -34,12 +34,13 @@ WINDOWS = ((1, 25), (26, 50), (51, 100), (101, 150), (151, 200))
 
 
 def one_run(name: str, point: str, index: int, base: int, steps: int) -> dict[str, Any]:
-    from study_mpc import parse_point, variant
+    from study_mpc import variant
 
     from cmommt.analysis.bound import scenario_bound
     from cmommt.config import Scenario
     from cmommt.controllers import make_controller
     from cmommt.controllers.mpc_coop import CoopMPC
+    from cmommt.experiments.definitions import parse_point
     from cmommt.experiments.seeding import run_seed
     from cmommt.sim.simulator import simulate
 

@@ -30,6 +30,7 @@ import numpy as np
 from cmommt.analysis.bound import scenario_target_trajectory
 from cmommt.analysis.clairvoyant import plan_robot
 from cmommt.config import Scenario
+from cmommt.experiments.definitions import parse_point, point_name
 from cmommt.experiments.report import gap_share
 from cmommt.experiments.store import ResultStore
 from cmommt.sim import targets as target_model
@@ -42,8 +43,6 @@ from clairvoyant import (  # noqa: E402
     append_rows,
     done_rows,
     first_below_one,
-    parse_point,
-    point_name,
     runs_of,
 )
 

@@ -143,11 +143,10 @@ def foresight_controller(truth: np.ndarray, lookahead: int, kind: str = "chord")
 
 def one_seed(point: str, index: int, base: int, horizons: list[int],
              knowledge: str = "seed-4.2", kind: str = "chord") -> dict[str, Any]:
-    from study_mpc import parse_point
-
     from cmommt.analysis.bound import scenario_bound
     from cmommt.config import Scenario
     from cmommt.controllers import make_controller
+    from cmommt.experiments.definitions import parse_point
     from cmommt.experiments.seeding import run_seed
     from cmommt.sim.simulator import simulate
 

@@ -25,6 +25,8 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 from typing import Any
 
+from cmommt.experiments.definitions import parse_point, point_name
+
 #: Candidate variants: name -> (controller, parameter overrides).
 VARIANTS: dict[str, tuple[str, dict[str, Any]]] = {
     "acmommt": ("acmommt", {}),
@@ -222,13 +224,6 @@ def variant(name: str) -> tuple[str, dict[str, Any]]:
     return ctrl, params
 
 
-def parse_point(text: str) -> tuple[int, int, float]:
-    """``"2x8@20000"`` -> (n_R, n_T, R_work)."""
-    team, radius = text.split("@")
-    n_r, n_t = team.split("x")
-    return int(n_r), int(n_t), float(radius)
-
-
 def run_one(name: str, point: tuple[int, int, float], index: int, base: int,
             steps: int) -> dict[str, Any]:
     from cmommt.config import Scenario
@@ -298,7 +293,7 @@ def run(variants: list[str], points: list[str], runs: int, workers: int, out: Pa
         for pt in points:
             for v in variants:
                 p = parse_point(pt)
-                if (v, f"{p[0]}x{p[1]}@{p[2]:g}", i, steps) not in done:
+                if (v, point_name(*p), i, steps) not in done:
                     jobs.append((v, p, i))
     print(f"{len(jobs)} runs to do", file=sys.stderr, flush=True)
     with ProcessPoolExecutor(max_workers=workers) as pool, out.open("a") as fh:

@@ -67,3 +67,14 @@ def test_fig2_cli_takes_solver_params(tmp_path, capsys):
         code, err = cli(capsys, *base, "--param", bad)
         assert code == 2 and field in err and "Traceback" not in err, err
         assert not (tmp_path / "bad" / "results.sqlite").exists()
+
+
+def test_points_parse_once_and_name_back():
+    from cmommt.experiments.definitions import parse_point, point_name
+
+    assert parse_point("2x8@20000") == (2, 8, 20000.0)
+    assert point_name(*parse_point("5x20@5e4")) == "5x20@50000"
+    for bad in ("2x8", "2@100", "0x8@100", "2x8@-1", "axb@c", "2x8@"):
+        with pytest.raises(ConfigError) as err:
+            parse_point(bad)
+        assert err.value.field == "points" and repr(bad) in err.value.message

@@ -153,5 +153,6 @@ def test_a_store_run_with_mpcs_model_options_is_labelled_so(study: ModuleType) -
     given["q_center"] = 3e-4
     con.execute("update meta set value = ? where key = 'definition'", (json.dumps(defn),))
     label = study._store_labels(con)["mpc-central"]
-    assert label.startswith("mpc-central[model.center_weighting=terminal,")
+    assert label.startswith("mpc-central[") and "model.center_weighting=terminal," in label
+    assert "formulation.fixed_targets=True" in label  # exact_speedups, as mpc names it
     assert "model.q_center=0.0003" in label

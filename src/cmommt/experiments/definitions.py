@@ -26,7 +26,7 @@ from cmommt.errors import ConfigError
 from cmommt.experiments.seeding import run_seed
 from cmommt.experiments.store import row_key
 from cmommt.registry import Registry
-from cmommt.validation import check_int
+from cmommt.validation import check_int, check_real
 
 #: The work-radius grid of the seed's Fig. 3 [units].
 SEED_RADII = (1000.0, 2000.0, 5000.0, 8000.0, 11000.0, 15000.0, 22000.0, 30000.0,
@@ -82,6 +82,29 @@ for _info in (
                        runs=32),
     ):
     EXPERIMENTS.add(_info.name, _info)
+
+
+def parse_point(text: str) -> tuple[int, int, float]:
+    """A sweep point written ``NRxNT@RWORK`` (``"2x8@20000"``) as ``(n_R, n_T, R_work)``.
+
+    Raises :class:`~cmommt.errors.ConfigError` on field ``points`` otherwise.
+    """
+    team, at, radius = str(text).partition("@")
+    n_r, x, n_t = team.partition("x")
+    try:
+        if not (at and x):
+            raise ValueError
+        point = (check_int("points", int(n_r), 1), check_int("points", int(n_t), 1),
+                 check_real("points", float(radius), 0.0))
+    except (ValueError, ConfigError):
+        raise ConfigError("points", "expected NRxNT@RWORK with n_R, n_T >= 1 and "
+                          f"R_work > 0, such as 2x8@20000, got {text!r}") from None
+    return int(point[0]), int(point[1]), float(point[2])
+
+
+def point_name(n_robots: int, n_targets: int, work_radius: float) -> str:
+    """The ``NRxNT@RWORK`` name of a point (:func:`parse_point` reads it back)."""
+    return f"{n_robots}x{n_targets}@{work_radius:g}"
 
 
 def get_experiment(name: str) -> ExperimentInfo:
