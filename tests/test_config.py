@@ -3,8 +3,7 @@
 import math
 
 import pytest
-from hypothesis import given, settings
-from hypothesis import strategies as st
+from hypothesis import given, settings, strategies as st
 
 from cmommt.config import RunConfig, Scenario, load_toml
 from cmommt.errors import ConfigError

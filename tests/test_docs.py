@@ -43,6 +43,7 @@ import math
 from pathlib import Path
 
 import pytest
+
 from doc_blocks import DOCS, Block, blocks, named_files
 from shell_lines import REPO, Workspace, check_line, join_continuations
 

@@ -10,6 +10,7 @@ Each check returns the value in its canonical type (``int``, ``float``, ``bool``
 from __future__ import annotations
 
 import dataclasses
+
 import difflib
 import math
 from collections.abc import Collection, Iterable

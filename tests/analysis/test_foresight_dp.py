@@ -5,10 +5,11 @@ targets whose straight-line prediction is their future."""
 
 import numpy as np
 import pytest
-from benchmark_scripts import load_benchmark
 
 from cmommt.analysis.clairvoyant import scenario_clairvoyant
 from cmommt.config import Scenario
+
+from benchmark_scripts import load_benchmark
 
 
 @pytest.fixture(scope="module")

@@ -9,8 +9,8 @@ import pytest
 
 from cmommt.analysis.bound import scenario_bound
 from cmommt.config import Scenario
-from cmommt.controllers import make_controller
 from cmommt.sim.result import RunResult
+from cmommt.controllers import make_controller
 from cmommt.sim.simulator import simulate
 
 

@@ -18,14 +18,14 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
-import shell_lines
-from doc_blocks import named_files
-from shell_lines import Workspace, check_line, tokens
 
 from cmommt.cli.common import field_docs, plain_text
 from cmommt.cli.main import COMMANDS, build_parser
 from cmommt.config import Scenario
 from cmommt.controllers.base import available_controllers, get_controller
+from doc_blocks import named_files
+import shell_lines
+from shell_lines import Workspace, check_line, tokens
 
 
 def subparsers() -> dict[str, argparse.ArgumentParser]:

@@ -15,11 +15,11 @@ import subprocess
 import sys
 
 import pytest
-from shell_lines import REPO, help_text
 
 from cmommt.mld.cmommt_model import CmommtModelParams, Formulation
 from cmommt.planning import parse_strategy
 from cmommt.planning.service import DEFAULT_STRATEGY
+from shell_lines import REPO, help_text
 
 DOC = (REPO / "docs" / "solve.md").read_text(encoding="utf-8")
 OK = {"robots": [[0, 0, 0, 0]], "targets": [[2000, 0, 50, 0]], "horizon": 2}

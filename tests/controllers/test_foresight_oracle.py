@@ -5,11 +5,12 @@ exactly what the straight-line prediction already says."""
 
 import numpy as np
 import pytest
-from benchmark_scripts import load_benchmark
 
 from cmommt.config import Scenario
 from cmommt.controllers import make_controller
 from cmommt.sim.simulator import simulate
+
+from benchmark_scripts import load_benchmark
 
 
 @pytest.fixture(scope="module")

@@ -18,16 +18,9 @@ import pytest
 
 from cmommt.config import Scenario
 from cmommt.controllers import make_controller
-from cmommt.controllers.learned import (
-    FORMAT_VERSION,
-    LearnedController,
-    Policy,
-    PolicySpec,
-    default_weights_path,
-    encode_views,
-    load_policy,
-    policy_from_file,
-)
+from cmommt.controllers.learned import (FORMAT_VERSION, LearnedController, Policy, PolicySpec,
+                                        default_weights_path, encode_views, load_policy,
+                                        policy_from_file)
 from cmommt.errors import ConfigError
 from cmommt.sim.interface import Observation
 from cmommt.sim.simulator import simulate

@@ -12,9 +12,10 @@ from pathlib import Path
 from types import ModuleType
 
 import pytest
-from benchmark_scripts import load_benchmark
 
 from cmommt.controllers import available_controllers
+
+from benchmark_scripts import load_benchmark
 
 from .conftest import cli, stored_rows
 

@@ -17,11 +17,11 @@ import itertools
 
 import numpy as np
 import pytest
-from _mld_helpers import solve_lp_with_fixed, solve_scipy_milp
 
 from cmommt.errors import ConfigError
 from cmommt.mld import CmommtMILPModel, CmommtModelParams
 from cmommt.mld.cmommt_model import Formulation
+from _mld_helpers import solve_lp_with_fixed, solve_scipy_milp
 
 FLAGS = dict(fixed_targets=True, reach_bounds=True, continuous_s=True, drop_nonbinding_rows=True)
 SMALL = CmommtModelParams(work_radius=3000.0, observation_range=600.0, q_z=1e-3)

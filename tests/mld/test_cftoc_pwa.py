@@ -14,11 +14,11 @@ import itertools
 
 import numpy as np
 import pytest
-from _mld_helpers import solve_scipy_milp
 from scipy.optimize import linprog
 
 from cmommt.mld import MLDSystem, build_cftoc
 from cmommt.mld.examples import bemporad_morari_pwa, pwa_matrices
+from _mld_helpers import solve_scipy_milp
 
 EPS = 1e-6
 XMAX = 10.0

@@ -11,13 +11,13 @@ import math
 
 import numpy as np
 import pytest
-from _mld_helpers import solve_lp_with_fixed, solve_scipy_milp, solve_state
 
 import cmommt.mld.cmommt_model as cm
 import cmommt.mld.cmommt_model.model as cm_model
 from cmommt.errors import ConfigError
 from cmommt.mld import CmommtMILPModel, CmommtModelParams, polygon_directions
 from cmommt.planning import ModelBank, Planner
+from _mld_helpers import solve_lp_with_fixed, solve_scipy_milp, solve_state
 
 # A small arena so that observing or not is a real decision within one or two steps.
 SMALL = CmommtModelParams(work_radius=3000.0, observation_range=600.0, q_z=1e-3)

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from cmommt.errors import ConfigError
-from cmommt.mld.cmommt_model import EXACT_FORMULATION, CmommtMILPModel, CmommtModelParams, TargetWeights
+from cmommt.mld.cmommt_model import EXACT_FORMULATION, CmommtMILPModel, CmommtModelParams, \
+    TargetWeights
 from cmommt.planning import Planner, SolveStrategy
 from cmommt.solvers import Status
 

@@ -17,11 +17,12 @@ import dataclasses
 import numpy as np
 import pytest
 
-import cmommt.solvers as solvers
 from cmommt.errors import ConfigError
 from cmommt.mld import CmommtMILPModel, CmommtModelParams
 from cmommt.mld.cmommt_model import Formulation
 from cmommt.planning import Planner, SolveStrategy
+
+import cmommt.solvers as solvers
 
 FLAGS = ("fixed_targets", "reach_bounds", "continuous_s", "drop_nonbinding_rows",
          "call_big_m", "envelope_cuts", "one_observer")

@@ -11,7 +11,8 @@ import itertools
 import numpy as np
 import pytest
 
-from cmommt.mld.cmommt_model import EXACT_FORMULATION, CmommtMILPModel, CmommtModelParams, TargetWeights
+from cmommt.mld.cmommt_model import EXACT_FORMULATION, CmommtMILPModel, CmommtModelParams, \
+    TargetWeights
 from cmommt.planning import Planner, SolveStrategy
 from cmommt.solvers import SolverOptions, Status
 

@@ -5,6 +5,7 @@ and a long 5-robot, 20-target run completes."""
 from __future__ import annotations
 
 import pytest
+
 from benchmark_scripts import load_benchmark
 
 from .conftest import tried

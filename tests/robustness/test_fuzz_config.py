@@ -19,8 +19,8 @@ from hypothesis import strategies as st
 
 from cmommt.cli.main import main
 from cmommt.config import Scenario, load_toml, run_config_from_dict
-from cmommt.errors import ConfigError
 from cmommt.validation import key_text
+from cmommt.errors import ConfigError
 
 from .conftest import tried
 

@@ -22,7 +22,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from cmommt.planning.service import MAX_HORIZON, MPCService, RequestError, SolveRequest, parse_request
+from cmommt.planning.service import MAX_HORIZON, MPCService, RequestError, SolveRequest, \
+    parse_request
 from cmommt.solvers import installed_backends
 
 from .conftest import tried

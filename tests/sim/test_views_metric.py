@@ -10,8 +10,8 @@ from cmommt.controllers import make_controller
 from cmommt.errors import UsageError
 from cmommt.sim.result import RunResult
 from cmommt.sim.simulator import simulate
-from cmommt.sim.views import build_views
 from cmommt.sim.world import a_metric
+from cmommt.sim.views import build_views
 
 
 def _robot(x, y):

@@ -10,7 +10,8 @@ from cmommt.controllers import Controller, make_controller
 from cmommt.sim.interface import Command, ControllerProtocol, Observation
 from cmommt.sim.simulator import simulate
 from cmommt.sim.views import Geometry
-from cmommt.sim.world import Snapshot, initial_state, observed_targets, seed_streams, step_world
+from cmommt.sim.world import (Snapshot, initial_state, observed_targets, seed_streams,
+                              step_world)
 
 SC = Scenario(n_robots=3, n_targets=5, work_radius=4000.0, steps=40, seed=11)
 

@@ -10,8 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import scipy.sparse as sp
-from scipy.optimize import Bounds, LinearConstraint
-from scipy.optimize import milp as scipy_milp
+from scipy.optimize import Bounds, LinearConstraint, milp as scipy_milp
 
 from cmommt.solvers import SolverOptions, Status, available_backends, get_backend
 from cmommt.solvers.backends import BACKENDS as REGISTRY

@@ -8,13 +8,8 @@ from PIL import Image
 
 from cmommt.errors import UsageError
 from cmommt.sim.result import RunResult
-from cmommt.viz.animation import (
-    AnimationOptions,
-    animate_run,
-    ffmpeg_available,
-    frame_steps,
-    running_a_metric,
-)
+from cmommt.viz.animation import (AnimationOptions, animate_run, ffmpeg_available,
+                                  frame_steps, running_a_metric)
 
 #: Steps of the ``run_file`` fixture (conftest.py).
 STEPS = 12

@@ -9,6 +9,7 @@ from cmommt.cli.common import check_suffix, int_arg, prose
 from cmommt.fileio import check_writable
 from cmommt.sim.result import RunResult
 
+
 EPILOG = """\
 examples:
   cmommt run --controller acmommt --steps 100 --out run.npz

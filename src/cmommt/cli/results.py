@@ -9,6 +9,7 @@ from typing import Any
 
 from cmommt.cli.common import check_suffix, prose
 
+
 EPILOG = """\
 examples:
   cmommt experiment fig3 --controllers acmommt,random --robots 1 --runs 2

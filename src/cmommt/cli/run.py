@@ -6,14 +6,8 @@ import argparse
 import json
 from typing import Any
 
-from cmommt.cli.common import (
-    FIGURE_FORMATS,
-    DelayedProgress,
-    check_suffix,
-    format_default,
-    parse_key_values,
-    prose,
-)
+from cmommt.cli.common import (FIGURE_FORMATS, DelayedProgress, check_suffix, format_default,
+                               parse_key_values, prose)
 from cmommt.config import KNOWLEDGE_RULES, RunConfig, Scenario, load_toml
 from cmommt.controllers import make_controller
 from cmommt.fileio import check_writable

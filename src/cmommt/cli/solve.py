@@ -29,7 +29,8 @@ def request_format() -> str:
     from cmommt.cli.common import field_docs, format_default, plain_text, wrap
     from cmommt.mld.cmommt_model import CmommtModelParams, Formulation
     from cmommt.planning import PRESETS
-    from cmommt.planning.service import DEFAULT_STRATEGY, MAX_HORIZON, MAX_PAIR_STAGES, MAX_POLYGON
+    from cmommt.planning.service import DEFAULT_STRATEGY, MAX_HORIZON, MAX_PAIR_STAGES, \
+        MAX_POLYGON
 
     opts = DEFAULT_STRATEGY.options
     sd = {"backend": DEFAULT_STRATEGY.backend, "time_limit": format_default(opts.time_limit),

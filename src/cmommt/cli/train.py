@@ -150,7 +150,8 @@ class _Progress:
             return
         if self._progress is None:
             from rich.console import Console
-            from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+            from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn,
+                                       TimeRemainingColumn)
 
             self._progress = Progress(TextColumn("generation"), BarColumn(),
                                       MofNCompleteColumn(), TimeRemainingColumn(),

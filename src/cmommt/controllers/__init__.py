@@ -3,13 +3,11 @@
 Importing this package registers the built-in controllers; ``cmommt controllers`` lists them.
 """
 
-from cmommt.controllers import (
-    acmommt,  # noqa: F401  (registers "acmommt", "local")
-    baselines,  # noqa: F401  (registers "random")
-    learned,  # noqa: F401  (registers "learned")
-    mpc,  # noqa: F401  (registers "mpc-seed", "mpc", "mpc-central")
-    mpc_coop,  # noqa: F401  (registers "mpc-coop")
-)
+from cmommt.controllers import baselines  # noqa: F401  (registers "random")
+from cmommt.controllers import acmommt  # noqa: F401  (registers "acmommt", "local")
+from cmommt.controllers import mpc  # noqa: F401  (registers "mpc-seed", "mpc", "mpc-central")
+from cmommt.controllers import mpc_coop  # noqa: F401  (registers "mpc-coop")
+from cmommt.controllers import learned  # noqa: F401  (registers "learned")
 from cmommt.controllers.base import (
     Command,
     Controller,

@@ -36,7 +36,8 @@ from cmommt.controllers.base import Controller, DecentralizedController, registe
 from cmommt.controllers.baselines import RandomWalk, velocity_tracking
 from cmommt.controllers.memory import TargetMemory
 from cmommt.errors import ConfigError
-from cmommt.mld.cmommt_model import EXACT_FORMULATION, EXACT_SPEEDUPS, CmommtModelParams, Formulation
+from cmommt.mld.cmommt_model import EXACT_FORMULATION, EXACT_SPEEDUPS, CmommtModelParams, \
+    Formulation
 from cmommt.planning import Planner, PlanOutcome, SolveStrategy
 from cmommt.sim.interface import Command, Observation, RobotCommand
 from cmommt.sim.views import LocalView

@@ -25,15 +25,8 @@ from cmommt.errors import ConfigError, UsageError
 from cmommt.experiments import bounds as bounds_mod
 from cmommt.experiments import estimate, report
 from cmommt.experiments import fig2 as fig2_mod
-from cmommt.experiments.definitions import (
-    Definition,
-    ExperimentInfo,
-    Grid,
-    RunSpec,
-    get_experiment,
-    plan_runs,
-    plan_solves,
-)
+from cmommt.experiments.definitions import (Definition, ExperimentInfo, Grid, RunSpec,
+                                            get_experiment, plan_runs, plan_solves)
 from cmommt.experiments.engines import make_engine
 from cmommt.experiments.execute import execute_runs
 from cmommt.experiments.runner import Progress, auto_batch, chunks, execute, ramped_chunks

@@ -85,16 +85,9 @@ def _doubling(size: int) -> list[int]:
 
 def _bar(label: str, total: int, done: int, enabled: bool, eta: Eta | None) -> Any:
     from rich.console import Console
-    from rich.progress import (
-        BarColumn,
-        MofNCompleteColumn,
-        ProgressColumn,
-        TaskProgressColumn,
-        TextColumn,
-        TimeElapsedColumn,
-        TimeRemainingColumn,
-    )
-    from rich.progress import Progress as RichProgress
+    from rich.progress import (BarColumn, MofNCompleteColumn, Progress as RichProgress,
+                               ProgressColumn, TaskProgressColumn, TextColumn,
+                               TimeElapsedColumn, TimeRemainingColumn)
     from rich.text import Text
 
     class EtaColumn(ProgressColumn):

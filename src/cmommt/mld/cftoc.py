@@ -37,11 +37,11 @@ from dataclasses import dataclass
 from typing import Any, Protocol
 
 import numpy as np
-import scipy.sparse as sp
 from numpy.typing import ArrayLike
+import scipy.sparse as sp
 
-from cmommt.mld.system import MLDSystem
 from cmommt.solvers.milp import MILP
+from cmommt.mld.system import MLDSystem
 
 __all__ = ["CFTOCProblem", "CFTOCSolution", "ColBoundSession", "build_cftoc"]
 

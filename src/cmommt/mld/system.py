@@ -15,6 +15,7 @@ The binary parts always come *last* in ``x`` and ``u``, as in the paper's notati
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+
 from typing import Any
 
 import numpy as np

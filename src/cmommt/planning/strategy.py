@@ -24,14 +24,8 @@ from typing import Any
 from cmommt.errors import ConfigError, UsageError
 from cmommt.mld.cmommt_model import EXACT_FORMULATION, SEED_FORMULATION, Formulation
 from cmommt.solvers import DEFAULT_BACKEND, SolverOptions, get_backend
-from cmommt.validation import (
-    check_bool_fields,
-    is_finite_number,
-    is_number,
-    key_text,
-    short,
-    unknown_key_message,
-)
+from cmommt.validation import check_bool_fields, is_finite_number, is_number, key_text, short, \
+    unknown_key_message
 
 __all__ = ["PRESETS", "STRATEGY_KEYS", "SolveStrategy", "parse_strategy"]
 

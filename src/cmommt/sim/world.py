@@ -24,8 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cmommt.config import Scenario
-from cmommt.sim import dynamics
-from cmommt.sim import targets as target_model
+from cmommt.sim import dynamics, targets as target_model
 from cmommt.sim.bounds import admissible_accelerations
 from cmommt.sim.views import Geometry, observed_matrix
 

@@ -26,7 +26,8 @@ import numpy as np
 from cmommt.errors import UsageError
 from cmommt.fileio import atomic_write
 from cmommt.sim.result import RunResult
-from cmommt.viz.plot import OBSERVED, RANGE_STYLES, UNOBSERVED, range_handles, robot_colors, style_axes
+from cmommt.viz.plot import (OBSERVED, RANGE_STYLES, UNOBSERVED, range_handles, robot_colors,
+                             style_axes)
 from cmommt.viz.view import Ranges, choose_view, config_number, crop_note
 
 #: Output formats by file suffix.
