@@ -82,7 +82,9 @@ def test_solver_tuning_is_one_mechanism():
         off = make_controller(name, {"solver_tuning": False}).params.strategy(1.0).options
         assert (on.tuned, on.tuning, dict(on.extra)) == (True, tuning, {})
         assert not off.tuned
-    assert not make_controller("mpc-seed").params.strategy(1.0).options.tuned
+    # mpc-seed stays the seed's letter: the plain formulation, the backend's defaults.
+    assert make_controller("mpc-seed").params.strategy(1.0) == SolveStrategy(
+        options=SolverOptions(time_limit=1.0, mip_rel_gap=1e-4, threads=1))
 
 
 def _coop_calls(monkeypatch, steps=6):
