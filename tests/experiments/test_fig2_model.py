@@ -44,6 +44,18 @@ def test_bad_solver_options_name_the_field():
         assert err.value.field == field
 
 
+def test_the_committed_reports_spelling_of_the_flags_still_runs(tmp_path, capsys):
+    """docs/results/fig2/exact_tuned was made with solver.model.FLAG=true: the same."""
+    from .conftest import cli
+
+    code, err = cli(capsys, "experiment", "fig2", "--robots", "1", "--horizons", "2",
+                    "--runs", "1", "--backends", "highs", "--workers", "1", "--no-progress",
+                    "--out", str(tmp_path / "o"), "--param", "solver.tuned=true",
+                    "--param", "solver.model.reach_bounds=true")
+    assert code == 0, err
+    assert '"reach_bounds":true' in (tmp_path / "o" / "report.md").read_text()
+
+
 def test_definitions_without_solver_options_keep_their_json():
     old = Definition("fig2", solver={"time_limit": 10.0})
     assert "preset" not in old.to_json()
@@ -62,7 +74,7 @@ def test_fig2_cli_takes_solver_params(tmp_path, capsys):
     report = (out / "report.md").read_text()
     assert '"preset":"seed"' in report and '"reach_bounds":true' in report
     base = [a if a != str(out) else str(tmp_path / "bad") for a in args[:-4]]
-    for bad, field in (("acmommt.k=2", "param"), ("solver.model.x=1", "solver.model"),
+    for bad, field in (("acmommt.k=2", "param"), ("solver.model.x=1", "solver.model.x"),
                        ("solver.nope=1", "solver.nope")):
         code, err = cli(capsys, *base, "--param", bad)
         assert code == 2 and field in err and "Traceback" not in err, err

@@ -30,7 +30,8 @@ from .conftest import tried
 
 R_WORK = 20000.0
 R_POLY = R_WORK / math.cos(math.pi / 16)
-FIELDS = ("robots", "targets", "horizon", "model", "solver", "id", "request", "json")
+FIELDS = ("robots", "targets", "horizon", "model", "solver", "weights", "id", "request",
+          "json")
 STATUSES = {"optimal", "time_limit", "infeasible", "unbounded", "error"}
 #: Solve budget of every fuzzed request [s]: no case may take long.
 BUDGET = 0.25

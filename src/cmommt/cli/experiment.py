@@ -7,6 +7,7 @@ again skips stored runs.  See ``docs/experiments.md``.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import shlex
 import sys
@@ -139,7 +140,7 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--param", action="append", metavar="CONTROLLER.KEY=VALUE",
                    help="controller parameter (repeatable; see `cmommt controllers -v`), "
                         "e.g. --param acmommt.memory_steps=10; fig2: solver.KEY=VALUE "
-                        "(a solve strategy, e.g. solver.preset=seed; see docs/solve.md)")
+                        "(a solve strategy, see docs/solve.md)")
     p.add_argument("--out", type=Path, metavar="DIR", help="output folder (default results/NAME)")
     p.add_argument("--db", type=Path, metavar="FILE",
                    help="SQLite store (default OUT/results.sqlite)")
@@ -174,6 +175,9 @@ def build_request(args: argparse.Namespace) -> Any:
     notes: list[str] = []
     if info.kind == "solves":
         from cmommt.experiments.fig2 import installed_backend_names
+        from cmommt.mld.cmommt_model import Formulation
+
+        formulation_flags = {f.name for f in dataclasses.fields(Formulation)}
 
         for flag in ("work_radius", "controllers", "steps", "knowledge"):
             if getattr(args, flag) is not None:
@@ -183,6 +187,10 @@ def build_request(args: argparse.Namespace) -> Any:
             if args.time_limit is not None else {}
         for key, value in parse_key_values(args.param).items():
             group, _, name = key.partition(".")
+            if name.startswith("model.") and name[len("model."):] in formulation_flags:
+                # How the committed fig2 reports (docs/results/fig2) name the formulation
+                # flags: their commands keep running, with the same meaning.
+                name = name[len("model."):]
             if group != "solver" or not name or "." in name:
                 raise UsageError(f"param: fig2 takes solver.KEY=VALUE (a solve strategy: "
                                  f"docs/solve.md), got {key!r}")
