@@ -14,18 +14,20 @@ import subprocess
 import sys
 import textwrap
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
 import scipy.sparse as sp
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from scipy.optimize import Bounds, LinearConstraint, milp as scipy_milp
+from scipy.optimize import Bounds, LinearConstraint
+from scipy.optimize import milp as scipy_milp
 
 from cmommt.errors import ConfigError, UsageError
-from cmommt.solvers.milp import MILP
 from cmommt.solvers import (
     DEFAULT_BACKEND,
+    TUNING_PROFILES,
     Backend,
     SolveResult,
     SolverOptions,
@@ -36,7 +38,8 @@ from cmommt.solvers import (
     register_backend,
     solve_milp,
 )
-from cmommt.solvers.base import BACKENDS as REGISTRY
+from cmommt.solvers.backends import BACKENDS as REGISTRY
+from cmommt.solvers.milp import MILP
 
 INF = np.inf
 EXACT = SolverOptions(mip_rel_gap=0.0)
@@ -424,13 +427,9 @@ _START_PREV = [[[100.0, 37.201731325932485]] + [[0.0, 0.0]] * 4,
 
 @pytest.mark.parametrize("name", BACKENDS)
 def test_mip_start_never_ends_a_search_at_a_worse_point(name: str) -> None:
-    import dataclasses
+    from cmommt.mld.cmommt_model import EXACT_FORMULATION, CmommtMILPModel, CmommtModelParams
 
-    from cmommt.mld.cmommt_model import CmommtMILPModel, CmommtModelParams
-
-    params = dataclasses.replace(CmommtModelParams(), fixed_targets=True, reach_bounds=True,
-                                 continuous_s=True, drop_nonbinding_rows=True)
-    model = CmommtMILPModel(3, 3, 5, params)
+    model = CmommtMILPModel(3, 3, 5, CmommtModelParams(), EXACT_FORMULATION)
     robots, targets = np.array(_START_ROBOTS), np.array(_START_TARGETS)
     start = model.shifted_start(robots, targets, np.array(_START_PREV))
     opts = SolverOptions(mip_rel_gap=1e-6, threads=1)
@@ -510,18 +509,19 @@ def test_options_reach_solver_and_do_not_leak(name: str) -> None:
     assert {k: b._native_get_param(k) for k in keys} == before
 
 
+@pytest.mark.parametrize("profile", TUNING_PROFILES)
 @pytest.mark.parametrize("name", BACKENDS)
-def test_tuned_settings_apply_and_reset(name: str) -> None:
+def test_tuned_settings_apply_and_reset(name: str, profile: str) -> None:
     b = get_backend(name)(KNAPSACK)
-    tuned = dict(b.tuned_params())
+    tuned = dict(b.tuned_params(profile))
     before = {k: b._native_get_param(k) for k in tuned}
-    b.solve(options=SolverOptions(tuned=True))
+    b.solve(options=SolverOptions(tuned=True, tuning=profile))
     assert {k: b._native_get_param(k) for k in tuned} == tuned
     b.solve()
     assert {k: b._native_get_param(k) for k in tuned} == before
     if tuned:  # extra overrides a tuned setting
         key, value = next(iter(before.items()))
-        b.solve(options=SolverOptions(tuned=True, extra={key: value}))
+        b.solve(options=SolverOptions(tuned=True, tuning=profile, extra={key: value}))
         assert b._native_get_param(key) == value
 
 
@@ -612,6 +612,28 @@ def test_unknown_backend_names_field_and_choices() -> None:
         get_backend("glpk")
     assert isinstance(err.value, ConfigError) and err.value.field == "backend"
     assert all(name in str(err.value) for name in available_backends())
+
+
+@pytest.mark.parametrize("body, what", [
+    ("raise RuntimeError('licence server down')", "RuntimeError: licence server down"),
+    ("import cmommt_no_such_dependency", "No module named 'cmommt_no_such_dependency'"),
+    ("raise ImportError('libscip.so.9: cannot open shared object file')", "libscip.so.9"),
+])
+def test_an_installed_but_broken_backend_fails_loudly(body: str, what: str, tmp_path: Path,
+                                                      monkeypatch: pytest.MonkeyPatch) -> None:
+    """A module that is there but does not import is not \"not installed\": an error that
+    names the backend, so its tests cannot skip silently."""
+    (tmp_path / "cmommt_broken_solver.py").write_text(body + "\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    cls = REGISTRY.get("scip")
+    monkeypatch.setattr(cls, "module_name", "cmommt_broken_solver")
+    for call in (cls.is_installed, installed_backends, lambda: get_backend("scip")):
+        with pytest.raises(UsageError) as err:
+            call()
+        text = str(err.value)
+        assert "backend 'scip'" in text and "cmommt_broken_solver" in text and what in text
+        assert "\n" not in text
+        sys.modules.pop("cmommt_broken_solver", None)
 
 
 @pytest.mark.parametrize("name, extra", [("scip", "SCIP"), ("gurobi", "GUROBI"), ("cplex", "CPLEX")])

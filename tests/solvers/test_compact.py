@@ -13,7 +13,7 @@ import scipy.sparse as sp
 from scipy.optimize import Bounds, LinearConstraint, milp as scipy_milp
 
 from cmommt.solvers import SolverOptions, Status, available_backends, get_backend
-from cmommt.solvers.base import BACKENDS as REGISTRY
+from cmommt.solvers.backends import BACKENDS as REGISTRY
 from cmommt.solvers.compact import MILPImage
 from cmommt.solvers.milp import MILP
 
