@@ -22,11 +22,26 @@ seed's follow rule of section 4 needs).  Distances are Euclidean; "within" means
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
 from cmommt.config import Scenario
+from cmommt.sim.neighbours import Pairs, distances, pairs_within
+
+#: Above this many robot-target pairs a :class:`Geometry` finds neighbours through the
+#: grid of :mod:`cmommt.sim.neighbours` instead of all-pairs distance matrices (below it
+#: the matrices are faster; ``benchmarks/bench_sim.py`` measured the crossing).  Both give
+#: the same pairs and distances bit for bit.
+INDEX_MIN_PAIRS = 4096
+
+
+#: The relay rule (a teammate within R3 observes / senses the target) joins pairs while
+#: that join has at most ``n_R^2 n_T / _RELAY_PRODUCT_FACTOR`` rows, and beyond that (a
+#: crowded scene) multiplies 0/1 matrices, which BLAS does about that much faster per
+#: term.  Both are exact.
+_RELAY_PRODUCT_FACTOR = 64
 
 
 @dataclass(frozen=True, eq=False)
@@ -79,17 +94,78 @@ class LocalView:
 
 @dataclass(frozen=True, eq=False)
 class Geometry:
-    """Pairwise distances of one step, computed once and shared by the views and the metric."""
+    """Who is near whom at one step, computed once and shared by the views and the metric.
 
-    rr: np.ndarray  # (nR, nR) robot-robot distances
-    rt: np.ndarray  # (nR, nT) robot-target distances
+    On a small scene (at most :data:`INDEX_MIN_PAIRS` robot-target pairs) the all-pairs
+    distance matrices ``rr`` and ``rt`` answer every question; on a larger one the pairs
+    within a radius come from the grid of :mod:`cmommt.sim.neighbours` and the matrices
+    are only built if someone asks for them.  The answers are the same bit for bit.
+
+    Attributes
+    ----------
+    robots, targets : (nR, >= 2) and (nT, >= 2) arrays
+        The states; the first two columns are the positions.
+    indexed : bool
+        Neighbours come from the grid (``False``: from the dense matrices).
+    reach : float or None
+        Radius [units] of the first robot-target query (the largest the step will need,
+        so that smaller ones only filter it); ``None``: whatever is asked first.
+    """
+
+    robots: np.ndarray
+    targets: np.ndarray
+    indexed: bool = False
+    reach: float | None = None
+    _cache: dict[str, tuple[float, Pairs]] = field(default_factory=dict, repr=False)
 
     @classmethod
-    def of(cls, robots: np.ndarray, targets: np.ndarray) -> Geometry:
-        pr = robots[:, None, 0:2] - robots[None, :, 0:2]
-        pt = robots[:, None, 0:2] - targets[None, :, 0:2]
-        return cls(rr=np.sqrt(np.einsum("ijk,ijk->ij", pr, pr)),
-                   rt=np.sqrt(np.einsum("ijk,ijk->ij", pt, pt)))
+    def of(cls, robots: np.ndarray, targets: np.ndarray, reach: float | None = None,
+           indexed: bool | None = None) -> Geometry:
+        """The geometry of a state; ``indexed=None`` chooses by the scene's size."""
+        if indexed is None:
+            indexed = robots.shape[0] * targets.shape[0] > INDEX_MIN_PAIRS
+        return cls(robots, targets, bool(indexed), reach)
+
+    @cached_property
+    def rr(self) -> np.ndarray:
+        """``(nR, nR)`` robot-robot distances."""
+        pr = self.robots[:, None, 0:2] - self.robots[None, :, 0:2]
+        return np.sqrt(np.einsum("ijk,ijk->ij", pr, pr))
+
+    @cached_property
+    def rt(self) -> np.ndarray:
+        """``(nR, nT)`` robot-target distances."""
+        pt = self.robots[:, None, 0:2] - self.targets[None, :, 0:2]
+        return np.sqrt(np.einsum("ijk,ijk->ij", pt, pt))
+
+    def _pairs(self, kind: str, r: float, first: float | None) -> Pairs:
+        hit = self._cache.get(kind)
+        if hit is not None and r <= hit[0]:
+            return hit[1] if r == hit[0] else hit[1].within(r)
+        radius = max(r, first) if first is not None else r
+        if kind == "rr":
+            if self.indexed:
+                pairs = pairs_within(self.robots, self.robots, radius, same=True)
+            else:
+                mask = self.rr <= radius
+                np.fill_diagonal(mask, False)
+                i, j = np.nonzero(mask)
+                pairs = Pairs.of(i, j, self.rr[i, j])
+        elif self.indexed:
+            pairs = pairs_within(self.robots, self.targets, radius)
+        else:
+            i, j = np.nonzero(self.rt <= radius)
+            pairs = Pairs.of(i, j, self.rt[i, j])
+        self._cache[kind] = (radius, pairs)
+        return pairs if radius == r else pairs.within(r)
+
+    def robot_pairs(self, r: float) -> Pairs:
+        """Pairs ``(i, k)``, ``i != k``, of robots within ``r`` of each other."""
+        return self._pairs("rr", r, None)
+
+    def target_pairs(self, r: float) -> Pairs:
+        """Pairs ``(i, j)`` of robot ``i`` and target ``j`` within ``r``."""
+        return self._pairs("rt", r, self.reach)
 
 
 def observed_matrix(geometry: Geometry, observation_range: float) -> np.ndarray:
@@ -97,10 +173,20 @@ def observed_matrix(geometry: Geometry, observation_range: float) -> np.ndarray:
     return geometry.rt <= observation_range
 
 
+def observed_any(geometry: Geometry, observation_range: float) -> np.ndarray:
+    """``(nT,)`` bool: target j is within R1 of some robot."""
+    if not geometry.indexed:
+        return np.asarray(observed_matrix(geometry, observation_range).any(axis=0))
+    out = np.zeros(geometry.targets.shape[0], dtype=bool)
+    out[geometry.target_pairs(observation_range).j] = True
+    return out
+
+
 def knowledge_matrix(scenario: Scenario, geometry: Geometry) -> tuple[np.ndarray, np.ndarray]:
     """``(known, comm)``: ``known[i, j]`` robot i knows target j; ``comm[i, k]`` i and k talk.
 
-    ``comm`` excludes the diagonal.  Vectorised over all robots at once.
+    ``comm`` excludes the diagonal.  Vectorised over all robots at once, on the dense
+    matrices (the reference the indexed path of :func:`build_views` is tested against).
     """
     comm = geometry.rr <= scenario.communication_range
     np.fill_diagonal(comm, False)
@@ -117,31 +203,119 @@ def knowledge_matrix(scenario: Scenario, geometry: Geometry) -> tuple[np.ndarray
     return known, comm
 
 
+@dataclass(frozen=True, eq=False)
+class _Knowledge:
+    """What :func:`build_views` needs of one step, in pair form."""
+
+    known: Pairs                # (robot, known target), view order
+    by_teammate: np.ndarray     # per known pair: a teammate within R3 observes the target
+    comm: Pairs                 # (robot, teammate within R3), view order
+    obs_counts: np.ndarray      # (nR,) targets each robot observes
+
+
+def _dense_knowledge(scenario: Scenario, geo: Geometry) -> _Knowledge:
+    known, comm = knowledge_matrix(scenario, geo)
+    observes = observed_matrix(geo, scenario.observation_range)
+    by_teammate = (comm.astype(np.int32) @ observes.astype(np.int32)) > 0
+    ki, kj = np.nonzero(known)
+    kp = Pairs.of(ki, kj, geo.rt[ki, kj])
+    ci, ck = np.nonzero(comm)
+    return _Knowledge(kp, by_teammate[kp.i, kp.j], Pairs.of(ci, ck, geo.rr[ci, ck]),
+                      observes.sum(axis=1))
+
+
+def _relayed(geo: Geometry, cand: Pairs, holders: Pairs, comm: Pairs,
+             r3: float) -> np.ndarray:
+    """Per pair ``(i, j)`` of ``cand``: some robot ``k != i`` within ``r3`` of ``i`` holds
+    ``j`` (``(k, j)`` in ``holders``) -- the ``comm @ holders > 0`` of the dense rule."""
+    n_r, n_t = geo.robots.shape[0], geo.targets.shape[0]
+    hstart = np.zeros(n_t + 1, dtype=np.int64)
+    np.cumsum(np.bincount(holders.j, minlength=n_t), out=hstart[1:])
+    cnt = hstart[cand.j + 1] - hstart[cand.j]
+    total = int(cnt.sum())
+    if total > max(1, n_r * n_r * n_t // _RELAY_PRODUCT_FACTOR):
+        # A crowded scene (every robot near every target, e.g. the seed's common start):
+        # one BLAS product of 0/1 matrices is cheaper than the pair join.  float32 holds
+        # these counts (at most n_R) exactly, so "> 0" is the same test.
+        c = np.zeros((n_r, n_r), dtype=np.float32)
+        c[comm.i, comm.j] = 1.0
+        h = np.zeros((n_r, n_t), dtype=np.float32)
+        h[holders.i, holders.j] = 1.0
+        return np.asarray((c @ h)[cand.i, cand.j] > 0.0)
+    hk = holders.i[np.argsort(holders.j, kind="stable")]
+    rep = np.repeat(np.arange(len(cand), dtype=np.int64), cnt)
+    first = np.cumsum(cnt) - cnt
+    k = hk[np.repeat(hstart[cand.j] - first, cnt) + np.arange(total, dtype=np.int64)]
+    i = cand.i[rep]
+    ok = (k != i) & (distances(geo.robots, geo.robots, i, k) <= r3)
+    out = np.zeros(len(cand), dtype=bool)
+    out[rep[ok]] = True
+    return out
+
+
+def view_reach(scenario: Scenario) -> float:
+    """The farthest [units] a robot's knowledge reaches under the scenario's rule.
+
+    R2 under ``"seed-4.2"``; under ``"sensing"`` a target sensed by a teammate is within
+    R3 + R2 (padded for the rounding of the computed distances, which need not obey the
+    triangle inequality to the bit); under ``"global"`` only the metric's R1 is asked of
+    the neighbour index (the views take the dense path).
+    """
+    if scenario.knowledge == "sensing":
+        return (scenario.sensing_range + scenario.communication_range) * (1.0 + 1e-9)
+    if scenario.knowledge == "global":
+        return scenario.observation_range
+    return scenario.sensing_range
+
+
+def _indexed_knowledge(scenario: Scenario, geo: Geometry) -> _Knowledge:
+    r1, r2, r3 = (scenario.observation_range, scenario.sensing_range,
+                  scenario.communication_range)
+    comm = geo.robot_pairs(r3)
+    if scenario.knowledge == "sensing":
+        cand = geo.target_pairs(view_reach(scenario))
+        sensed = cand.within(r2)
+        known = cand.select((cand.d <= r2) | _relayed(geo, cand, sensed, comm, r3))
+        observes = sensed.within(r1)
+        by_teammate = _relayed(geo, known, observes, comm, r3)
+    else:  # "seed-4.2"
+        sensed = geo.target_pairs(r2)
+        observes = sensed.within(r1)
+        obo = _relayed(geo, sensed, observes, comm, r3)
+        mask = (sensed.d <= r1) | obo
+        known, by_teammate = sensed.select(mask), obo[mask]
+    counts = np.bincount(observes.i, minlength=geo.robots.shape[0])
+    return _Knowledge(known, by_teammate, comm, counts)
+
+
 def build_views(scenario: Scenario, robots: np.ndarray, targets: np.ndarray, step: int = 0,
                 geometry: Geometry | None = None) -> list[LocalView]:
     """The local view of every robot for one global state."""
     geo = geometry if geometry is not None else Geometry.of(robots, targets)
-    known, comm = knowledge_matrix(scenario, geo)
-    observes = observed_matrix(geo, scenario.observation_range)
-    obs_counts = observes.sum(axis=1)
-    comm_i = comm.astype(np.int32)
-    by_teammate = (comm_i @ observes.astype(np.int32)) > 0
+    if geo.indexed and scenario.knowledge != "global":
+        kn = _indexed_knowledge(scenario, geo)
+    else:
+        kn = _dense_knowledge(scenario, geo)
+    n_r = robots.shape[0]
+    ks, cs = kn.known.start(n_r), kn.comm.start(n_r)
+    # One gather for all robots; each view holds its own slices of these fresh arrays.
+    all_targets = targets[kn.known.j]
+    all_mates = robots[kn.comm.j]
+    own = kn.known.d <= scenario.observation_range
+    mate_counts = kn.obs_counts[kn.comm.j]
     views = []
-    for i in range(robots.shape[0]):
-        mates = np.flatnonzero(comm[i])
-        mates = mates[np.argsort(geo.rr[i, mates], kind="stable")]
-        tids = np.flatnonzero(known[i])
-        tids = tids[np.argsort(geo.rt[i, tids], kind="stable")]
+    for i in range(n_r):
+        k0, k1, c0, c1 = ks[i], ks[i + 1], cs[i], cs[i + 1]
         views.append(LocalView(
             robot=i,
             state=robots[i].copy(),
-            teammate_ids=mates,
-            teammates=robots[mates].copy(),
-            teammate_observed_counts=obs_counts[mates],
-            target_ids=tids,
-            targets=targets[tids].copy(),
-            observed_by_self=observes[i, tids],
-            observed_by_teammate=by_teammate[i, tids],
+            teammate_ids=kn.comm.j[c0:c1],
+            teammates=all_mates[c0:c1],
+            teammate_observed_counts=mate_counts[c0:c1],
+            target_ids=kn.known.j[k0:k1],
+            targets=all_targets[k0:k1],
+            observed_by_self=own[k0:k1],
+            observed_by_teammate=kn.by_teammate[k0:k1],
             step=step,
         ))
     return views

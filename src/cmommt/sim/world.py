@@ -26,7 +26,7 @@ import numpy as np
 from cmommt.config import Scenario
 from cmommt.sim import dynamics, targets as target_model
 from cmommt.sim.bounds import admissible_accelerations
-from cmommt.sim.views import Geometry, observed_matrix
+from cmommt.sim.views import Geometry, observed_any, view_reach
 
 
 def seed_streams(seed: int, n_robots: int) -> tuple[np.random.Generator, np.random.Generator,
@@ -49,7 +49,7 @@ def initial_state(scenario: Scenario, rng: np.random.Generator) -> tuple[np.ndar
 
 def observed_targets(geometry: Geometry, observation_range: float) -> np.ndarray:
     """``(nT,)`` bool: target j is within R1 of some robot (what the A-metric counts)."""
-    return np.asarray(observed_matrix(geometry, observation_range).any(axis=0))
+    return observed_any(geometry, observation_range)
 
 
 def a_metric(observed: np.ndarray) -> float:
@@ -66,12 +66,12 @@ class Snapshot:
 
     robots: np.ndarray    # (nR, 4) x, y, vx, vy
     targets: np.ndarray   # (nT, 4) x, y, vx, vy
-    geometry: Geometry    # pairwise distances of this state
+    geometry: Geometry    # who is near whom in this state
     observed: np.ndarray  # (nT,) bool, see observed_targets
 
     @classmethod
     def of(cls, scenario: Scenario, robots: np.ndarray, targets: np.ndarray) -> Snapshot:
-        geo = Geometry.of(robots, targets)
+        geo = Geometry.of(robots, targets, reach=view_reach(scenario))
         return cls(robots, targets, geo, observed_targets(geo, scenario.observation_range))
 
 
