@@ -180,12 +180,12 @@ def test_memory_lost_equals_the_reference(rule, centred):
         ids = np.flatnonzero(rng.random(15) < 0.4)
         view = _view(rng, 0, step, ids, rng.random(ids.size) < 0.6)
         memory.record(view)
-        reference_mem = dict(memory._mem[0])
+        reference_mem = memory.sightings(0)
         ref = _reference_lost(reference_mem, view, 12, 1.0, 6000.0, center)
         got = memory.lost(view, 12, 1.0, 6000.0, center)
         for a, b in zip((got.ids, got.states, got.shared, got.seen), ref):
             assert a.dtype == b.dtype and np.array_equal(a, b)
-        assert list(memory._mem[0]) == list(reference_mem)   # the same targets forgotten
+        assert list(memory.remembered(0)) == list(reference_mem)   # the same ones forgotten
 
 
 def test_reports_merged_at_once_equal_one_message_at_a_time():

@@ -87,3 +87,63 @@ def test_memories_are_per_robot_and_cleared():
 def test_unknown_record_rule():
     with pytest.raises(ValueError, match="known, observed"):
         TargetMemory("all")  # type: ignore[arg-type]
+
+
+class DictMemory:
+    """The memory as it was first written (one dict of sightings per robot): the
+    reference the array implementation is held to."""
+
+    def __init__(self, record):
+        self.rule, self.mem = record, {}
+
+    def record(self, view):
+        mem = self.mem.setdefault(view.robot, {})
+        for tid, st, own, mate in zip(view.target_ids.tolist(), view.targets,
+                                      view.observed_by_self.tolist(),
+                                      view.observed_by_teammate.tolist()):
+            if self.rule == "known" or own or tid in mem:
+                mem[tid] = (st.copy(), view.step, bool(mate))
+
+    def lost(self, view, max_age, dt, radius, center=None):
+        mem = self.mem.setdefault(view.robot, {})
+        seen = set(view.target_ids.tolist())
+        ids, states, shared, steps = [], [], [], []
+        for tid in [t for t in mem if t not in seen]:
+            st, step, mate = mem[tid]
+            age = view.step - step
+            pred = st[0:2] + st[2:4] * (age * dt)
+            off = pred if center is None else pred - center
+            if age > max_age or np.hypot(off[0], off[1]) > radius:
+                del mem[tid]
+                continue
+            ids.append(tid)
+            states.append(np.concatenate([pred, st[2:4]]))
+            shared.append(mate)
+            steps.append(step)
+        return (np.array(ids, dtype=int), np.array(states, dtype=float).reshape(-1, 4),
+                np.array(shared, dtype=bool), np.array(steps, dtype=int))
+
+
+@pytest.mark.parametrize("rule", ["known", "observed"])
+def test_array_memory_equals_the_dict_reference_over_random_runs(rule):
+    rng = np.random.default_rng(11)
+    mem, ref = TargetMemory(rule), DictMemory(rule)
+    for step in range(150):
+        for robot in range(3):
+            ids = np.flatnonzero(rng.random(40) < 0.3)
+            rng.shuffle(ids)                       # views list targets in any order
+            tg = np.column_stack([rng.normal(0.0, 2000.0, (ids.size, 2)),
+                                  rng.normal(0.0, 80.0, (ids.size, 2))])
+            v = LocalView(robot=robot, state=np.zeros(4), teammate_ids=np.zeros(0, int),
+                          teammates=np.zeros((0, 4)),
+                          teammate_observed_counts=np.zeros(0, int), target_ids=ids,
+                          targets=tg, observed_by_self=rng.random(ids.size) < 0.5,
+                          observed_by_teammate=rng.random(ids.size) < 0.3, step=step)
+            mem.record(v)
+            ref.record(v)
+            center = rng.normal(0.0, 500.0, 2) if robot == 1 else None
+            got = mem.lost(v, 15, 1.0, 4000.0, center)
+            want = ref.lost(v, 15, 1.0, 4000.0, center)
+            for a, b in zip((got.ids, got.states, got.shared, got.seen), want):
+                assert a.dtype == b.dtype and np.array_equal(a, b)
+            assert mem.remembered(robot) == tuple(ref.mem[robot])

@@ -55,8 +55,40 @@ class LostTargets:
     seen: np.ndarray | None = None  # (k,) int: step of the last sighting
 
 
+@dataclass
+class _Book:
+    """One robot's sightings as arrays, rows in the order first remembered."""
+
+    ids: np.ndarray     # (k,) int
+    states: np.ndarray  # (k, 4)
+    steps: np.ndarray   # (k,) int
+    shared: np.ndarray  # (k,) bool
+
+    @classmethod
+    def empty(cls) -> _Book:
+        return cls(np.zeros(0, dtype=int), np.zeros((0, 4)), np.zeros(0, dtype=int),
+                   np.zeros(0, dtype=bool))
+
+    def slots(self, ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(found, slot)``: which of ``ids`` are remembered, and their rows."""
+        if not self.ids.size or not ids.size:
+            return np.zeros(ids.shape[0], dtype=bool), np.zeros(0, dtype=int)
+        order = np.argsort(self.ids)
+        pos = np.minimum(np.searchsorted(self.ids[order], ids), self.ids.size - 1)
+        found = self.ids[order][pos] == ids
+        return found, order[pos[found]]
+
+    def keep(self, rows: np.ndarray) -> None:
+        self.ids, self.states = self.ids[rows], self.states[rows]
+        self.steps, self.shared = self.steps[rows], self.shared[rows]
+
+
 class TargetMemory:
     """Per-robot memory of targets (see the module docstring).
+
+    Each robot's sightings are arrays (one row per target), so recording a view and
+    predicting the lost targets cost a few numpy calls however many targets a robot
+    knows -- on a crowded large team that is hundreds per robot and step.
 
     Parameters
     ----------
@@ -69,7 +101,7 @@ class TargetMemory:
             raise ValueError(f"record must be one of {', '.join(RECORD_RULES)}, "
                              f"got {record!r}")
         self.record_rule = record
-        self._mem: dict[int, dict[int, Sighting]] = {}
+        self._mem: dict[int, _Book] = {}
 
     def clear(self) -> None:
         """Forget everything (a new run)."""
@@ -77,20 +109,36 @@ class TargetMemory:
 
     def remembered(self, robot: int) -> tuple[int, ...]:
         """Ids of the targets robot ``robot`` remembers, in the order first remembered."""
-        return tuple(self._mem.get(robot, {}))
+        book = self._mem.get(robot)
+        return () if book is None else tuple(book.ids.tolist())
+
+    def sightings(self, robot: int) -> dict[int, Sighting]:
+        """Robot ``robot``'s last sighting of each remembered target, in that order."""
+        book = self._mem.get(robot, _Book.empty())
+        return {tid: Sighting(st.copy(), step, mate) for tid, st, step, mate in
+                zip(book.ids.tolist(), book.states, book.steps.tolist(),
+                    book.shared.tolist())}
 
     def record(self, view: LocalView) -> None:
         """Record this step's sightings of the view's robot under the record rule."""
-        mem = self._mem.setdefault(view.robot, {})
-        shared = view.observed_by_teammate.tolist()
-        if self.record_rule == "known":
-            for tid, state, mate in zip(view.target_ids.tolist(), view.targets, shared):
-                mem[tid] = Sighting(state.copy(), view.step, bool(mate))
-            return
-        for tid, state, own, mate in zip(view.target_ids.tolist(), view.targets,
-                                         view.observed_by_self.tolist(), shared):
-            if own or tid in mem:
-                mem[tid] = Sighting(state.copy(), view.step, bool(mate))
+        book = self._mem.setdefault(view.robot, _Book.empty())
+        ids = np.asarray(view.target_ids, dtype=int)
+        found, slot = book.slots(ids)
+        rows = found.copy()
+        # "known": every target in view; "observed": the observed ones and the already
+        # remembered ones (a remembered target is refreshed whenever it is known).
+        new = ~found if self.record_rule == "known" else ~found & view.observed_by_self
+        states = np.asarray(view.targets, dtype=float)
+        book.states[slot] = states[rows]
+        book.steps[slot] = view.step
+        book.shared[slot] = view.observed_by_teammate[rows]
+        if np.any(new):
+            book.ids = np.concatenate([book.ids, ids[new]])
+            book.states = np.concatenate([book.states, states[new]])
+            book.steps = np.concatenate([book.steps,
+                                         np.full(int(new.sum()), view.step, dtype=int)])
+            book.shared = np.concatenate([book.shared,
+                                          np.asarray(view.observed_by_teammate[new], bool)])
 
     def lost(self, view: LocalView, max_age: int, dt: float, radius: float,
              center: np.ndarray | None = None) -> LostTargets:
@@ -113,19 +161,17 @@ class TargetMemory:
         center : (2,) array, optional
             Centre of that disc; the origin by default.
         """
-        mem = self._mem.setdefault(view.robot, {})
-        seen = set(view.target_ids.tolist())
-        tids = [tid for tid in mem if tid not in seen]
-        sights = [mem[tid] for tid in tids]
-        last = np.array([m.state for m in sights], dtype=float).reshape(-1, 4)
-        steps = np.array([m.step for m in sights], dtype=int)
+        book = self._mem.setdefault(view.robot, _Book.empty())
+        gone = np.flatnonzero(~np.isin(book.ids, view.target_ids))
+        ids, last, steps, shared = (book.ids[gone], book.states[gone], book.steps[gone],
+                                    book.shared[gone])
         age = view.step - steps
         pred = last[:, 0:2] + last[:, 2:4] * (age * dt)[:, None]
         off = pred if center is None else pred - center
         keep = ~((age > max_age) | (np.hypot(off[:, 0], off[:, 1]) > radius))
-        for tid, kept in zip(tids, keep.tolist()):
-            if not kept:
-                del mem[tid]
-        return LostTargets(np.array(tids, dtype=int)[keep],
-                           np.concatenate([pred, last[:, 2:4]], axis=1)[keep],
-                           np.array([m.shared for m in sights], dtype=bool)[keep], steps[keep])
+        if not keep.all():
+            alive = np.ones(book.ids.shape[0], dtype=bool)
+            alive[gone[~keep]] = False
+            book.keep(alive)
+        return LostTargets(ids[keep], np.concatenate([pred, last[:, 2:4]], axis=1)[keep],
+                           shared[keep], steps[keep])
