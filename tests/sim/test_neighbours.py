@@ -126,17 +126,15 @@ def test_indexed_views_are_the_dense_views(knowledge, seed):
 
 @pytest.mark.parametrize("knowledge", ["seed-4.2", "sensing"])
 @pytest.mark.parametrize("spread", [800.0, 9000.0])
-def test_relay_by_join_and_by_matrix_product_agree(monkeypatch, knowledge, spread):
-    # The relay rule has two exact implementations (a pair join for sparse scenes, one
-    # 0/1 matrix product for crowded ones); force each in turn against the dense views.
+def test_relay_rounds_agree_on_crowded_and_sparse_scenes(knowledge, spread):
+    # The relay rule tests one holder per round: crowded scenes stop after a round or two,
+    # sparse ones go through many holders; both must be the dense product's answer.
     rng = np.random.default_rng(3)
     robots, targets = boundary_scene(rng, 50, 200, spread)
     sc = Scenario(n_robots=50, n_targets=200, work_radius=1e6, knowledge=knowledge)
     want = build_views(sc, robots, targets, 0, Geometry.of(robots, targets, indexed=False))
-    for factor in (1, 10**12):   # never the product / always the product
-        monkeypatch.setattr(views_mod, "_RELAY_PRODUCT_FACTOR", factor)
-        got = build_views(sc, robots, targets, 0, Geometry.of(robots, targets, indexed=True))
-        assert_same_views(want, got)
+    got = build_views(sc, robots, targets, 0, Geometry.of(robots, targets, indexed=True))
+    assert_same_views(want, got)
     if spread < 1000.0:
         assert np.mean([v.n_targets for v in want]) > 100   # really crowded
 

@@ -37,13 +37,6 @@ from cmommt.sim.neighbours import Pairs, distances, pairs_within
 INDEX_MIN_PAIRS = 4096
 
 
-#: The relay rule (a teammate within R3 observes / senses the target) joins pairs while
-#: that join has at most ``n_R^2 n_T / _RELAY_PRODUCT_FACTOR`` rows, and beyond that (a
-#: crowded scene) multiplies 0/1 matrices, which BLAS does about that much faster per
-#: term.  Both are exact.
-_RELAY_PRODUCT_FACTOR = 64
-
-
 @dataclass(frozen=True, eq=False)
 class LocalView:
     """One robot's knowledge at one step.
@@ -224,32 +217,30 @@ def _dense_knowledge(scenario: Scenario, geo: Geometry) -> _Knowledge:
                       observes.sum(axis=1))
 
 
-def _relayed(geo: Geometry, cand: Pairs, holders: Pairs, comm: Pairs,
-             r3: float) -> np.ndarray:
+def _relayed(geo: Geometry, cand: Pairs, holders: Pairs, r3: float) -> np.ndarray:
     """Per pair ``(i, j)`` of ``cand``: some robot ``k != i`` within ``r3`` of ``i`` holds
-    ``j`` (``(k, j)`` in ``holders``) -- the ``comm @ holders > 0`` of the dense rule."""
-    n_r, n_t = geo.robots.shape[0], geo.targets.shape[0]
+    ``j`` (``(k, j)`` in ``holders``) -- the ``comm @ holders > 0`` of the dense rule.
+
+    Round ``r`` tests the ``r``-th holder of each target for the pairs still undecided.
+    A holder is near the target and the target near ``i``, so a holder is usually within
+    ``r3`` of ``i``: on a crowded scene (the seed's common start) nearly every pair is
+    decided in the first two rounds, where joining every pair with every holder would
+    cost ``n_R`` times more.
+    """
+    n_t = geo.targets.shape[0]
     hstart = np.zeros(n_t + 1, dtype=np.int64)
     np.cumsum(np.bincount(holders.j, minlength=n_t), out=hstart[1:])
-    cnt = hstart[cand.j + 1] - hstart[cand.j]
-    total = int(cnt.sum())
-    if total > max(1, n_r * n_r * n_t // _RELAY_PRODUCT_FACTOR):
-        # A crowded scene (every robot near every target, e.g. the seed's common start):
-        # one BLAS product of 0/1 matrices is cheaper than the pair join.  float32 holds
-        # these counts (at most n_R) exactly, so "> 0" is the same test.
-        c = np.zeros((n_r, n_r), dtype=np.float32)
-        c[comm.i, comm.j] = 1.0
-        h = np.zeros((n_r, n_t), dtype=np.float32)
-        h[holders.i, holders.j] = 1.0
-        return np.asarray((c @ h)[cand.i, cand.j] > 0.0)
     hk = holders.i[np.argsort(holders.j, kind="stable")]
-    rep = np.repeat(np.arange(len(cand), dtype=np.int64), cnt)
-    first = np.cumsum(cnt) - cnt
-    k = hk[np.repeat(hstart[cand.j] - first, cnt) + np.arange(total, dtype=np.int64)]
-    i = cand.i[rep]
-    ok = (k != i) & (distances(geo.robots, geo.robots, i, k) <= r3)
+    first, cnt = hstart[cand.j], hstart[cand.j + 1] - hstart[cand.j]
     out = np.zeros(len(cand), dtype=bool)
-    out[rep[ok]] = True
+    todo = np.flatnonzero(cnt > 0)
+    r = 0
+    while todo.size:
+        k, i = hk[first[todo] + r], cand.i[todo]
+        ok = (k != i) & (distances(geo.robots, geo.robots, i, k) <= r3)
+        out[todo[ok]] = True
+        r += 1
+        todo = todo[~ok & (cnt[todo] > r)]
     return out
 
 
@@ -275,13 +266,13 @@ def _indexed_knowledge(scenario: Scenario, geo: Geometry) -> _Knowledge:
     if scenario.knowledge == "sensing":
         cand = geo.target_pairs(view_reach(scenario))
         sensed = cand.within(r2)
-        known = cand.select((cand.d <= r2) | _relayed(geo, cand, sensed, comm, r3))
+        known = cand.select((cand.d <= r2) | _relayed(geo, cand, sensed, r3))
         observes = sensed.within(r1)
-        by_teammate = _relayed(geo, known, observes, comm, r3)
+        by_teammate = _relayed(geo, known, observes, r3)
     else:  # "seed-4.2"
         sensed = geo.target_pairs(r2)
         observes = sensed.within(r1)
-        obo = _relayed(geo, sensed, observes, comm, r3)
+        obo = _relayed(geo, sensed, observes, r3)
         mask = (sensed.d <= r1) | obo
         known, by_teammate = sensed.select(mask), obo[mask]
     counts = np.bincount(observes.i, minlength=geo.robots.shape[0])
