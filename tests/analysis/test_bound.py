@@ -14,6 +14,7 @@ from cmommt.analysis.bound import (
     BoundResult,
     max_coverage,
     maximal_sets,
+    proven_bound,
     scenario_bound,
     scenario_target_trajectory,
     static_bound,
@@ -251,3 +252,64 @@ def test_bound_result_is_validated_and_frozen() -> None:
         BoundResult(covered=np.array([4, 1]), n_robots=1, n_targets=3, radius=R)
     with pytest.raises(ValueError, match="int array"):
         BoundResult(covered=np.array([1.0, 1.0]), n_robots=1, n_targets=3, radius=R)
+
+
+# ----------------------------------------------------------------------------- proven bound
+
+def _random_trajectory(rng, steps, n, spread):
+    """Targets drifting from clumps (crowded clusters) to spread-out scenes."""
+    base = rng.uniform(-spread, spread, (n, 2))
+    base[: n // 2] = rng.normal(0.0, 1500.0, (n // 2, 2))     # a crowded clump
+    drift = rng.normal(0.0, 120.0, (n, 2))
+    return np.stack([base + drift * t for t in range(steps + 1)])
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_proven_bound_is_at_least_the_exact_bound(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    n, k = int(rng.integers(6, 30)), int(rng.integers(1, 6))
+    xy = _random_trajectory(rng, 6, n, float(rng.choice([4000.0, 12000.0, 30000.0])))
+    exact = static_bound(xy, k, 2600.0)
+    for exact_max in (1, 4, 48):           # 1: every cluster of 2+ targets loose
+        proven = proven_bound(xy, k, 2600.0, exact_max=exact_max)
+        assert proven.method == "proven"
+        assert np.all(proven.covered >= exact.covered)
+        assert proven.a_bound >= exact.a_bound
+    # With every cluster small enough, the proven bound is the exact one.
+    full = proven_bound(xy, k, 2600.0, exact_max=n)
+    assert np.array_equal(full.covered, exact.covered) and full.exact_steps == xy.shape[0]
+
+
+def test_loose_cluster_values_are_upper_bounds_against_brute_force() -> None:
+    from scipy.sparse import csr_matrix
+
+    from cmommt.analysis.bound import _loose_values
+    from cmommt.sim.neighbours import pairs_within
+
+    rng = np.random.default_rng(4)
+    for _ in range(6):
+        xy = rng.normal(0.0, 3000.0, (12, 2))
+        sets = maximal_sets(xy[None], 2600.0)[0]
+        close = pairs_within(xy, xy, 2.0 * 2600.0 * (1 + 1e-6), same=True)
+        g = csr_matrix((np.ones(len(close)), (close.i, close.j)), shape=(12, 12))
+        vals = _loose_values(np.arange(12), g.indptr, g.indices, 5)
+        for k in range(len(vals)):
+            best = max((bin(sum_or(c)).count("1") for c in
+                        itertools.combinations(sets, min(k, len(sets)))), default=0)
+            assert vals[k] >= best
+
+
+def sum_or(masks):
+    out = 0
+    for m in masks:
+        out |= m
+    return out
+
+
+def test_proven_bound_costs_no_quadratic_masks_on_a_crowd() -> None:
+    # 300 targets in one clump: the exact bound builds ~45000 candidate masks per step;
+    # the proven one bounds the clump from its close pairs alone.
+    rng = np.random.default_rng(1)
+    xy = rng.normal(0.0, 800.0, (2, 300, 2))
+    b = proven_bound(xy, 3, 2600.0)
+    assert b.covered.tolist() == [300, 300] and b.exact_steps == 0

@@ -39,9 +39,27 @@ def test_bound_text_and_json(run_file):
     q = cli("bound", str(run_file), "--json")
     assert q.returncode == 0, q.stderr
     data = json.loads(q.stdout)
-    assert set(data) == {"a_bound", "covered", "a_metric"}
+    assert set(data) == {"a_bound", "covered", "a_metric", "method"}
     assert data["covered"] == want.covered.tolist() and len(data["covered"]) == 26
     assert data["a_bound"] == want.a_bound >= data["a_metric"] == run.a_metric
+
+
+def test_bound_proven_and_both(run_file):
+    from cmommt.analysis.bound import proven_bound
+
+    run = RunResult.load(run_file)
+    want = scenario_bound(SCENARIO)
+    proven = proven_bound(run.targets, run.n_robots, SCENARIO.observation_range)
+    q = cli("bound", str(run_file), "--json", "--method", "both")
+    assert q.returncode == 0, q.stderr
+    data = json.loads(q.stdout)
+    assert data["method"] == "exact" and data["a_bound"] == want.a_bound
+    assert data["a_proven"] == proven.a_bound >= data["a_bound"]
+    assert data["gap"] == proven.a_bound - want.a_bound >= 0.0
+    p = cli("bound", str(run_file), "--method", "proven")
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.startswith(f"A-bound:  {proven.a_bound:.4f}")
+    assert "a proven upper bound" in p.stdout
 
 
 def test_bound_clairvoyant(run_file):

@@ -86,6 +86,7 @@ __all__ = [
     "BoundResult",
     "max_coverage",
     "maximal_sets",
+    "proven_bound",
     "scenario_bound",
     "scenario_target_trajectory",
     "static_bound",
@@ -109,6 +110,11 @@ _PAIR_BUDGET = 1_000_000
 _NODE_LIMIT = 3000
 _NODE_LIMIT_LARGE = 300
 _LARGE_CLUSTER = 32
+#: The bound's methods: the exact static bound, and a proven upper bound on it.
+BOUND_METHODS = ("exact", "proven")
+#: :func:`proven_bound` computes the exact values of a cluster of at most this many
+#: targets; a larger one gets the cheap bounds of :func:`_loose_values`.
+PROVEN_EXACT_MAX = 48
 
 
 @dataclass(frozen=True, eq=False)
@@ -125,6 +131,11 @@ class BoundResult:
         Disc radius R1 [units].
     milp_calls : int
         Cluster values that needed the MILP (the branch and bound exceeded its budget).
+    method : {"exact", "proven"}
+        ``"exact"``: ``covered`` is the most targets the discs cover (:func:`static_bound`);
+        ``"proven"``: an upper bound on it (:func:`proven_bound`).
+    exact_steps : int or None
+        Of a proven bound, the steps 0..T where it is the exact value.
     a_bound : float
         ``mean(covered[1:]) / n_targets``, averaged like the A-metric (not an argument).
     """
@@ -134,6 +145,8 @@ class BoundResult:
     n_targets: int
     radius: float
     milp_calls: int = 0
+    method: str = "exact"
+    exact_steps: int | None = None
     a_bound: float = field(init=False)
 
     def __post_init__(self) -> None:
@@ -179,10 +192,14 @@ def scenario_target_trajectory(scenario: Scenario) -> np.ndarray:
     return out
 
 
-def scenario_bound(scenario: Scenario) -> BoundResult:
-    """The static bound of ``scenario`` (see the module docstring)."""
-    return static_bound(scenario_target_trajectory(scenario), scenario.n_robots,
-                        scenario.observation_range)
+def scenario_bound(scenario: Scenario, method: str = "exact") -> BoundResult:
+    """The static bound of ``scenario`` (see the module docstring); ``method`` is
+    ``"exact"`` (:func:`static_bound`) or ``"proven"`` (:func:`proven_bound`)."""
+    fn = static_bound if method == "exact" else proven_bound
+    if method not in BOUND_METHODS:
+        raise UsageError(f"method: must be one of {', '.join(BOUND_METHODS)}, got {method!r}")
+    return fn(scenario_target_trajectory(scenario), scenario.n_robots,
+              scenario.observation_range)
 
 
 # ----------------------------------------------------------------------------- candidates
@@ -582,26 +599,28 @@ class _Cluster:
 
 def _knapsack(values: Sequence[Sequence[int]], budget: int) -> tuple[int, list[int]]:
     """Max of ``sum_c values[c][k_c]`` over ``sum k_c <= budget`` (each ``values[c]``
-    non-decreasing, constant beyond its end) and an allocation reaching it."""
-    best = [0] * (budget + 1)
-    choice: list[list[int]] = []
+    non-decreasing, constant beyond its end) and an allocation reaching it (the smallest
+    ``k_c`` among equals, item by item)."""
+    best = np.zeros(budget + 1, dtype=np.int64)
+    choice: list[np.ndarray] = []
     for vals in values:
-        top = len(vals) - 1
-        new = best[:]
-        arg = [0] * (budget + 1)
-        for j in range(budget + 1):
-            for k in range(1, min(top, j) + 1):
-                v = best[j - k] + vals[k]
-                if v > new[j]:
-                    new[j], arg[j] = v, k
+        top = min(len(vals) - 1, budget)
+        new = best.copy()
+        arg = np.zeros(budget + 1, dtype=np.int64)
+        # k ascending with a strict ">": the first k reaching the maximum, as a loop would.
+        for k in range(1, top + 1):
+            cand = best[:budget + 1 - k] + int(vals[k])
+            upd = cand > new[k:]
+            new[k:][upd] = cand[upd]
+            arg[k:][upd] = k
         choice.append(arg)
         best = new
     alloc = [0] * len(values)
     j = budget
     for c in range(len(values) - 1, -1, -1):
-        alloc[c] = choice[c][j]
+        alloc[c] = int(choice[c][j])
         j -= alloc[c]
-    return best[budget], alloc
+    return int(best[budget]), alloc
 
 
 def _components(sets: Sequence[int]) -> list[list[int]]:
@@ -622,8 +641,13 @@ def _components(sets: Sequence[int]) -> list[list[int]]:
 
 
 def _step_cover(sets: Sequence[int], n_robots: int, cache: dict[tuple[int, ...], _Cluster],
-                stats: dict[str, int]) -> int:
-    """Most targets ``n_robots`` discs cover, given the step's maximal sets."""
+                stats: dict[str, int], fixed: Sequence[Sequence[int]] = ()) -> int:
+    """Most targets ``n_robots`` discs cover, given the step's maximal sets.
+
+    ``fixed`` are further clusters known only by upper bounds on their values
+    (:func:`_loose_values`): they join the knapsack as they are, so the result is then an
+    upper bound.
+    """
     singles: list[int] = []
     clusters: list[_Cluster] = []
     for group in _components(sets):
@@ -640,11 +664,12 @@ def _step_cover(sets: Sequence[int], n_robots: int, cache: dict[tuple[int, ...],
     for v in singles[:n_robots]:
         single_vals.append(single_vals[-1] + v)
     # Every cluster covered by its greedy cover, and discs to spare: all targets covered.
-    if all(c.lo[-1] == c.size for c in clusters) and \
+    if not fixed and all(c.lo[-1] == c.size for c in clusters) and \
             len(singles) + sum(len(c.lo) - 1 for c in clusters) <= n_robots:
         return sum(singles) + sum(c.size for c in clusters)
     while True:
-        ub, alloc = _knapsack([single_vals] + [c.hi for c in clusters], n_robots)
+        ub, alloc = _knapsack([single_vals] + [c.hi for c in clusters] + list(fixed),
+                              n_robots)
         gaps = [(c.size, i) for i, (c, k) in enumerate(zip(clusters, alloc[1:]))
                 if c.lo[k] < c.hi[k]]
         if not gaps:
@@ -655,6 +680,27 @@ def _step_cover(sets: Sequence[int], n_robots: int, cache: dict[tuple[int, ...],
             cl.tighten()
             continue
         cl.settle(k, max_coverage(cl.sets, k, lower=cl.lo[k], upper=cl.hi[k], stats=stats))
+
+
+def _checked(targets_xy_trajectory: np.ndarray, n_robots: int, radius: float) -> np.ndarray:
+    """The ``(T+1, n_T, 2)`` positions of a bound's arguments, or a one-line UsageError."""
+    xy = np.asarray(targets_xy_trajectory)
+    if xy.ndim == 3 and xy.shape[1] == 0:
+        raise UsageError("targets: the trajectory has no targets; the bound is a fraction "
+                         "of n_T >= 1 targets")
+    if isinstance(n_robots, bool) or not isinstance(n_robots, (int, np.integer)) \
+            or n_robots < 1:
+        raise UsageError(f"n_robots: must be an integer >= 1, got {n_robots!r}")
+    try:
+        xy = _positions(xy)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    if xy.shape[0] < 2:
+        raise UsageError(f"targets: need steps 0..T with T >= 1, got {xy.shape[0]} step(s)")
+    if not (isinstance(radius, (int, float, np.floating)) and math.isfinite(radius)
+            and radius > 0):
+        raise UsageError(f"observation_range: must be a finite number > 0, got {radius!r}")
+    return xy
 
 
 def static_bound(targets_xy_trajectory: np.ndarray, n_robots: int,
@@ -680,22 +726,7 @@ def static_bound(targets_xy_trajectory: np.ndarray, n_robots: int,
     UsageError
         No targets, fewer than two steps, or non-finite positions.
     """
-    xy = np.asarray(targets_xy_trajectory)
-    if xy.ndim == 3 and xy.shape[1] == 0:
-        raise UsageError("targets: the trajectory has no targets; the bound is a fraction "
-                         "of n_T >= 1 targets")
-    if isinstance(n_robots, bool) or not isinstance(n_robots, (int, np.integer)) \
-            or n_robots < 1:
-        raise UsageError(f"n_robots: must be an integer >= 1, got {n_robots!r}")
-    try:
-        xy = _positions(xy)
-    except ValueError as exc:
-        raise UsageError(str(exc)) from None
-    if xy.shape[0] < 2:
-        raise UsageError(f"targets: need steps 0..T with T >= 1, got {xy.shape[0]} step(s)")
-    if not (isinstance(radius, (int, float, np.floating)) and math.isfinite(radius)
-            and radius > 0):
-        raise UsageError(f"observation_range: must be a finite number > 0, got {radius!r}")
+    xy = _checked(targets_xy_trajectory, n_robots, radius)
     n_robots, n_targets = int(n_robots), xy.shape[1]
     covered = np.empty(xy.shape[0], dtype=np.int64)
     stats: dict[str, int] = {}
@@ -707,3 +738,94 @@ def static_bound(targets_xy_trajectory: np.ndarray, n_robots: int,
             covered[t] = _step_cover(sets, n_robots, cache, stats)
     return BoundResult(covered=covered, n_robots=n_robots, n_targets=n_targets,
                        radius=float(radius), milp_calls=stats.get("milp", 0))
+
+
+# ----------------------------------------------------------------------------- proven bound
+
+def _loose_values(members: np.ndarray, indptr: np.ndarray, indices: np.ndarray,
+                  k_max: int) -> list[int]:
+    """Upper bounds on the most targets ``k`` discs cover in one cluster, k = 0..k_max.
+
+    ``indptr``/``indices`` (CSR) list, for every target, the targets within ``2 R_test``
+    of it; ``members`` are the cluster's targets.  A disc that covers target ``p`` covers
+    no target outside that list, so one disc covers at most ``1 + max`` list length and
+    ``k`` discs at most the sum of the ``k`` largest; and a greedy packing of ``P``
+    targets, no two of them in each other's list, needs ``P`` discs, so ``k`` discs leave
+    at least ``P - k`` of the cluster's ``m`` targets uncovered.
+    """
+    m = int(members.size)
+    n_close = 1 + (indptr[members + 1] - indptr[members])
+    acc = np.concatenate(([0], np.cumsum(np.sort(n_close)[::-1][:k_max])))
+    blocked = np.zeros(indptr.size - 1, dtype=bool)
+    pack = 0
+    for p in members[np.argsort(n_close, kind="stable")].tolist():
+        if not blocked[p]:
+            pack += 1
+            blocked[indices[indptr[p]:indptr[p + 1]]] = True
+    top = min(k_max, m)
+    return [int(min(m, acc[min(k, acc.size - 1)], m - max(0, pack - k)))
+            for k in range(top + 1)]
+
+
+def proven_bound(targets_xy_trajectory: np.ndarray, n_robots: int, radius: float,
+                 exact_max: int = PROVEN_EXACT_MAX) -> BoundResult:
+    """A proven upper bound on :func:`static_bound`, affordable on large teams.
+
+    Per step the targets split into clusters, the connected components of "within
+    ``2 R_test`` of each other" (found with a k-d tree, so the cost follows the close
+    pairs rather than ``n_T^2``): no disc covers targets of two of them.
+    A cluster of at most ``exact_max`` targets gets its exact values from the maximal
+    sets, as in :func:`static_bound`; a larger one (the crowded ones, where the candidate
+    discs cost ``n^2`` masks of ``n`` bits) gets the upper bounds of
+    :func:`_loose_values`.  The knapsack over the clusters then gives at every step a
+    number of targets no placement of ``n_robots`` discs exceeds; where no cluster is
+    large it is the exact value.
+
+    Parameters and errors are those of :func:`static_bound`; ``milp_calls`` counts the
+    exact refinements' MILPs, and ``BoundResult.method`` is ``"proven"``.
+    """
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import connected_components
+    from scipy.spatial import cKDTree
+
+    xy = _checked(targets_xy_trajectory, n_robots, radius)
+    n_robots, n_targets = int(n_robots), xy.shape[1]
+    covered = np.empty(xy.shape[0], dtype=np.int64)
+    stats: dict[str, int] = {}
+    exact_steps = 0
+    if n_robots >= n_targets:
+        covered[:] = n_targets
+        return BoundResult(covered=covered, n_robots=n_robots, n_targets=n_targets,
+                           radius=float(radius), method="proven", exact_steps=xy.shape[0])
+    scale = float(np.abs(xy).max())
+    r_c, r_t = _radii(float(radius), scale)
+    cache: dict[tuple[int, ...], _Cluster] = {}
+    for t in range(xy.shape[0]):
+        pos = xy[t]
+        # A superset of the pairs within 2 R_test (the tree's own distances, padded) only
+        # merges clusters and raises the counts, so the bound stays an upper bound.
+        half = cKDTree(pos).query_pairs(2.0 * r_t * (1.0 + 1e-9), output_type="ndarray")
+        ones = np.ones(2 * half.shape[0], dtype=np.int8)
+        graph = csr_matrix((ones, (np.concatenate((half[:, 0], half[:, 1])),
+                                   np.concatenate((half[:, 1], half[:, 0])))),
+                           shape=(n_targets, n_targets))
+        n_comp, label = connected_components(graph, directed=False)
+        size = np.bincount(label, minlength=n_comp)
+        small = size[label] <= exact_max
+        fixed: list[list[int]] = []
+        if not small.all():
+            by_label = np.argsort(label, kind="stable")
+            first = np.concatenate(([0], np.cumsum(size)))
+            for c in np.flatnonzero(size > exact_max).tolist():
+                fixed.append(_loose_values(by_label[first[c]:first[c + 1]], graph.indptr,
+                                           graph.indices, n_robots))
+        sets: list[int] = []
+        if small.any():
+            idx = np.flatnonzero(small)
+            steps, masks = _candidate_masks(pos[idx][None, :, :], r_c, r_t)
+            sets = _maximal_per_step(steps, masks, 1)[0]
+        exact_steps += not fixed
+        covered[t] = _step_cover(sets, n_robots, cache, stats, fixed) if sets or fixed else 0
+    return BoundResult(covered=covered, n_robots=n_robots, n_targets=n_targets,
+                       radius=float(radius), milp_calls=stats.get("milp", 0),
+                       method="proven", exact_steps=exact_steps)

@@ -16,6 +16,7 @@ examples:
   cmommt bound run.npz
   cmommt bound run.npz --json
   cmommt bound run.npz --clairvoyant
+  cmommt bound run.npz --method both
   cmommt run --controller acmommt --steps 100 --bound
 """
 
@@ -31,6 +32,11 @@ def add_parser(sub: Any) -> None:
     p.add_argument("file", metavar="FILE.npz", help="trajectory file of `cmommt run --out`")
     p.add_argument("--json", action="store_true",
                    help='print {"a_bound": ..., "covered": [per step 0..T], "a_metric": ...}')
+    p.add_argument("--method", choices=("exact", "proven", "both"), default="exact",
+                   help="exact: the static bound itself; proven: an upper bound on it "
+                        "that stays affordable on large teams (exact on small clusters "
+                        "of targets, bounded on crowded ones; docs/bound.md); both: "
+                        "the two and their gap (default: exact)")
     p.add_argument("--clairvoyant", action="store_true",
                    help="also plan a clairvoyant team: paths the simulator can follow, "
                         "chosen with every target's future known (a lower bound on what "
@@ -39,9 +45,10 @@ def add_parser(sub: Any) -> None:
     p.set_defaults(func=run)
 
 
-def bound_of_result(result: Any) -> Any:
-    """The :class:`~cmommt.analysis.bound.BoundResult` of a loaded run (one-line errors)."""
-    from cmommt.analysis.bound import static_bound
+def bound_of_result(result: Any, method: str = "exact") -> Any:
+    """The :class:`~cmommt.analysis.bound.BoundResult` of a loaded run (one-line errors);
+    ``method`` is ``"exact"`` or ``"proven"``."""
+    from cmommt.analysis.bound import proven_bound, static_bound
 
     if result.n_targets == 0:
         raise UsageError("targets: the run has no targets; the bound is a fraction of "
@@ -50,7 +57,8 @@ def bound_of_result(result: Any) -> Any:
     if isinstance(radius, bool) or not isinstance(radius, (int, float)) \
             or not math.isfinite(radius) or radius <= 0:
         raise UsageError(f"config: observation_range must be a number > 0, got {radius!r}")
-    return static_bound(result.targets, result.n_robots, float(radius))
+    fn = proven_bound if method == "proven" else static_bound
+    return fn(result.targets, result.n_robots, float(radius))
 
 
 def clairvoyant_of_result(result: Any) -> Any:
@@ -75,19 +83,30 @@ def run(args: argparse.Namespace) -> int:
     from cmommt.sim.result import RunResult
 
     result = RunResult.load(args.file)
-    bound = bound_of_result(result)
+    bound = bound_of_result(result, "proven" if args.method == "proven" else "exact")
+    proven = bound_of_result(result, "proven") if args.method == "both" else None
     team = clairvoyant_of_result(result) if args.clairvoyant else None
     if args.json:
         out = {"a_bound": bound.a_bound, "covered": bound.covered.tolist(),
-               "a_metric": result.a_metric}
+               "a_metric": result.a_metric, "method": bound.method}
+        if proven is not None:
+            out.update(a_proven=proven.a_bound, covered_proven=proven.covered.tolist(),
+                       gap=proven.a_bound - bound.a_bound)
         if team is not None:
             out["a_clairvoyant"] = team.a_metric
         print(json.dumps(out))
         return 0
     share = (f"{100 * result.a_metric / bound.a_bound:.1f} % of the bound"
              if bound.a_bound > 0 else "bound is 0")
+    kind = ("" if bound.method == "exact" else
+            f", a proven upper bound on the exact one, exact at {bound.exact_steps} of "
+            f"{bound.steps + 1} steps")
     print(f"A-bound:  {bound.a_bound:.4f}  ({result.n_robots} discs of radius "
-          f"{bound.radius:g} placed anew at every step, {bound.steps} steps)")
+          f"{bound.radius:g} placed anew at every step, {bound.steps} steps{kind})")
+    if proven is not None:
+        print(f"Proven:   {proven.a_bound:.4f}  (upper bound on the A-bound, gap "
+              f"{proven.a_bound - bound.a_bound:.4f}; exact at {proven.exact_steps} of "
+              f"{proven.steps + 1} steps)")
     print(f"A-metric: {result.a_metric:.4f}  ({share})")
     if team is not None:
         print(f"Clairvoyant team: {team.a_metric:.4f}  (feasible paths planned with every "

@@ -63,14 +63,14 @@ class Pairs:
     def of(cls, i: np.ndarray, j: np.ndarray, d: np.ndarray) -> Pairs:
         """The pairs in the canonical order (sorting whatever order they came in)."""
         by_d = np.argsort(d)
-        ds = d[by_d]
-        if ds.shape[0] > 1 and bool(np.any(ds[1:] == ds[:-1])):
-            # Equal distances: only a full three-key sort puts their j in order.
+        order = by_d[np.argsort(_small_int(i[by_d]), kind="stable")]
+        io, do = i[order], d[order]
+        if io.shape[0] > 1 and bool(np.any((io[1:] == io[:-1]) & (do[1:] == do[:-1]))):
+            # Two pairs of one i at the same distance: the unstable sort by d left their
+            # j in any order, which only the full three-key sort settles.
             order = np.lexsort((j, d, i))
-        else:
-            # No two distances are equal, so the fast unstable sort by d is the only
-            # order by d, and a stable sort by i keeps it within each i.
-            order = by_d[np.argsort(_small_int(i[by_d]), kind="stable")]
+        # Otherwise no two pairs of one i share a distance, so the order by d within
+        # each i is unique and the stable sort by i kept it.
         return cls(i[order], j[order], d[order])
 
     def __len__(self) -> int:
