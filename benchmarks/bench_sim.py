@@ -10,12 +10,17 @@ Two measurements (``docs/scale.md`` quotes both):
     the neighbour index, and every ``--dense-every`` steps the same snapshot and views
     through the dense matrices on the same state (checked equal), so the ratio is
     measured in one run on one load.  Prints median, p90, p99 and max per step.
+``crossing``
+    Snapshot plus views, dense against indexed, on random scenes of 2/8 .. 128/512
+    targets spread as in mid-run (uniform in a square of side 12000 sqrt(n_R / 5)),
+    median of 30 repetitions each: where :data:`cmommt.sim.views.INDEX_MIN_PAIRS` comes
+    from.
 ``teams``
     Full runs of A-CMOMMT and ``learned`` at 5/20, 10/40, 40/160 and 128/512 (or
     ``--teams``), interleaved in one process: wall time per robot-step, split into the
     controller's share and the simulator's, and the ratio to the smallest team.
 
-Run as ``python benchmarks/bench_sim.py`` or ``python benchmarks/bench_sim.py teams``;
+Run as ``python benchmarks/bench_sim.py [step|crossing|teams]``;
 ``--json FILE`` writes the numbers.  Read the machine's load (printed) with the times.
 """
 
@@ -91,6 +96,9 @@ def bench_step(args: argparse.Namespace) -> dict:
             if not (np.array_equal(obs, world.observed) and same_views(views, dv)):
                 raise SystemExit(f"step {t}: dense and indexed views differ")
         world = nxt.world
+        if (t + 1) % 2 == 0:
+            print(f"  step {t + 1}: simulator {sim_ms[-1]:.1f} ms, controller "
+                  f"{ctrl_ms[-1]:.0f} ms", file=sys.stderr, flush=True)
     out = {"robots": sc.n_robots, "targets": sc.n_targets, "steps": sc.steps,
            "controller": args.controller, "simulator_ms": stats(sim_ms),
            "controller_ms": stats(ctrl_ms), "known_targets_per_robot": stats(known),
@@ -106,6 +114,33 @@ def bench_step(args: argparse.Namespace) -> dict:
     print(line("controller", out["controller_ms"]))
     print(f"  known targets per robot: median {out['known_targets_per_robot']['median']:.0f}"
           f", max {out['known_targets_per_robot']['max']:.0f}")
+    return out
+
+
+def bench_crossing(args: argparse.Namespace) -> dict:
+    rng = np.random.default_rng(args.seed)
+    out = {}
+    print(f"snapshot + views, median of 30 [ms]; load {args.load[0]:.2f}")
+    print(f"  {'team':<9} {'pairs':>6} {'dense':>8} {'indexed':>8}")
+    for n_r in (2, 5, 10, 16, 20, 32, 40, 64, 128):
+        n_t = 4 * n_r
+        sc = scenario(n_r, n_t, 1, args.seed)
+        half = 6000.0 * math.sqrt(n_r / 5)
+        robots, targets = np.zeros((n_r, 4)), np.zeros((n_t, 4))
+        robots[:, 0:2] = rng.uniform(-half, half, (n_r, 2))
+        targets[:, 0:2] = rng.uniform(-half, half, (n_t, 2))
+        row = {}
+        for indexed in (False, True):
+            ts = []
+            for _ in range(30):
+                t0 = time.perf_counter()
+                geo = Geometry.of(robots, targets, reach=view_reach(sc), indexed=indexed)
+                observed_any(geo, sc.observation_range)
+                build_views(sc, robots, targets, 0, geo)
+                ts.append(1e3 * (time.perf_counter() - t0))
+            row["indexed" if indexed else "dense"] = float(np.median(ts))
+        out[f"{n_r}/{n_t}"] = row
+        print(f"  {f'{n_r}/{n_t}':<9} {n_r * n_t:>6} {row['dense']:8.3f} {row['indexed']:8.3f}")
     return out
 
 
@@ -143,7 +178,7 @@ def bench_teams(args: argparse.Namespace) -> dict:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("mode", nargs="?", choices=("step", "teams"), default="step")
+    ap.add_argument("mode", nargs="?", choices=("step", "crossing", "teams"), default="step")
     ap.add_argument("--robots", type=int, default=1000)
     ap.add_argument("--targets", type=int, default=4000)
     ap.add_argument("--steps", type=int, default=200)
@@ -157,7 +192,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--json", metavar="FILE")
     args = ap.parse_args(argv)
     args.load = os.getloadavg()
-    out = bench_step(args) if args.mode == "step" else bench_teams(args)
+    out = {"step": bench_step, "crossing": bench_crossing, "teams": bench_teams}[args.mode](args)
     out["index_min_pairs"] = views_mod.INDEX_MIN_PAIRS
     out["load_after"] = os.getloadavg()[0]
     print(f"  load after {out['load_after']:.2f} (2 cores)")
