@@ -1,6 +1,6 @@
 """The simulator's own cost on large teams: the neighbour index against the dense matrices.
 
-Two measurements (``docs/scale.md`` quotes both):
+Four measurements (``docs/scale.md`` quotes them):
 
 ``step`` (default)
     One run of ``--controller`` (default ``acmommt``) at ``--robots`` / ``--targets``
@@ -10,6 +10,13 @@ Two measurements (``docs/scale.md`` quotes both):
     the neighbour index, and every ``--dense-every`` steps the same snapshot and views
     through the dense matrices on the same state (checked equal), so the ratio is
     measured in one run on one load.  Prints median, p90, p99 and max per step.
+``scene``
+    The simulator's share on one spread-out scene of ``--robots`` / ``--targets``
+    without running a controller for hundreds of steps: the targets at their positions
+    of step ``--steps`` (the scenario's own target trajectory), the robots on the
+    positions of as many randomly drawn targets (as trackers would be), at rest.  Times
+    the world step plus the next snapshot and the views, 20 repetitions, and the dense
+    snapshot and views once.
 ``crossing``
     Snapshot plus views, dense against indexed, on random scenes of 2/8 .. 128/512
     targets spread as in mid-run (uniform in a square of side 12000 sqrt(n_R / 5)),
@@ -20,7 +27,7 @@ Two measurements (``docs/scale.md`` quotes both):
     ``--teams``), interleaved in one process: wall time per robot-step, split into the
     controller's share and the simulator's, and the ratio to the smallest team.
 
-Run as ``python benchmarks/bench_sim.py [step|crossing|teams]``;
+Run as ``python benchmarks/bench_sim.py [step|scene|crossing|teams]``;
 ``--json FILE`` writes the numbers.  Read the machine's load (printed) with the times.
 """
 
@@ -117,6 +124,48 @@ def bench_step(args: argparse.Namespace) -> dict:
     return out
 
 
+def bench_scene(args: argparse.Namespace) -> dict:
+    from cmommt.analysis.bound import scenario_target_trajectory
+
+    sc = scenario(args.robots, args.targets, args.steps, args.seed)
+    targets = scenario_target_trajectory(sc)[-1]
+    rng = np.random.default_rng(args.seed)
+    robots = np.zeros((sc.n_robots, 4))
+    robots[:, 0:2] = targets[rng.choice(sc.n_targets, sc.n_robots, replace=False), 0:2]
+    world = Snapshot.of(sc, robots, targets)
+    _, rng_t, _ = seed_streams(sc.seed, sc.n_robots)
+    zero = np.zeros((sc.n_robots, 2))
+    ms, cpu = [], []
+    for _ in range(20):
+        t0, c0 = time.perf_counter(), time.process_time()
+        nxt = step_world(sc, world, zero, rng_t)
+        views = build_views(sc, nxt.world.robots, nxt.world.targets, step=1,
+                            geometry=nxt.world.geometry)
+        ms.append(1e3 * (time.perf_counter() - t0))
+        cpu.append(1e3 * (time.process_time() - c0))
+    t0 = time.perf_counter()
+    geo = Geometry.of(nxt.world.robots, nxt.world.targets, reach=view_reach(sc),
+                      indexed=False)
+    obs = observed_any(geo, sc.observation_range)
+    dense_views = build_views(sc, nxt.world.robots, nxt.world.targets, step=1, geometry=geo)
+    dense = 1e3 * (time.perf_counter() - t0)
+    if not (np.array_equal(obs, nxt.world.observed) and same_views(views, dense_views)):
+        raise SystemExit("dense and indexed views differ")
+    out = {"robots": sc.n_robots, "targets": sc.n_targets, "target_step": sc.steps,
+           "simulator_ms": stats(ms), "simulator_cpu_ms": stats(cpu),
+           "dense_snapshot_views_ms": dense,
+           "known_targets_per_robot": float(np.mean([v.n_targets for v in views])),
+           "teammates_per_robot": float(np.mean([v.n_teammates for v in views]))}
+    print(f"scene {sc.n_robots}/{sc.n_targets}: targets at step {sc.steps}, robots on "
+          f"targets; load {args.load[0]:.2f}")
+    print(line("simulator (indexed)", out["simulator_ms"]))
+    print(line("  its CPU time", out["simulator_cpu_ms"]))
+    print(f"  dense snapshot + views once: {dense:.1f} ms; per robot "
+          f"{out['known_targets_per_robot']:.1f} known targets, "
+          f"{out['teammates_per_robot']:.1f} teammates")
+    return out
+
+
 def bench_crossing(args: argparse.Namespace) -> dict:
     rng = np.random.default_rng(args.seed)
     out = {}
@@ -178,7 +227,8 @@ def bench_teams(args: argparse.Namespace) -> dict:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("mode", nargs="?", choices=("step", "crossing", "teams"), default="step")
+    ap.add_argument("mode", nargs="?", choices=("step", "scene", "crossing", "teams"),
+                    default="step")
     ap.add_argument("--robots", type=int, default=1000)
     ap.add_argument("--targets", type=int, default=4000)
     ap.add_argument("--steps", type=int, default=200)
@@ -192,7 +242,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--json", metavar="FILE")
     args = ap.parse_args(argv)
     args.load = os.getloadavg()
-    out = {"step": bench_step, "crossing": bench_crossing, "teams": bench_teams}[args.mode](args)
+    modes = {"step": bench_step, "scene": bench_scene, "crossing": bench_crossing,
+             "teams": bench_teams}
+    out = modes[args.mode](args)
     out["index_min_pairs"] = views_mod.INDEX_MIN_PAIRS
     out["load_after"] = os.getloadavg()[0]
     print(f"  load after {out['load_after']:.2f} (2 cores)")

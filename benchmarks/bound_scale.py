@@ -4,8 +4,8 @@ For each ``--teams`` entry at the seed's target density (R_work = 20000 sqrt(n_T
 seed ``--seed``, ``--steps`` steps) computes the proven bound
 (:func:`cmommt.analysis.bound.proven_bound`) and, for teams of at most ``--exact-up-to``
 robots, the exact one (:func:`~cmommt.analysis.bound.static_bound`), and prints both
-values, their gap, the steps where the proven bound is exact, and the time of each, in
-one process.  Run as ``python benchmarks/bound_scale.py``; ``--json FILE`` writes it.
+values, their gap, the steps where the proven bound is exact, and the wall time of each
+(and the proven bound's CPU time, which a loaded machine inflates less), in one process.  Run as ``python benchmarks/bound_scale.py``; ``--json FILE`` writes it.
 """
 
 from __future__ import annotations
@@ -40,10 +40,10 @@ def main(argv: list[str] | None = None) -> int:
                       work_radius=20000.0 * math.sqrt(n_t / 8))
         traj = scenario_target_trajectory(sc)
         row: dict = {"team": team}
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         pb = proven_bound(traj, n_r, sc.observation_range)
         row.update(proven=pb.a_bound, proven_s=time.perf_counter() - t0,
-                   exact_steps=pb.exact_steps)
+                   proven_cpu_s=time.process_time() - c0, exact_steps=pb.exact_steps)
         if n_r <= args.exact_up_to:
             t0 = time.perf_counter()
             eb = static_bound(traj, n_r, sc.observation_range)
@@ -54,7 +54,8 @@ def main(argv: list[str] | None = None) -> int:
               else f"{'-':>7} {'-':>8}")
         gap = f"{row['gap']:7.4f}" if "gap" in row else f"{'-':>7}"
         print(f"  {team:<10} {ex} {pb.a_bound:7.4f} {row['proven_s']:7.1f}s {gap} "
-              f"{pb.exact_steps:>6}/{args.steps + 1}", flush=True)
+              f"{pb.exact_steps:>6}/{args.steps + 1}  (proven: {row['proven_cpu_s']:.1f} s "
+              f"CPU)", flush=True)
     print(f"  load after {os.getloadavg()[0]:.2f} (2 cores)")
     if args.json:
         with open(args.json, "w", encoding="utf-8") as fh:
