@@ -39,6 +39,7 @@ import math
 import os
 import sys
 import time
+from typing import Any
 
 import numpy as np
 
@@ -151,7 +152,7 @@ def bench_scene(args: argparse.Namespace) -> dict:
     dense = 1e3 * (time.perf_counter() - t0)
     if not (np.array_equal(obs, nxt.world.observed) and same_views(views, dense_views)):
         raise SystemExit("dense and indexed views differ")
-    out = {"robots": sc.n_robots, "targets": sc.n_targets, "target_step": sc.steps,
+    out: dict[str, Any] = {"robots": sc.n_robots, "targets": sc.n_targets, "target_step": sc.steps,
            "simulator_ms": stats(ms), "simulator_cpu_ms": stats(cpu),
            "dense_snapshot_views_ms": dense,
            "known_targets_per_robot": float(np.mean([v.n_targets for v in views])),
