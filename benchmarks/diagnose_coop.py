@@ -57,8 +57,9 @@ def one_run(name: str, point: str, index: int, base: int, steps: int) -> dict[st
 
         def logged(obs: Any) -> Any:
             out = compute(obs)
-            log.append({r: (set(m.group_ids.tolist()), set(m.claim_ids.tolist()))
-                        for r, m in coop.mailbox.messages.items()})
+            sent = [(r.robot, r.last_message) for r in coop.robots]
+            log.append({i: (set(m.group_ids.tolist()), set(m.claim_ids.tolist()))
+                        for i, m in sent if m is not None})
             return out
 
         controller.compute = logged  # type: ignore[method-assign]

@@ -94,27 +94,12 @@ def foresight_controller(truth: np.ndarray, lookahead: int, kind: str = "chord")
     ahead: as chords (``"chord"``, :func:`best_group` on them) or step by step
     (``"path"``, :func:`path_group`)."""
     from cmommt.controllers.base import parse_params
-    from cmommt.controllers.mpc_coop import CoopMPC
+    from cmommt.controllers.mpc_coop import CoopMPC, CoopRobot
 
-    class ForesightCoop(CoopMPC):
-        centralized = kind.startswith("central")  # the simulator hands it the true state
-        _central: tuple[int, list[np.ndarray]] = (-1, [])
+    class ForesightRobot(CoopRobot):
+        team: Any = None  # the oracle team, which holds the central groups of the step
 
-        def compute(self, obs):  # type: ignore[no-untyped-def]
-            if kind in ("central", "central-straight"):
-                sc, t = self.scenario, obs.step
-                h = min(lookahead, truth.shape[0] - 1 - t)
-                paths = truth[t:t + h + 1, :, 0:2]
-                if kind == "central-straight":  # the same, on straight-line predictions
-                    now = truth[t]
-                    k = np.arange(h + 1)[:, None, None] * sc.dt
-                    paths = now[None, :, 0:2] + now[None, :, 2:4] * k
-                self._central = (t, central_groups(
-                    paths, obs.world.robots[:, 0:2], self.model_params.r1_model, sc.dt,
-                    sc.robot_max_speed))
-            return super().compute(obs)
-
-        def choose_group(self, view, cand, eligible):  # type: ignore[no-untyped-def]
+        def choose_group(self, view, cand, eligible):
             sc = self.scenario
             t = view.step
             h = min(lookahead, truth.shape[0] - 1 - t)
@@ -123,7 +108,7 @@ def foresight_controller(truth: np.ndarray, lookahead: int, kind: str = "chord")
             if not np.allclose(truth[t, cand.ids[seen], 0:2], cand.states[seen, 0:2]):
                 raise RuntimeError("the recorded paths do not match the views")
             if kind.startswith("central"):
-                step, groups = self._central
+                step, groups = self.team._central
                 assert step == t
                 return np.isin(cand.ids, np.flatnonzero(groups[view.robot])) & eligible
             if kind == "path":
@@ -137,6 +122,30 @@ def foresight_controller(truth: np.ndarray, lookahead: int, kind: str = "chord")
             group, _ = self._best_group(states, eligible, view.state[0:2],
                                         **self._group_options(view, cand))
             return group
+
+    class ForesightCoop(CoopMPC):
+        centralized = kind.startswith("central")  # the simulator hands it the true state
+        Robot = ForesightRobot
+        _central: tuple[int, list[np.ndarray]] = (-1, [])
+
+        def make_robot(self, robot):
+            made: Any = super().make_robot(robot)
+            made.team = self
+            return made
+
+        def compute(self, obs):
+            if kind in ("central", "central-straight"):
+                sc, t = self.scenario, obs.step
+                h = min(lookahead, truth.shape[0] - 1 - t)
+                paths = truth[t:t + h + 1, :, 0:2]
+                if kind == "central-straight":  # the same, on straight-line predictions
+                    now = truth[t]
+                    k = np.arange(h + 1)[:, None, None] * sc.dt
+                    paths = now[None, :, 0:2] + now[None, :, 2:4] * k
+                self._central = (t, central_groups(
+                    paths, obs.world.robots[:, 0:2], self.robots[0].model_params.r1_model,
+                    sc.dt, sc.robot_max_speed))
+            return super().compute(obs)
 
     return ForesightCoop(parse_params(CoopMPC, {}))
 

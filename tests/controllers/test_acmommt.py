@@ -42,10 +42,11 @@ def make_view(state, targets=(), teammates=(), shared=None, robot=0, step=0) -> 
 
 
 def fresh(name: str, params=None, n_robots: int = 1):
+    """Robot 0's own controller of a freshly reset team."""
     ctrl = make_controller(name, params)
     ctrl.reset(Scenario(n_robots=n_robots, n_targets=1, work_radius=1e6),
                [np.random.default_rng(i) for i in range(n_robots)])
-    return ctrl
+    return ctrl.robots[0]
 
 
 # ---------------------------------------------------------------- force functions
@@ -90,7 +91,7 @@ def test_close_robots_repel():
     view = make_view([0, 0, 0, 0], teammates=[[500.0, 0, 0, 0]])
     f_t, f_r = ctrl.forces(view)
     assert np.allclose(f_t, 0) and np.allclose(f_r, [-1.0, 0.0])
-    cmd = ctrl.act(view, np.random.default_rng(0))
+    cmd = ctrl.command(view)
     # Whatever the random wander heading, the repulsion wins along x.
     assert cmd.role == "wander" and cmd.accel[0] < 0
 
@@ -101,7 +102,7 @@ def test_repulsion_while_tracking_pushes_apart():
     view = make_view([0, 0, 0, 0], targets=[[0, 1500, 0, 0]], teammates=[[1690, 0, 0, 0]])
     f_t, f_r = ctrl.forces(view)
     assert np.allclose(f_t, [0, 1]) and np.allclose(f_r, [-0.5, 0])
-    cmd = ctrl.act(view, np.random.default_rng(0))
+    cmd = ctrl.command(view)
     assert cmd.role == "track" and cmd.accel[0] < 0 < cmd.accel[1]
 
 
@@ -123,35 +124,33 @@ def test_speed_rules():
     view = make_view([0, 0, 0, 0], targets=[[624, 0, 0, 0]])
     prop = fresh("acmommt")
     prop.scenario = prop.scenario.replace(robot_max_accel=1e6)  # reach v_des in one step
-    assert prop.act(view, np.random.default_rng(0)).accel == pytest.approx([100.0, 0])
+    assert prop.command(view).accel == pytest.approx([100.0, 0])
     const = fresh("acmommt", {"speed_rule": "constant"})
     const.scenario = const.scenario.replace(robot_max_accel=1e6)
-    assert const.act(view, np.random.default_rng(0)).accel == pytest.approx([200.0, 0])
+    assert const.command(view).accel == pytest.approx([200.0, 0])
 
 
 def test_predictive_tracking_uses_dead_reckoned_position():
     ctrl = fresh("acmommt")
-    rng = np.random.default_rng(0)
-    ctrl.act(make_view([0, 0, 0, 0], targets=[[2500, 0, 100, 0]], step=0), rng)
+    ctrl.command(make_view([0, 0, 0, 0], targets=[[2500, 0, 100, 0]], step=0))
     # Step 1: the target has left the view; it is predicted at (2600, 0) and still pulls.
     gone = make_view([0, 0, 0, 0], step=1)
     f_t, _ = ctrl.forces(gone)
     assert f_t == pytest.approx([1.0, 0])
-    assert ctrl.act(make_view([0, 0, 0, 0], step=2), rng).role == "track"
+    assert ctrl.command(make_view([0, 0, 0, 0], step=2)).role == "track"
     # Beyond the memory the robot gives up and wanders.
-    assert ctrl.act(make_view([0, 0, 0, 0], step=2 + 25), rng).role == "wander"
+    assert ctrl.command(make_view([0, 0, 0, 0], step=2 + 25)).role == "wander"
     # With memory_steps = 0 it wanders at once.
     no_mem = fresh("acmommt", {"memory_steps": 0})
-    no_mem.act(make_view([0, 0, 0, 0], targets=[[2500, 0, 100, 0]], step=0), rng)
-    assert no_mem.act(make_view([0, 0, 0, 0], step=1), rng).role == "wander"
+    no_mem.command(make_view([0, 0, 0, 0], targets=[[2500, 0, 100, 0]], step=0))
+    assert no_mem.command(make_view([0, 0, 0, 0], step=1)).role == "wander"
 
 
 def test_prediction_dropped_beyond_predictive_range():
     ctrl = fresh("acmommt")
-    rng = np.random.default_rng(0)
-    ctrl.act(make_view([0, 0, 0, 0], targets=[[3000, 0, 150, 0]], step=0), rng)
+    ctrl.command(make_view([0, 0, 0, 0], targets=[[3000, 0, 150, 0]], step=0))
     # Predicted at 3000 + 2 * 150 = 3300 > do4 = 3120: forgotten.
-    assert ctrl.act(make_view([0, 0, 0, 0], step=2), rng).role == "wander"
+    assert ctrl.command(make_view([0, 0, 0, 0], step=2)).role == "wander"
     assert ctrl.memory.remembered(0) == ()
 
 
@@ -167,7 +166,7 @@ def test_single_target_is_reached_and_followed():
         if t == 150:  # a sharp turn halfway
             target[0, 2:4] = [-130.0, 60.0]
         view = build_views(sc, robot, target, step=t)[0]
-        cmd = ctrl.act(view, ctrl.rngs[0])
+        cmd = ctrl.robots[0].command(view)
         u = admissible_accelerations(robot, cmd.accel[None, :], sc.dt, sc.robot_max_speed,
                                      sc.robot_max_accel, sc.work_radius)
         robot = dynamics.step(robot, u, sc.dt)

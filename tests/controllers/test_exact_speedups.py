@@ -204,7 +204,7 @@ def test_reports_merged_at_once_equal_one_message_at_a_time():
                                  target_ids=rng.choice(30, size=q, replace=False) + 100 * sender,
                                  target_states=_random_states(rng, q) * 1.8,
                                  target_seen=step - rng.integers(0, 90, q)))
-    cand = ctrl.candidates(views[0], inbox)
+    cand = ctrl.robots[0].candidates(views[0], inbox)
     max_age = max(ctrl.params.memory_steps, ctrl.params.search_memory_steps)
     ids, states, seen = _reference_reports(8, [(m.step, m.target_ids, m.target_states,
                                                 m.target_seen) for m in inbox],

@@ -147,12 +147,15 @@ def test_rows_beyond_k_are_ignored():
 def test_each_robot_decides_from_its_own_view(n_robots):
     sc = Scenario(n_robots=n_robots, n_targets=2 * n_robots)
     ctrl = LearnedController(policy=random_policy())
-    ctrl.reset(sc, [])
+    ctrl.reset(sc, [np.random.default_rng(i) for i in range(n_robots)])
     views = build_views(sc, *random_world(sc, n_robots))
     team = ctrl.compute(Observation(step=0, views=views)).accelerations
     for v in views:
         alone = ctrl.compute(Observation(step=0, views=[v])).accelerations
         np.testing.assert_array_equal(alone[0], team[v.robot])
+        # The robot's own controller, on its own view and an empty inbox, agrees.
+        own = ctrl.robots[v.robot].act(v, ()).command.accel
+        np.testing.assert_array_equal(own, team[v.robot])
 
 
 @pytest.mark.parametrize("n_robots", [1, 2, 3, 4, 5, 6])

@@ -28,11 +28,11 @@ def test_ignore_rule_and_closest_selection():
     robots, targets = _scene([(0, 0), (2000, 0)], [(1500, 0), (-1000, 0)])
     ctrl, _ = _controller(scenario=sc)
     v0 = build_views(sc, robots, targets)[0]
-    mates, tsel = ctrl.select(v0)
+    mates, tsel = ctrl.robots[v0.robot].select(v0)
     assert list(v0.target_ids[tsel]) == [1]
     assert list(mates) == [0]
     ctrl_no_ignore, _ = _controller(scenario=sc, ignore_rule=False)
-    assert sorted(v0.target_ids[ctrl_no_ignore.select(v0)[1]]) == [0, 1]
+    assert sorted(v0.target_ids[ctrl_no_ignore.robots[v0.robot].select(v0)[1]]) == [0, 1]
 
 
 def test_subsystem_is_capped_at_the_closest():
@@ -41,7 +41,7 @@ def test_subsystem_is_capped_at_the_closest():
                              [(100, 0), (0, 300), (-500, 0), (0, -900), (0, 2000), (-2500, 0)])
     ctrl, _ = _controller(scenario=sc, n_robots_max=2, n_targets_max=3, ignore_rule=False)
     v0 = build_views(sc, robots, targets)[0]
-    mates, tsel = ctrl.select(v0)
+    mates, tsel = ctrl.robots[v0.robot].select(v0)
     assert list(v0.teammate_ids[mates]) == [2]          # closest teammate only
     assert list(v0.target_ids[tsel]) == [0, 1, 2]       # three closest targets
 
@@ -53,14 +53,13 @@ def test_roles_follow_random_and_mpc():
     robots, targets = _scene([(0, 0), (5000, 0), (9500, 0)], [(0, 500), (5200, 0), (4800, 300)])
     views = build_views(sc, robots, targets)
     ctrl, _ = _controller(scenario=sc)
-    rng = np.random.default_rng(0)
     assert views[2].n_targets == 0 and list(views[2].teammate_observed_counts) == [2]
-    assert ctrl.act(views[2], rng).role == "follow"
-    assert ctrl.act(views[0], rng).role == "mpc"
+    assert ctrl.robots[views[2].robot].command(views[2]).role == "follow"
+    assert ctrl.robots[views[0].robot].command(views[0]).role == "mpc"
     # Nobody to follow (teammate observes only one target): random search.
     robots2, targets2 = _scene([(0, 0), (5000, 0), (9500, 0)], [(0, 500), (5200, 0)])
     v2 = build_views(Scenario(n_robots=3, n_targets=2), robots2, targets2)[2]
-    assert ctrl.act(v2, rng).role == "random"
+    assert ctrl.robots[v2.robot].command(v2).role == "random"
 
 
 def test_model_bank_builds_once_per_size():
@@ -76,7 +75,7 @@ def test_first_input_drives_robot_towards_unobserved_target():
     sc = Scenario(n_robots=1, n_targets=1, knowledge="sensing")
     robots, targets = _scene([(0, 0)], [(2900, 0)])   # sensed but not observed
     ctrl, _ = _controller(scenario=sc)
-    cmd = ctrl.act(build_views(sc, robots, targets)[0], np.random.default_rng(0))
+    cmd = ctrl.robots[0].command(build_views(sc, robots, targets)[0])
     assert cmd.role == "mpc" and cmd.status == "optimal"
     assert cmd.accel[0] > 0            # moves towards the target
     assert np.isfinite(cmd.solve_time)
@@ -139,28 +138,28 @@ def test_memory_keeps_a_lost_target_for_k_steps_then_drops_it():
     sc = Scenario(n_robots=1, n_targets=1)
     ctrl, _ = _controller(scenario=sc, memory_steps=3)
     me = [[0.0, 0.0, 0.0, 0.0]]
-    sub = ctrl.subsystem(_view_at(sc, me, [[1000.0, 0.0, 20.0, 0.0]], step=0))
+    sub = ctrl.robots[0].subsystem(_view_at(sc, me, [[1000.0, 0.0, 20.0, 0.0]], step=0))
     assert list(sub.target_ids) == [0] and not sub.remembered.any()
     far = [[9000.0, 0.0, 20.0, 0.0]]          # escaped: not known under seed-4.2
     for step in (1, 2, 3):
-        sub = ctrl.subsystem(_view_at(sc, me, far, step=step))
+        sub = ctrl.robots[0].subsystem(_view_at(sc, me, far, step=step))
         assert list(sub.target_ids) == [0] and sub.remembered.all()
         # dead-reckoned from the last sighting, not the true position
         np.testing.assert_allclose(sub.targets[0], [1000.0 + 20.0 * step, 0.0, 20.0, 0.0])
-    assert ctrl.subsystem(_view_at(sc, me, far, step=4)).n_targets == 0   # too old
-    assert ctrl.subsystem(_view_at(sc, me, far, step=5)).n_targets == 0   # and forgotten
+    assert ctrl.robots[0].subsystem(_view_at(sc, me, far, step=4)).n_targets == 0   # too old
+    assert ctrl.robots[0].subsystem(_view_at(sc, me, far, step=5)).n_targets == 0   # and forgotten
 
 
 def test_memory_is_refreshed_on_reacquisition_and_never_duplicates():
     sc = Scenario(n_robots=1, n_targets=1)
     ctrl, _ = _controller(scenario=sc, memory_steps=2)
     me = [[0.0, 0.0, 0.0, 0.0]]
-    ctrl.subsystem(_view_at(sc, me, [[1000.0, 0.0, 0.0, 0.0]], step=0))
-    ctrl.subsystem(_view_at(sc, me, [[9000.0, 0.0, 0.0, 0.0]], step=1))
-    sub = ctrl.subsystem(_view_at(sc, me, [[500.0, 0.0, 0.0, 0.0]], step=2))   # back in R1
+    ctrl.robots[0].subsystem(_view_at(sc, me, [[1000.0, 0.0, 0.0, 0.0]], step=0))
+    ctrl.robots[0].subsystem(_view_at(sc, me, [[9000.0, 0.0, 0.0, 0.0]], step=1))
+    sub = ctrl.robots[0].subsystem(_view_at(sc, me, [[500.0, 0.0, 0.0, 0.0]], step=2))   # back in R1
     assert list(sub.target_ids) == [0] and not sub.remembered.any()
     for step in (3, 4):   # the age counts from the new sighting
-        assert ctrl.subsystem(_view_at(sc, me, [[9000.0, 0.0, 0.0, 0.0]], step=step)).remembered.all()
+        assert ctrl.robots[0].subsystem(_view_at(sc, me, [[9000.0, 0.0, 0.0, 0.0]], step=step)).remembered.all()
 
 
 def test_memory_leaves_shared_targets_to_the_teammate():
@@ -169,14 +168,14 @@ def test_memory_leaves_shared_targets_to_the_teammate():
     sc = Scenario(n_robots=2, n_targets=2)
     ctrl, _ = _controller(scenario=sc, memory_steps=5, ignore_rule=False)
     robots = [[0.0, 0.0, 0.0, 0.0], [1500.0, 0.0, 0.0, 0.0]]
-    ctrl.subsystem(_view_at(sc, robots, [[800.0, 0.0, 0, 0], [-1500.0, 0.0, 0, 0]], step=0))
-    sub = ctrl.subsystem(_view_at(sc, robots, [[20000.0, 0, 0, 0], [-19000.0, 0, 0, 0]], step=1))
+    ctrl.robots[0].subsystem(_view_at(sc, robots, [[800.0, 0.0, 0, 0], [-1500.0, 0.0, 0, 0]], step=0))
+    sub = ctrl.robots[0].subsystem(_view_at(sc, robots, [[20000.0, 0, 0, 0], [-19000.0, 0, 0, 0]], step=1))
     assert list(sub.target_ids) == [1] and sub.remembered.all()
     # A prediction that falls within R1 of a teammate is left to it, too.
     ctrl2, _ = _controller(scenario=sc, memory_steps=5, ignore_rule=False)
-    ctrl2.subsystem(_view_at(sc, robots, [[-1000.0, 0, 0, 0], [-1000.0, 0, 0, 0]], step=0))
+    ctrl2.robots[0].subsystem(_view_at(sc, robots, [[-1000.0, 0, 0, 0], [-1000.0, 0, 0, 0]], step=0))
     mate_near = [[0.0, 0.0, 0.0, 0.0], [-1500.0, 0.0, 0.0, 0.0]]
-    assert ctrl2.subsystem(_view_at(sc, mate_near, [[20000.0, 0, 0, 0], [-19000.0, 0, 0, 0]],
+    assert ctrl2.robots[0].subsystem(_view_at(sc, mate_near, [[20000.0, 0, 0, 0], [-19000.0, 0, 0, 0]],
                                     step=1)).n_targets == 0
 
 
@@ -184,15 +183,15 @@ def test_remembered_targets_fill_only_free_slots_and_get_planned():
     sc = Scenario(n_robots=1, n_targets=3)
     ctrl, _ = _controller(scenario=sc, memory_steps=5, n_targets_max=2)
     me = [[0.0, 0.0, 0.0, 0.0]]
-    ctrl.subsystem(_view_at(sc, me, [[500, 0, 0, 0], [0, 800, 0, 0], [-900, 0, 0, 0]], step=0))
+    ctrl.robots[0].subsystem(_view_at(sc, me, [[500, 0, 0, 0], [0, 800, 0, 0], [-900, 0, 0, 0]], step=0))
     view = _view_at(sc, me, [[500, 0, 0, 0], [0, 9000, 0, 0], [-9000, 0, 0, 0]], step=1)
-    sub = ctrl.subsystem(view)
+    sub = ctrl.robots[view.robot].subsystem(view)
     assert list(sub.target_ids) == [0, 1] and list(sub.remembered) == [False, True]
     # With nothing known, a remembered target is still planned for: the robot chases it.
     ctrl3, _ = _controller(scenario=Scenario(n_robots=1, n_targets=1), memory_steps=5)
     sc1 = Scenario(n_robots=1, n_targets=1)
-    ctrl3.subsystem(_view_at(sc1, me, [[2500.0, 0.0, 50.0, 0.0]], step=0))
-    cmd = ctrl3.act(_view_at(sc1, me, [[9000.0, 0.0, 50.0, 0.0]], step=1), np.random.default_rng(0))
+    ctrl3.robots[0].subsystem(_view_at(sc1, me, [[2500.0, 0.0, 50.0, 0.0]], step=0))
+    cmd = ctrl3.robots[0].command(_view_at(sc1, me, [[9000.0, 0.0, 50.0, 0.0]], step=1))
     assert cmd.role == "mpc" and cmd.accel[0] > 0
 
 
@@ -209,8 +208,8 @@ def test_seed_letter_has_no_memory_and_no_slack():
     me = [[0.0, 0.0, 0.0, 0.0]]
     s1 = Scenario(n_robots=1, n_targets=1)
     c1, _ = _controller(scenario=s1)
-    c1.subsystem(_view_at(s1, me, [[1000.0, 0, 0, 0]], step=0))
-    assert c1.subsystem(_view_at(s1, me, [[9000.0, 0, 0, 0]], step=1)).n_targets == 0
+    c1.robots[0].subsystem(_view_at(s1, me, [[1000.0, 0, 0, 0]], step=0))
+    assert c1.robots[0].subsystem(_view_at(s1, me, [[9000.0, 0, 0, 0]], step=1)).n_targets == 0
 
 
 def test_observation_slack_shrinks_the_model_range():
@@ -296,16 +295,21 @@ def test_warm_start_hands_the_shifted_team_plan_to_the_planner():
     ctrl = make_controller("mpc", {"warm_start": True, "solver_tuning": True, "horizon": 3,
                                    "time_limit": 60.0})
     sc = Scenario(n_robots=2, n_targets=4, steps=6, seed=4)
-    ctrl.reset(sc, [np.random.default_rng(i) for i in range(2)])
-    plan_fn = ctrl.planner.plan
+    real_planner = ctrl.make_planner
 
-    def spy(*args, **kwargs):
-        out = plan_fn(*args, **kwargs)
-        calls.append((kwargs.get("previous_inputs") is not None, out.start_used))
-        return out
+    def spied_planner(scenario):
+        planner = real_planner(scenario)
+        plan_fn = planner.plan
 
-    ctrl.planner.plan = spy
-    ctrl._setup = lambda: None  # keep the spied planner across reset
+        def spy(*args, **kwargs):
+            out = plan_fn(*args, **kwargs)
+            calls.append((kwargs.get("previous_inputs") is not None, out.start_used))
+            return out
+
+        planner.plan = spy
+        return planner
+
+    ctrl.make_planner = spied_planner  # simulate's reset builds the team's planner
     res = simulate(sc, ctrl)
     assert calls and all(used for _, used in calls)        # every solve got a start
     assert sum(prev for prev, _ in calls) >= len(calls) // 2   # mostly the shifted plan

@@ -7,7 +7,7 @@ import pytest
 from cmommt.cli.main import main as cli_main
 from cmommt.config import Scenario
 from cmommt.controllers import make_controller
-from cmommt.controllers.mpc_coop import FAST_SOLVER_OPTIONS, Mailbox, PlanMessage, best_group
+from cmommt.controllers.mpc_coop import FAST_SOLVER_OPTIONS, PlanMessage, best_group
 from cmommt.errors import ConfigError
 from cmommt.planning import PlanOutcome
 from cmommt.sim.interface import Observation
@@ -40,7 +40,7 @@ def test_message_content():
     _step(ctrl, sc, robots, targets, 0)
     N = ctrl.params.horizon
     for i in (0, 1):
-        m = ctrl.mailbox.messages[i]
+        m = ctrl.robots[i].last_message
         assert isinstance(m, PlanMessage) and m.sender == i and m.step == 0
         assert m.positions.shape == (N + 1, 2)
         np.testing.assert_allclose(m.positions[0], robots[i, 0:2])
@@ -59,9 +59,9 @@ def test_messages_only_within_range_at_sending():
                              [(300, 0), (3300, 0), (12300, 0)])
     ctrl = _coop(sc)
     _step(ctrl, sc, robots, targets, 0)
-    assert ctrl.delivered == {0: (), 1: (), 2: ()}          # nothing sent before step 0
+    assert ctrl.heard == {0: (), 1: (), 2: ()}          # nothing sent before step 0
     _step(ctrl, sc, robots, targets, 1)
-    assert ctrl.delivered == {0: (1,), 1: (0,), 2: ()}      # robot 2 gets nothing
+    assert ctrl.heard == {0: (1,), 1: (0,), 2: ()}      # robot 2 gets nothing
     # A robot outside R3 decides exactly as the same robot alone in the world does.
     sc1 = Scenario(n_robots=1, n_targets=1)
     alone = _coop(sc1)
@@ -73,20 +73,7 @@ def test_messages_only_within_range_at_sending():
     short = _coop(sc, message_range=2000.0)
     for t in (0, 1):
         _step(short, sc, robots, targets, t)
-    assert short.delivered == {0: (), 1: (), 2: ()}
-
-
-def test_mailbox_uses_the_range_at_sending_time():
-    box = Mailbox(5000.0)
-    near = np.array([[0.0, 0.0], [4000.0, 0.0]])
-    msgs = {i: PlanMessage(i, 3, np.zeros((2, 2)), np.zeros(0, int), np.zeros((2, 0), bool),
-                           np.zeros(0, int), np.zeros((0, 4)), np.zeros(0, int))
-            for i in (0, 1)}
-    box.post(3, msgs, box.in_range(near))
-    assert [m.sender for m in box.inbox(0)] == [1] and [m.sender for m in box.inbox(1)] == [0]
-    box.post(4, msgs, box.in_range(np.array([[0.0, 0.0], [5001.0, 0.0]])))
-    assert box.inbox(0) == [] and box.inbox(1) == []
-    assert box.own(0) is msgs[0]                            # its own plan, not a delivery
+    assert short.heard == {0: (), 1: (), 2: ()}
 
 
 def test_claims_are_shifted_to_the_receiver_step():
@@ -114,9 +101,9 @@ def test_target_covered_by_a_teammate_is_not_rewarded():
     msg0 = PlanMessage(0, 0, np.tile(robots[0, 0:2], (N + 1, 1)), np.array([0]),
                        np.ones((N + 1, 1), dtype=bool), np.array([0]), targets[[0]],
                        np.array([0]))
-    assert sorted(ctrl.model_data(view, [], None).ids.tolist()) == [0, 1]
-    assert ctrl.model_data(view, [msg0], None).ids.tolist() == [1]
-    cmd, msg1 = ctrl.decide(view, [msg0], None, np.random.default_rng(0))
+    assert sorted(ctrl.robots[view.robot].model_data(view, [], None).ids.tolist()) == [0, 1]
+    assert ctrl.robots[view.robot].model_data(view, [msg0], None).ids.tolist() == [1]
+    cmd, msg1 = ctrl.robots[view.robot].decide(view, [msg0], None)
     assert cmd.role == "mpc" and cmd.accel[0] > 0                  # towards B
     assert msg1.claim_ids.tolist() == [1]                           # claims B only
     # Covered at steps 0-2 only (robot 0's plan lets A go): A stays in the model with
@@ -125,7 +112,7 @@ def test_target_covered_by_a_teammate_is_not_rewarded():
     part[:3] = True
     msg0b = PlanMessage(0, 1, msg0.positions, np.array([0]), part, np.array([0]),
                         targets[[0]], np.array([1]))
-    data = ctrl.model_data(view, [msg0b], None)
+    data = ctrl.robots[view.robot].model_data(view, [msg0b], None)
     j = data.ids.tolist().index(0)
     np.testing.assert_array_equal(data.weights.count[:, j], [0, 0, 0, 1, 1, 1])
 
@@ -143,16 +130,16 @@ def test_release_others_covers_only_the_senders_group():
                        np.array([0, 0]), group_ids=np.array([0]))
     for release, covered in ((False, [True, True]), (True, [True, False])):
         ctrl = _coop(sc, release_others=release, tie_rule="priority")
-        cand = ctrl.candidates(view, [msg0])
-        cov = ctrl.coverage(cand, view, [msg0], None)[:, np.argsort(cand.ids)]
+        cand = ctrl.robots[view.robot].candidates(view, [msg0])
+        cov = ctrl.robots[view.robot].coverage(cand, view, [msg0], None)[:, np.argsort(cand.ids)]
         assert sorted(cand.ids.tolist()) == [0, 1]
         assert cov.all(axis=0).tolist() == covered and cov.any(axis=0).tolist() == covered
     # A sender without a group (group_steps = 0) covers all it claims.
     plain = PlanMessage(0, 0, msg0.positions, msg0.claim_ids, msg0.claims, msg0.target_ids,
                         msg0.target_states, msg0.target_seen)
     ctrl = _coop(sc, release_others=True, tie_rule="priority")
-    cand = ctrl.candidates(view, [plain])
-    assert ctrl.coverage(cand, view, [plain], None).all()
+    cand = ctrl.robots[view.robot].candidates(view, [plain])
+    assert ctrl.robots[view.robot].coverage(cand, view, [plain], None).all()
 
 
 def test_reported_targets_guide_the_search_not_the_plan():
@@ -167,8 +154,8 @@ def test_reported_targets_guide_the_search_not_the_plan():
                          np.array([[6500.0, 0.0, 0.0, 0.0]]), np.array([0]))
     view = build_views(sc, robots, targets, 1)[0]
     assert view.target_ids.tolist() == [0]
-    assert _coop(sc).model_data(view, [report], None).ids.tolist() == [0]
-    shared = _coop(sc, plan_shared=True).model_data(view, [report], None)
+    assert _coop(sc).robots[view.robot].model_data(view, [report], None).ids.tolist() == [0]
+    shared = _coop(sc, plan_shared=True).robots[view.robot].model_data(view, [report], None)
     assert sorted(shared.ids.tolist()) == [0, 1]
 
 
@@ -178,7 +165,7 @@ def test_zero_weight_target_is_as_if_absent():
 
     sc = Scenario(n_robots=1, n_targets=2)
     ctrl = _coop(sc)
-    mp, N = ctrl.model_params, ctrl.params.horizon
+    mp, N = ctrl.robots[0].model_params, ctrl.params.horizon
     robot = np.array([[0.0, 0.0, 30.0, 0.0]])
     both = np.array([[-1500.0, 200.0, -40.0, 0.0], [2200.0, -300.0, 60.0, 20.0]])
     w = np.ones((N + 1, 2))
@@ -195,14 +182,14 @@ def test_tie_rule_lower_priority_yields():
     robots, targets = _scene([(0, 0), (800, 0)], [(400, 0)])
     ctrl = _coop(sc, tie_rule="priority")
     _step(ctrl, sc, robots, targets, 0)          # both claim the one target
-    assert all(ctrl.mailbox.messages[i].claims.any() for i in (0, 1))
+    assert all(ctrl.robots[i].last_message.claims.any() for i in (0, 1))
     _step(ctrl, sc, robots, targets, 1)
-    assert ctrl.mailbox.messages[0].claims.any()       # robot 0 keeps it
-    assert not ctrl.mailbox.messages[1].claims.any()   # robot 1 yields
+    assert ctrl.robots[0].last_message.claims.any()       # robot 0 keeps it
+    assert not ctrl.robots[1].last_message.claims.any()   # robot 1 yields
     none = _coop(sc, tie_rule="none")
     _step(none, sc, robots, targets, 0)
     _step(none, sc, robots, targets, 1)
-    assert not any(none.mailbox.messages[i].claims.any() for i in (0, 1))  # both drop it
+    assert not any(none.robots[i].last_message.claims.any() for i in (0, 1))  # both drop it
 
 
 def test_nearest_rule_hands_a_target_to_the_robot_nearer_to_it():
@@ -214,7 +201,7 @@ def test_nearest_rule_hands_a_target_to_the_robot_nearer_to_it():
         ctrl = _coop(sc, tie_rule=rule)
         _step(ctrl, sc, robots, targets, 0)
         _step(ctrl, sc, robots, targets, 1)
-        held = [bool(ctrl.mailbox.messages[i].claims.any()) for i in (0, 1)]
+        held = [bool(ctrl.robots[i].last_message.claims.any()) for i in (0, 1)]
         assert held == [keeper == 0, keeper == 1], rule
 
 
@@ -232,10 +219,10 @@ def test_idle_robot_shadows_the_target_its_holder_is_losing():
     own = PlanMessage(0, 0, np.tile([0.0, 0.0], (N + 1, 1)), np.zeros(0, int),
                       np.zeros((N + 1, 0), bool), np.zeros(0, int), np.zeros((0, 4)),
                       np.zeros(0, int))
-    cmd, _ = ctrl.decide(view, [msg1], own, np.random.default_rng(0))
+    cmd, _ = ctrl.robots[view.robot].decide(view, [msg1], own)
     assert cmd.role == "seek" and cmd.accel[1] < 0          # towards target 1 (y < 0)
     off = _coop(sc, seek_held=False)
-    cmd_off, _ = off.decide(view, [msg1], own, np.random.default_rng(0))
+    cmd_off, _ = off.robots[view.robot].decide(view, [msg1], own)
     assert cmd_off.role != "seek"
 
 
@@ -245,8 +232,8 @@ def test_sequential_scheme_uses_this_steps_plan_of_higher_priority():
     seq = _coop(sc, update="sequential", tie_rule="priority")
     _step(seq, sc, robots, targets, 0)
     # Robot 1 already sees robot 0's fresh claim at step 0 and leaves the target to it.
-    assert seq.delivered == {0: (), 1: (0,)}
-    assert seq.mailbox.messages[0].claims.any() and not seq.mailbox.messages[1].claims.any()
+    assert seq.heard == {0: (), 1: (0,)}
+    assert seq.robots[0].last_message.claims.any() and not seq.robots[1].last_message.claims.any()
 
 
 # --------------------------------------------------------------------------- runs
@@ -276,18 +263,18 @@ def test_fallback_uses_the_previous_plan_then_brakes():
     robots[0, 2] = 100.0
     ctrl = _coop(sc, reuse_steps=0)
     view = build_views(sc, robots, targets, 0)[0]
-    ok = ctrl.decide(view, [], None, np.random.default_rng(0))[0]
+    ok = ctrl.robots[view.robot].decide(view, [], None)[0]
     assert ok.role == "mpc"
-    planned = ctrl.memory.shifted(0, 1)
+    planned = ctrl.robots[0].memory.shifted(0, 1)
     failed = PlanOutcome(Status.ERROR, None, 0.0, message="injected")
     ctrl.planner.plan = lambda *a, **k: failed
     view1 = build_views(sc, robots, targets, 1)[0]
-    cmd = ctrl.decide(view1, [], None, np.random.default_rng(0))[0]
+    cmd = ctrl.robots[view1.robot].decide(view1, [], None)[0]
     assert cmd.role == "fallback"
     np.testing.assert_array_equal(cmd.accel, planned)
     fresh = _coop(sc, reuse_steps=0)
     fresh.planner.plan = lambda *a, **k: failed
-    cmd = fresh.decide(view, [], None, np.random.default_rng(0))[0]
+    cmd = fresh.robots[view.robot].decide(view, [], None)[0]
     assert cmd.role == "fallback"
     np.testing.assert_allclose(cmd.accel, [-100.0, 0.0])       # brake
 
@@ -296,15 +283,15 @@ def test_search_seeks_a_lost_target_before_random_movement():
     sc = Scenario(n_robots=1, n_targets=1)
     ctrl = _coop(sc)
     robots, targets = _scene([(0, 0)], [(2500, 0)], (150.0, 0.0))
-    ctrl.decide(build_views(sc, robots, targets, 0)[0], [], None, np.random.default_rng(0))
+    ctrl.robots[0].decide(build_views(sc, robots, targets, 0)[0], [], None)
     far = targets.copy()
     far[0, 0] = 9000.0                               # out of view: remembered only
     late = build_views(sc, robots, far, 30)[0]       # beyond memory_steps, within search
     assert late.n_targets == 0
-    cmd = ctrl.decide(late, [], None, np.random.default_rng(0))[0]
+    cmd = ctrl.robots[late.robot].decide(late, [], None)[0]
     assert cmd.role == "seek" and cmd.accel[0] > 0
     gone = build_views(sc, robots, far, 500)[0]      # forgotten: random search
-    assert ctrl.decide(gone, [], None, np.random.default_rng(0))[0].role == "random"
+    assert ctrl.robots[gone.robot].decide(gone, [], None)[0].role == "random"
 
 
 # --------------------------------------------------------------------------- groups
@@ -433,10 +420,10 @@ def test_group_keep_holds_the_robots_last_group():
     for keep in (0.0, 0.5, 0.6):
         ctrl = _coop(sc, group_steps=30, group_keep=keep, n_targets_max=5)
         at0 = build_views(sc, np.array([[-6500.0, 0.0, 0.0, 0.0]]), np.array(pair + far), 0)
-        first = ctrl.model_data(at0[0], [], None)
+        first = ctrl.robots[0].model_data(at0[0], [], None)
         assert sorted(first.candidates.ids[first.group].tolist()) == [0, 1]
         at1 = build_views(sc, np.array([[-3000.0, 0.0, 0.0, 0.0]]), np.array(pair + triple), 1)
-        data = ctrl.model_data(at1[0], [], None)
+        data = ctrl.robots[0].model_data(at1[0], [], None)
         assert at1[0].n_targets == 3 and data.candidates.ids.size == 5
         groups.append(sorted(data.candidates.ids[data.group].tolist()))
     assert groups == [[2, 3, 4], [0, 1], [2, 3, 4]]
@@ -464,9 +451,9 @@ def test_group_assign_leaves_the_better_placed_teammate_its_disc():
                        (True, [-3000.0, 4000.0])):
         ctrl = _coop(sc, group_steps=30, group_assign=assign)
         robots0 = np.array([[0.0, 15000.0, 0.0, 0.0], [-6500.0, 0.0, 0.0, 0.0]])
-        ctrl.model_data(build_views(sc, robots0, np.array(pair + far), 0)[1], [], None)
+        ctrl.robots[1].model_data(build_views(sc, robots0, np.array(pair + far), 0)[1], [], None)
         robots1 = np.array([[*at, 0.0, 0.0], [-3000.0, 0.0, 0.0, 0.0]])
-        data = ctrl.model_data(build_views(sc, robots1, np.array(pair + triple), 1)[1],
+        data = ctrl.robots[1].model_data(build_views(sc, robots1, np.array(pair + triple), 1)[1],
                                [message(at)], None)
         groups.append(sorted(data.candidates.ids[data.group].tolist()))
     assert groups == [[2, 3, 4], [0, 1], [2, 3, 4]]
@@ -481,16 +468,16 @@ def test_group_selects_and_weighs_the_models_targets():
     targets = np.array([[300.0, 0.0, 150.0, 0.0], [-300.0, 0.0, -150.0, 0.0],
                         [0.0, 1500.0, 0.0, 0.0], [0.0, 1800.0, 0.0, 0.0]])
     view = build_views(sc, robots, targets, 0)[0]
-    plain = _coop(sc, n_targets_max=2, group_steps=0).model_data(view, [], None)
+    plain = _coop(sc, n_targets_max=2, group_steps=0).robots[view.robot].model_data(view, [], None)
     assert sorted(plain.ids.tolist()) == [0, 1] and not plain.group.any()
-    grouped = _coop(sc, n_targets_max=2, group_steps=60).model_data(view, [], None)
+    grouped = _coop(sc, n_targets_max=2, group_steps=60).robots[view.robot].model_data(view, [], None)
     assert sorted(grouped.ids.tolist()) == [2, 3]
     assert sorted(view.target_ids[grouped.group].tolist()) == [2, 3]
     light = _coop(sc, n_targets_max=4, group_steps=60, group_other_weight=0.25)
-    data = light.model_data(view, [], None)
+    data = light.robots[view.robot].model_data(view, [], None)
     w = dict(zip(data.ids.tolist(), data.weights.count[0].tolist()))
     assert w == {0: 0.25, 1: 0.25, 2: 1.0, 3: 1.0}
-    _, msg = light.decide(view, [], None, np.random.default_rng(0))
+    _, msg = light.robots[view.robot].decide(view, [], None)
     assert sorted(msg.group_ids.tolist()) == [2, 3]
 
 
@@ -513,16 +500,16 @@ def test_group_yield_leaves_a_higher_prioritys_group_alone():
     def group_of(data):
         return sorted(data.candidates.ids[data.group].tolist())
 
-    first = group_of(_coop(sc, group_steps=60).model_data(view, [], None))
+    first = group_of(_coop(sc, group_steps=60).robots[view.robot].model_data(view, [], None))
     assert first in ([0, 1], [2, 3])
     other = [0, 1] if first == [2, 3] else [2, 3]
-    free = _coop(sc, group_steps=60).model_data(view, [message(0, first)], None)
+    free = _coop(sc, group_steps=60).robots[view.robot].model_data(view, [message(0, first)], None)
     assert group_of(free) == first
     yields = _coop(sc, group_steps=60, group_yield=True)
-    assert group_of(yields.model_data(view, [message(0, first)], None)) == other
+    assert group_of(yields.robots[view.robot].model_data(view, [message(0, first)], None)) == other
     # A lower-priority teammate's group does not count.
     view0 = build_views(sc, robots, targets, 1)[0]
-    assert group_of(yields.model_data(view0, [message(1, first)], None)) == first
+    assert group_of(yields.robots[view0.robot].model_data(view0, [message(1, first)], None)) == first
 
 
 def test_merged_targets_share_one_model_row_and_are_claimed_each():
@@ -534,21 +521,21 @@ def test_merged_targets_share_one_model_row_and_are_claimed_each():
     targets = np.array([[1000.0, 0.0, 50.0, 0.0], [1000.0, 100.0, 50.0, 0.0],
                         [-1500.0, 0.0, 0.0, 0.0]])
     view = build_views(sc, robots, targets, 0)[0]
-    plain = _coop(sc).model_data(view, [], None)
+    plain = _coop(sc).robots[view.robot].model_data(view, [], None)
     assert plain.targets.shape[0] == 3 and plain.row_of.tolist() == [0, 1, 2]
     ctrl = _coop(sc, merge_radius=150.0)
-    data = ctrl.model_data(view, [], None)
+    data = ctrl.robots[view.robot].model_data(view, [], None)
     ids = data.candidates.ids[data.selected].tolist()
     rows = dict(zip(ids, data.row_of.tolist()))
     assert data.n_rows == 2 and rows[0] == rows[1] != rows[2]
     np.testing.assert_allclose(data.targets[rows[0]], [1000.0, 50.0, 50.0, 0.0])
     np.testing.assert_array_equal(data.weights.count[:, rows[0]], 2.0)
     np.testing.assert_array_equal(data.weights.count[:, rows[2]], 1.0)
-    _, msg = ctrl.decide(view, [], None, np.random.default_rng(0))
+    _, msg = ctrl.robots[view.robot].decide(view, [], None)
     assert sorted(msg.claim_ids.tolist()) == [0, 1, 2] and msg.claims.all()
     # A tighter radius than their distance keeps them apart; one slot holds both.
-    assert _coop(sc, merge_radius=50.0).model_data(view, [], None).n_rows == 3
-    one = _coop(sc, merge_radius=150.0, n_targets_max=1).model_data(view, [], None)
+    assert _coop(sc, merge_radius=50.0).robots[view.robot].model_data(view, [], None).n_rows == 3
+    one = _coop(sc, merge_radius=150.0, n_targets_max=1).robots[view.robot].model_data(view, [], None)
     assert one.n_rows == 1 and sorted(one.candidates.ids[one.selected].tolist()) == [0, 1]
 
 
@@ -567,8 +554,8 @@ def test_group_goal_pulls_the_plans_end_to_the_group():
     ends = []
     for wt in (0.0, 10.0):
         ctrl = _coop(sc, n_targets_max=1, group_steps=20, group_goal_weight=wt)
-        ctrl.candidates(seen, [])
-        data = ctrl.model_data(view, [], None)
+        ctrl.robots[seen.robot].candidates(seen, [])
+        data = ctrl.robots[view.robot].model_data(view, [], None)
         assert sorted(data.candidates.ids[data.group].tolist()) == [0, 1]
         if wt:
             assert data.ids.tolist() == [0, -1] and data.n_rows == 1
@@ -578,14 +565,14 @@ def test_group_goal_pulls_the_plans_end_to_the_group():
             assert data.weights.distance[-1, -1] == wt
         else:
             assert data.ids.tolist() == [0]
-        cmd, msg = ctrl.decide(view, [], None, np.random.default_rng(0))
+        cmd, msg = ctrl.robots[view.robot].decide(view, [], None)
         assert cmd.role == "mpc" and msg.claim_ids.tolist() == [0]
         ends.append(msg.positions[-1])
     assert ends[1][1] > ends[0][1] + 100.0
     # The next step differs only by the terminal row's moved pull: the plan is reused.
-    moved = ctrl._plans[0].robot[1][None, :]
+    moved = ctrl.robots[0]._stored.robot[1][None, :]
     nxt = build_views(sc, moved, targets, 2)[0]
-    assert ctrl.decide(nxt, [], msg, np.random.default_rng(0))[0].role == "reuse"
+    assert ctrl.robots[nxt.robot].decide(nxt, [], msg)[0].role == "reuse"
 
 
 def test_claim_radius_claims_the_core_of_a_cluster_beyond_the_model():
@@ -602,20 +589,19 @@ def test_claim_radius_claims_the_core_of_a_cluster_beyond_the_model():
     def claimed(msg):
         return sorted(int(t) for t, c in zip(msg.claim_ids, msg.claims.T) if c.any())
 
-    _, plain = _coop(sc, n_targets_max=1).decide(view, [], None, np.random.default_rng(0))
+    _, plain = _coop(sc, n_targets_max=1).robots[view.robot].decide(view, [], None)
     assert claimed(plain) == [0]
-    _, half = _coop(sc, n_targets_max=1, claim_radius=0.5).decide(
-        view, [], None, np.random.default_rng(0))
+    _, half = _coop(sc, n_targets_max=1, claim_radius=0.5).robots[0].decide(view, [], None)
     assert claimed(half) == [0, 1] and half.claims.shape == (N + 1, 2)
     ctrl = _coop(sc, n_targets_max=1, claim_radius=1.0)
-    _, full = ctrl.decide(view, [], None, np.random.default_rng(0))
+    _, full = ctrl.robots[view.robot].decide(view, [], None)
     assert claimed(full) == [0, 1, 2]
     # Robot 1's plan observes target 1 at every step (and is nearer to it: the tie rule
     # keeps its claim), so robot 0 does not claim it.
     msg1 = PlanMessage(1, 0, np.tile([0.0, 900.0], (N + 1, 1)), np.array([1]),
                        np.ones((N + 1, 1), dtype=bool), np.zeros(0, int), np.zeros((0, 4)),
                        np.zeros(0, int))
-    _, other = ctrl.decide(view, [msg1], None, np.random.default_rng(0))
+    _, other = ctrl.robots[view.robot].decide(view, [msg1], None)
     assert claimed(other) == [0, 2]
 
 
@@ -634,7 +620,7 @@ def test_group_reports_let_a_reported_cluster_be_the_group():
                          np.zeros((N + 1, 0), bool), np.array([1, 2, 3]), targets[1:],
                          np.array([0, 0, 0]))
     for on, group in ((False, [0]), (True, [1, 2, 3])):
-        data = _coop(sc, group_steps=40, group_reports=on).model_data(view, [report], None)
+        data = _coop(sc, group_steps=40, group_reports=on).robots[view.robot].model_data(view, [report], None)
         assert sorted(data.candidates.ids[data.group].tolist()) == group
         assert data.ids.tolist() == [0]
 
@@ -651,8 +637,8 @@ def test_kept_reports_outlive_the_senders_range():
     for keep, known in ((False, [0]), (True, [0, 1])):
         ctrl = _coop(sc, keep_reports=keep)
         v0, v1 = (build_views(sc, robots, targets, t)[0] for t in (0, 1))
-        assert sorted(ctrl.candidates(v0, [report]).ids.tolist()) == [0, 1]
-        cand = ctrl.candidates(v1, [])
+        assert sorted(ctrl.robots[v0.robot].candidates(v0, [report]).ids.tolist()) == [0, 1]
+        cand = ctrl.robots[v1.robot].candidates(v1, [])
         assert sorted(cand.ids.tolist()) == known
         if keep:
             j = cand.ids.tolist().index(1)
@@ -660,9 +646,9 @@ def test_kept_reports_outlive_the_senders_range():
             assert cand.reported[j] and cand.seen[j] == 0
     # Forgotten once older than max(memory_steps, search_memory_steps).
     ctrl = _coop(sc, keep_reports=True, memory_steps=2, search_memory_steps=3)
-    ctrl.candidates(build_views(sc, robots, targets, 0)[0], [report])
-    assert ctrl.candidates(build_views(sc, robots, targets, 3)[0], []).ids.tolist() == [0, 1]
-    assert ctrl.candidates(build_views(sc, robots, targets, 4)[0], []).ids.tolist() == [0]
+    ctrl.robots[0].candidates(build_views(sc, robots, targets, 0)[0], [report])
+    assert ctrl.robots[0].candidates(build_views(sc, robots, targets, 3)[0], []).ids.tolist() == [0, 1]
+    assert ctrl.robots[0].candidates(build_views(sc, robots, targets, 4)[0], []).ids.tolist() == [0]
 
 
 # --------------------------------------------------------------------------- bad input
@@ -724,8 +710,8 @@ def test_solver_options_keep_the_optimum():
         targets = np.column_stack([rng.uniform(-3000, 3000, (4, 2)),
                                    rng.uniform(-120, 120, (4, 2))])
         w = TargetWeights.uniform(rng.choice([0.0, 1.0], size=(N + 1, 4)))
-        a = fast.planner.plan(robot, targets, N, fast.model_params, weights=w)
-        b = plain.planner.plan(robot, targets, N, plain.model_params, weights=w)
+        a = fast.planner.plan(robot, targets, N, fast.robots[0].model_params, weights=w)
+        b = plain.planner.plan(robot, targets, N, plain.robots[0].model_params, weights=w)
         assert a.status is Status.OPTIMAL and b.status is Status.OPTIMAL
         assert a.result.objective == pytest.approx(b.result.objective, rel=2e-4, abs=1e-6)
 

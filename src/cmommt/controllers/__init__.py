@@ -12,8 +12,11 @@ from cmommt.controllers.base import (
     Command,
     Controller,
     DecentralizedController,
+    Decision,
+    Message,
     Observation,
     RobotCommand,
+    RobotController,
     WorldState,
     available_controllers,
     get_controller,
@@ -23,7 +26,7 @@ from cmommt.controllers.base import (
 )
 
 __all__ = [
-    "Command", "Controller", "DecentralizedController", "Observation", "RobotCommand",
-    "WorldState", "available_controllers", "get_controller", "make_controller",
+    "Command", "Controller", "DecentralizedController", "Decision", "Message", "Observation",
+    "RobotCommand", "RobotController", "WorldState", "available_controllers", "get_controller", "make_controller",
     "parse_params", "register_controller",
 ]

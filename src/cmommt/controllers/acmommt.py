@@ -23,22 +23,24 @@ pushed away from close teammates).
 Predictive tracking: a target that drops out of a robot's view is kept, at its
 dead-reckoned position ``p + v * age * dt``, for at most ``memory_steps`` steps and only
 while that predicted position is within ``do4``.  The memory holds only what this robot
-itself has seen (kept per robot index, cleared in :meth:`reset`), so the controller stays
-decentralized.  See ``docs/acmommt.md`` for the parameter sources.
+itself has seen (each robot's controller has its own, new in every run), so the
+controller stays decentralized.  See ``docs/acmommt.md`` for the parameter sources.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import ClassVar
 
 import numpy as np
 
-from cmommt.controllers.base import DecentralizedController, register_controller
+from cmommt.config import Scenario
+from cmommt.controllers.base import DecentralizedController, RobotController, register_controller
 from cmommt.controllers.baselines import RandomWalk, velocity_tracking
 from cmommt.controllers.memory import TargetMemory
 from cmommt.errors import ConfigError
-from cmommt.sim.interface import RobotCommand
+from cmommt.sim.interface import Decision, RobotCommand
+from cmommt.sim.network import Message
 from cmommt.sim.views import LocalView
 from cmommt.validation import check_int, check_real
 
@@ -163,26 +165,28 @@ class ACMOMMTParams(ForceFieldParams):
         check_real("shared_weight", self.shared_weight, 0.0, 1.0, lo_open=False)
 
 
-class ForceFieldController(DecentralizedController):
-    """Common machinery of ``acmommt`` and ``local``; subclasses choose the weights."""
+class ForceFieldRobot(RobotController):
+    """One robot of ``local`` (and, with its weights, of ``acmommt``): it reads no messages;
+    what it knows of its teammates is in its view."""
 
-    Params: ClassVar[type] = ForceFieldParams
+    params: ForceFieldParams
 
-    def _weights(self, observed_by_teammate: np.ndarray) -> np.ndarray:
-        """``w_lk`` for targets flagged as observed by a teammate or not."""
-        return np.ones(observed_by_teammate.shape[0])
-
-    def reset(self, scenario, rngs) -> None:  # type: ignore[override]
-        super().reset(scenario, rngs)
-        p = self.params
+    def __init__(self, params: ForceFieldParams, scenario: Scenario, robot: int,
+                 rng: np.random.Generator) -> None:
+        super().__init__(params, scenario, robot, rng)
+        p = params
         do3 = float(p.do3) if p.do3 is not None else float(scenario.observation_range)
         self.do = (p.do1_ratio * do3, p.do2_ratio * do3, do3, p.predictive_ratio * do3)
         self.dr = (p.dr1_ratio * do3, p.dr2_ratio * do3)
         self.walk = RandomWalk(p.wander_speed, p.wander_turn_probability, p.wander_max_turn_deg)
         # Every known target is recorded; a prediction beyond do4 is forgotten.
         self.memory = TargetMemory(record="known")
-        # Whether each robot wandered last step, to hand its current heading to the walk.
-        self.wandering: dict[int, bool] = {}
+        # Whether the robot wandered last step, to hand its current heading to the walk.
+        self.wandering = False
+
+    def _weights(self, observed_by_teammate: np.ndarray) -> np.ndarray:
+        """``w_lk`` for targets flagged as observed by a teammate or not."""
+        return np.ones(observed_by_teammate.shape[0])
 
     # ------------------------------------------------------------------ forces
     def _target_set(self, view: LocalView) -> tuple[np.ndarray, np.ndarray]:
@@ -225,12 +229,16 @@ class ForceFieldController(DecentralizedController):
         return f_t, f_r
 
     # ------------------------------------------------------------------ act
-    def act(self, view: LocalView, rng: np.random.Generator) -> RobotCommand:
+    def act(self, view: LocalView, inbox: Sequence[Message]) -> Decision:
+        return Decision(self.command(view))
+
+    def command(self, view: LocalView) -> RobotCommand:
+        """The robot's command from its view."""
         sc = self.scenario
         f_t, f_r = self.forces(view)
         v_max = sc.robot_max_speed
         if np.any(f_t != 0.0):
-            self.wandering[view.robot] = False
+            self.wandering = False
             f = f_t + f_r
             norm = float(np.hypot(f[0], f[1]))
             if norm == 0.0:
@@ -245,10 +253,10 @@ class ForceFieldController(DecentralizedController):
         # No target pulls: wander.  On entering the wander state, start from the current
         # heading so the robot does not turn around at random after losing its targets.
         v = view.state[2:4]
-        if not self.wandering.get(view.robot, False) and np.any(v != 0.0):
+        if not self.wandering and np.any(v != 0.0):
             self.walk.heading[view.robot] = float(np.arctan2(v[1], v[0]))
-        self.wandering[view.robot] = True
-        u = self.walk.accel(view, rng, sc.dt, v_max, sc.robot_max_accel, sc.work_radius)
+        self.wandering = True
+        u = self.walk.accel(view, self.rng, sc.dt, v_max, sc.robot_max_accel, sc.work_radius)
         if np.any(f_r != 0.0):
             # Wandering teammates still repel each other (Parker's robot-robot forces
             # act regardless of targets), so two searchers do not search the same ground.
@@ -260,22 +268,30 @@ class ForceFieldController(DecentralizedController):
         return RobotCommand(accel=u, role="wander")
 
 
-@register_controller
-class ACMOMMT(ForceFieldController):
-    """Parker's A-CMOMMT: targets a teammate observes attract with ``shared_weight``."""
+class ACMOMMTRobot(ForceFieldRobot):
+    """One robot of ``acmommt``: targets a teammate observes attract with ``shared_weight``."""
 
-    name = "acmommt"
-    description = "Parker's A-CMOMMT: weighted local force vectors with predictive tracking"
-    Params = ACMOMMTParams
+    params: ACMOMMTParams
 
     def _weights(self, observed_by_teammate: np.ndarray) -> np.ndarray:
         return np.where(observed_by_teammate, self.params.shared_weight, 1.0)
 
 
 @register_controller
-class LocalForces(ForceFieldController):
+class ACMOMMT(DecentralizedController):
+    """Parker's A-CMOMMT: targets a teammate observes attract with ``shared_weight``."""
+
+    name = "acmommt"
+    description = "Parker's A-CMOMMT: weighted local force vectors with predictive tracking"
+    Params = ACMOMMTParams
+    Robot = ACMOMMTRobot
+
+
+@register_controller
+class LocalForces(DecentralizedController):
     """Parker's "Local" comparison: A-CMOMMT's forces with every weight equal to 1."""
 
     name = "local"
     description = "A-CMOMMT's local force vectors without cooperation weights (Parker's Local)"
     Params = ForceFieldParams
+    Robot = ForceFieldRobot

@@ -5,10 +5,13 @@ it exchanges with the simulator (:class:`Observation`, :class:`WorldState`,
 :class:`Command`, :class:`RobotCommand`) are defined below the simulator, in
 :mod:`cmommt.sim.interface`, and re-exported here.  Two kinds exist:
 
-* decentralized controllers (:class:`DecentralizedController`) decide for one robot at
-  a time from that robot's :class:`~cmommt.sim.views.LocalView` and that robot's own
-  random stream; calls for different robots in one step are independent of each other,
-  so they could run in separate processes;
+* decentralized controllers (:class:`DecentralizedController`) are written as what one
+  robot does (:class:`RobotController`): one instance per robot, built with that robot's
+  own random stream, gets its :class:`~cmommt.sim.views.LocalView` and the messages the
+  network delivered to it, and returns its command and the message it sends
+  (:class:`~cmommt.sim.interface.Decision`); the team runs them over the network layer
+  (:class:`~cmommt.sim.team.Team`), so a robot can know only what its view and its inbox
+  hold;
 * centralized controllers (``centralized = True``) receive the global state.
 
 Every controller declares its parameters as a frozen dataclass ``Params``; the registry
@@ -30,13 +33,15 @@ import numpy as np
 from cmommt.config import Scenario
 from cmommt.errors import ConfigError
 from cmommt.registry import Registry
-from cmommt.sim.interface import Command, Observation, RobotCommand, WorldState
+from cmommt.sim.interface import Command, Decision, Observation, RobotCommand, WorldState
+from cmommt.sim.network import Message, Network, channel_of
+from cmommt.sim.team import Team
 from cmommt.sim.views import LocalView
 from cmommt.validation import key_text, unknown_key_message
 
 __all__ = [
-    "Command", "Controller", "DecentralizedController", "NoParams", "Observation",
-    "RobotCommand", "WorldState", "available_controllers", "get_controller",
+    "Command", "Controller", "DecentralizedController", "Decision", "Message", "NoParams",
+    "Observation", "RobotCommand", "RobotController", "WorldState", "available_controllers", "get_controller",
     "make_controller", "parse_params", "register_controller",
 ]
 
@@ -81,15 +86,74 @@ class Controller(ABC):
         """Release solver resources (no-op by default)."""
 
 
-class DecentralizedController(Controller):
-    """A controller that decides for each robot from its own local view only."""
+class RobotController(ABC):
+    """What one robot of a decentralized team does (a
+    :class:`~cmommt.sim.interface.RobotControllerProtocol`).
+
+    Built by the team at every reset, for one robot and one run.
+
+    Parameters
+    ----------
+    params : dataclass
+        The team's validated parameters (shared, frozen).
+    scenario : Scenario
+        The run's scenario.
+    robot : int
+        The robot's index.
+    rng : numpy.random.Generator
+        The robot's own random stream.
+    """
+
+    def __init__(self, params: Any, scenario: Scenario, robot: int,
+                 rng: np.random.Generator) -> None:
+        self.params = params
+        self.scenario = scenario
+        self.robot = robot
+        self.rng = rng
 
     @abstractmethod
-    def act(self, view: LocalView, rng: np.random.Generator) -> RobotCommand:
-        """One robot's command from its local view and its own random stream."""
+    def act(self, view: LocalView, inbox: Sequence[Message]) -> Decision:
+        """The robot's decision from its own view and the messages that reached it."""
+
+    def close(self) -> None:
+        """Release what the robot holds (no-op by default)."""
+
+
+class DecentralizedController(Controller):
+    """A team of one :attr:`Robot` per robot, run over the scenario's network.
+
+    Subclasses set ``Robot`` (a :class:`RobotController` subclass) and may override
+    :meth:`make_robot` to hand each robot a resource of the process (the MPC's solver
+    sessions) and :attr:`sequential` (the order of action,
+    :class:`~cmommt.sim.team.Team`).  After :meth:`reset`, :attr:`robots` holds the
+    robots' controllers and :attr:`team` runs them.
+    """
+
+    Robot: ClassVar[type[RobotController]]
+    robots: list[RobotController]
+    team: Team
+
+    @property
+    def sequential(self) -> bool:
+        """Whether the robots act in turn within a step (default: all at once)."""
+        return False
+
+    def reset(self, scenario: Scenario, rngs: Sequence[np.random.Generator]) -> None:
+        super().reset(scenario, rngs)
+        self.robots = [self.make_robot(i) for i in range(scenario.n_robots)]
+        self.team = Team(self.robots, Network(channel_of(scenario), scenario.n_robots),
+                         sequential=self.sequential)
+
+    def make_robot(self, robot: int) -> RobotController:
+        """Robot ``robot``'s controller for this run."""
+        return self.Robot(self.params, self.scenario, robot, self.rngs[robot])
 
     def compute(self, obs: Observation) -> Command:
-        return Command.from_robots([self.act(v, self.rngs[v.robot]) for v in obs.views])
+        return self.team.step(obs)
+
+    def close(self) -> None:
+        for robot in getattr(self, "robots", ()):
+            robot.close()
 
 
 # The built-in controllers register themselves when the package cmommt.controllers is

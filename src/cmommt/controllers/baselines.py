@@ -12,8 +12,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cmommt.controllers.base import DecentralizedController, register_controller
-from cmommt.sim.interface import RobotCommand
+from collections.abc import Sequence
+
+from cmommt.config import Scenario
+from cmommt.controllers.base import DecentralizedController, RobotController, register_controller
+from cmommt.sim.interface import Decision, RobotCommand
+from cmommt.sim.network import Message
 from cmommt.sim.views import LocalView
 from cmommt.validation import check_real
 
@@ -68,18 +72,24 @@ class RandomWalk:
         return velocity_tracking(view.state, speed * np.array([np.cos(h), np.sin(h)]), dt, a_max)
 
 
+class RandomRobot(RobotController):
+    """One robot of ``random``: its own walk on its own stream, deaf to the others."""
+
+    def __init__(self, params: RandomWalkParams, scenario: Scenario, robot: int,
+                 rng: np.random.Generator) -> None:
+        super().__init__(params, scenario, robot, rng)
+        self.walk = RandomWalk(params.speed, params.turn_probability, params.max_turn_angle_deg)
+
+    def act(self, view: LocalView, inbox: Sequence[Message]) -> Decision:
+        sc = self.scenario
+        u = self.walk.accel(view, self.rng, sc.dt, sc.robot_max_speed, sc.robot_max_accel,
+                            sc.work_radius)
+        return Decision(RobotCommand(accel=u, role="random"))
+
+
 @register_controller
 class RandomController(DecentralizedController):
     name = "random"
     description = "correlated random walk that ignores targets (floor baseline)"
     Params = RandomWalkParams
-
-    def reset(self, scenario, rngs) -> None:  # type: ignore[override]
-        super().reset(scenario, rngs)
-        p = self.params
-        self.walk = RandomWalk(p.speed, p.turn_probability, p.max_turn_angle_deg)
-
-    def act(self, view: LocalView, rng: np.random.Generator) -> RobotCommand:
-        sc = self.scenario
-        u = self.walk.accel(view, rng, sc.dt, sc.robot_max_speed, sc.robot_max_accel, sc.work_radius)
-        return RobotCommand(accel=u, role="random")
+    Robot = RandomRobot

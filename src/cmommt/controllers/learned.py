@@ -44,10 +44,11 @@ from typing import Any, ClassVar
 import numpy as np
 
 from cmommt.config import Scenario
-from cmommt.controllers.base import Controller, register_controller
+from cmommt.controllers.base import DecentralizedController, RobotController, register_controller
 from cmommt.errors import ConfigError
 from cmommt.fileio import atomic_write
-from cmommt.sim.interface import Command, Observation
+from cmommt.sim.interface import Command, Decision, Observation, RobotCommand
+from cmommt.sim.network import Message
 from cmommt.sim.views import LocalView
 from cmommt.validation import check_int
 
@@ -423,22 +424,42 @@ class LearnedParams:
                                   f"not {self.policy} (a different policy file)")
 
 
+class LearnedRobot(RobotController):
+    """One robot of ``learned``: the shared policy on its own view (it sends no messages)."""
+
+    def __init__(self, params: LearnedParams, scenario: Scenario, robot: int,
+                 rng: np.random.Generator, policy: Policy) -> None:
+        super().__init__(params, scenario, robot, rng)
+        self.policy = policy
+
+    def act(self, view: LocalView, inbox: Sequence[Message]) -> Decision:
+        u = self.policy.act(encode_views([view], self.scenario, self.policy.spec),
+                            self.scenario)[0]
+        return Decision(RobotCommand(accel=u, role="learned"))
+
+
 @register_controller
-class LearnedController(Controller):
+class LearnedController(DecentralizedController):
     """A trained policy shared by all robots; each robot decides from its own view."""
 
     name = "learned"
     description = ("trained policy shared by all robots (a deep set of force terms over "
                    "its nearest known targets and teammates), numpy only")
     Params: ClassVar[type] = LearnedParams
+    Robot = LearnedRobot
 
     def __init__(self, params: Any = None, policy: Policy | None = None) -> None:
         super().__init__(params)
         self.policy = policy if policy is not None else policy_from_file(self.params.weights)
 
+    def make_robot(self, robot: int) -> RobotController:
+        return LearnedRobot(self.params, self.scenario, robot, self.rngs[robot], self.policy)
+
     def compute(self, obs: Observation) -> Command:
-        # One call for the team only to vectorise: robot i's command depends on its own
-        # view alone, as a decentralized controller's must.
+        # The team's commands in one batch, only to vectorise (training runs many
+        # episodes): the robots read and send no messages, and every row of
+        # encode_views and Policy.act depends on its own view alone, so this is what
+        # the robots' own controllers decide (tests/controllers/test_team.py holds it).
         u = self.policy.act(encode_views(obs.views, self.scenario, self.policy.spec),
                             self.scenario)
         n = u.shape[0]

@@ -25,20 +25,26 @@ deadline misses are recorded per robot and step.
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
 import numpy as np
 
 from cmommt.config import Scenario
-from cmommt.controllers.base import Controller, DecentralizedController, register_controller
+from cmommt.controllers.base import (
+    Controller,
+    DecentralizedController,
+    RobotController,
+    register_controller,
+)
 from cmommt.controllers.baselines import RandomWalk, velocity_tracking
 from cmommt.controllers.memory import TargetMemory
 from cmommt.errors import ConfigError
 from cmommt.mld.cmommt_model import CmommtModelParams
 from cmommt.planning import Planner, PlanOutcome
-from cmommt.sim.interface import Command, Observation, RobotCommand
+from cmommt.sim.interface import Command, Decision, Observation, RobotCommand
+from cmommt.sim.network import Message
 from cmommt.sim.views import LocalView
 from cmommt.solvers import SolverOptions
 from cmommt.validation import check_bool_fields, check_int, check_real
@@ -264,18 +270,29 @@ class Subsystem:
         return int(self.target_ids.shape[0])
 
 
+def make_planner(params: MPCParams, scenario: Scenario) -> Planner:
+    """The planner an MPC team solves with: one per team, shared by its robots.
+
+    Its backend sessions keep state between calls (HiGHS starts from its last basis), so
+    which of several optimal plans a call returns may depend on the calls before it; the
+    robots of one team share one planner as every stored run did.
+    """
+    budget = params.time_limit if params.time_limit is not None else scenario.dt
+    return Planner(params.backend, SolverOptions(time_limit=budget,
+                                                 mip_rel_gap=params.mip_rel_gap, threads=1,
+                                                 tuned=params.solver_tuning))
+
+
 class _MPCBase:
-    """Shared pieces of the MPC controllers."""
+    """Shared pieces of the MPC controllers: the planning call and its fallbacks."""
 
     params: MPCParams
     scenario: Any
 
-    def _setup(self) -> None:
+    def _setup(self, planner: Planner) -> None:
         p, sc = self.params, self.scenario
         self.budget = p.time_limit if p.time_limit is not None else sc.dt
-        self.planner = Planner(p.backend, SolverOptions(time_limit=self.budget,
-                                                        mip_rel_gap=p.mip_rel_gap, threads=1,
-                                                        tuned=p.solver_tuning))
+        self.planner = planner
         self.model_params = p.model_params(sc)
         self.memory = _FallbackMemory()
 
@@ -287,11 +304,6 @@ class _MPCBase:
                                  warm_start=warm, previous_inputs=prev,
                                  lp_first=self.params.lp_first,
                                  drop_bound=self.params.drop_bound)
-
-    def close(self) -> None:
-        planner = getattr(self, "planner", None)
-        if planner is not None:
-            planner.close()
 
     def _command_from(self, robot: int, step: int, state: np.ndarray, outcome: PlanOutcome,
                       row: int, team_ids: np.ndarray | None = None) -> RobotCommand:
@@ -309,15 +321,18 @@ class _MPCBase:
                             status=outcome.status.value, deadline_missed=missed)
 
 
-class DecentralizedMPC(_MPCBase, DecentralizedController):
-    """The decentralized MPC controller of seed sections 2.2 and 4 (see module docstring)."""
+class MPCRobot(_MPCBase, RobotController):
+    """One robot of the decentralized MPC of seed sections 2.2 and 4 (module docstring).
 
-    Params = MPCParams
+    It solves with the team's planner (:func:`make_planner`); its memory of lost targets
+    and its fallback plan are its own.
+    """
 
-    def reset(self, scenario, rngs) -> None:  # type: ignore[override]
-        super().reset(scenario, rngs)
-        self._setup()
-        self.search = RandomWalk(self.params.search_speed, scenario.turn_probability,
+    def __init__(self, params: MPCParams, scenario: Scenario, robot: int,
+                 rng: np.random.Generator, planner: Planner) -> None:
+        super().__init__(params, scenario, robot, rng)
+        self._setup(planner)
+        self.search = RandomWalk(params.search_speed, scenario.turn_probability,
                                  scenario.max_turn_angle_deg)
         # Remembered from the robot's own observation on; forgotten outside the work area
         # (a reflected target is no longer where dead reckoning puts it).
@@ -374,7 +389,7 @@ class DecentralizedMPC(_MPCBase, DecentralizedController):
                 remembered = np.concatenate([remembered, np.ones(order.size, dtype=bool)])
         return Subsystem(robots, targets, ids, remembered, robot_ids)
 
-    def _no_target(self, view: LocalView, rng: np.random.Generator) -> RobotCommand:
+    def _no_target(self, view: LocalView) -> RobotCommand:
         sc, p = self.scenario, self.params
         counts = view.teammate_observed_counts
         if view.n_teammates and counts.max(initial=0) >= p.follow_min_targets:
@@ -387,18 +402,48 @@ class DecentralizedMPC(_MPCBase, DecentralizedController):
                 v_des *= sc.robot_max_speed / speed
             return RobotCommand(accel=velocity_tracking(view.state, v_des, sc.dt, sc.robot_max_accel),
                                 role="follow")
-        u = self.search.accel(view, rng, sc.dt, sc.robot_max_speed, sc.robot_max_accel,
+        u = self.search.accel(view, self.rng, sc.dt, sc.robot_max_speed, sc.robot_max_accel,
                               sc.work_radius)
         return RobotCommand(accel=u, role="random")
 
-    def act(self, view: LocalView, rng: np.random.Generator) -> RobotCommand:
+    def act(self, view: LocalView, inbox: Sequence[Message]) -> Decision:
+        return Decision(self.command(view))
+
+    def command(self, view: LocalView) -> RobotCommand:
+        """The robot's command from its view (it sends and reads no messages)."""
         sub = self.subsystem(view)
         if sub.n_targets == 0:
-            return self._no_target(view, rng)
+            return self._no_target(view)
         team = sub.robot_ids if sub.robot_ids is not None else np.array([view.robot])
         outcome = self._plan(sub.robots, sub.targets, view.robot, view.step, team)
         return self._command_from(view.robot, view.step, view.state, outcome, row=0,
                                   team_ids=team)
+
+
+class DecentralizedMPC(DecentralizedController):
+    """A team of :class:`MPCRobot` sharing one planner (:func:`make_planner`)."""
+
+    Params = MPCParams
+    Robot: ClassVar[type[RobotController]] = MPCRobot
+
+    def reset(self, scenario: Scenario, rngs: Sequence[np.random.Generator]) -> None:
+        self.close()
+        self.planner = self.make_planner(scenario)
+        super().reset(scenario, rngs)
+
+    def make_planner(self, scenario: Scenario) -> Planner:
+        """The team's planner for a run (:func:`make_planner`)."""
+        return make_planner(self.params, scenario)
+
+    def make_robot(self, robot: int) -> RobotController:
+        return self.Robot(self.params, self.scenario, robot, self.rngs[robot],  # type: ignore[call-arg]
+                          self.planner)
+
+    def close(self) -> None:
+        super().close()
+        planner = getattr(self, "planner", None)
+        if planner is not None:
+            planner.close()
 
 
 @register_controller
@@ -430,9 +475,15 @@ class CentralMPC(_MPCBase, Controller):
     centralized = True
     Params = MPCParams
 
-    def reset(self, scenario, rngs) -> None:  # type: ignore[override]
+    def reset(self, scenario: Scenario, rngs: Sequence[np.random.Generator]) -> None:
         super().reset(scenario, rngs)
-        self._setup()
+        self.close()
+        self._setup(make_planner(self.params, scenario))
+
+    def close(self) -> None:
+        planner = getattr(self, "planner", None)
+        if planner is not None:
+            planner.close()
 
     def compute(self, obs: Observation) -> Command:
         world = obs.world

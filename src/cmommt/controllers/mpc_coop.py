@@ -43,17 +43,18 @@ import numpy as np
 from cmommt.config import Scenario
 from cmommt.controllers.base import register_controller
 from cmommt.controllers.baselines import velocity_tracking
-from cmommt.controllers.mpc import DecentralizedMPC, ImprovedMPCParams
+from cmommt.controllers.mpc import DecentralizedMPC, ImprovedMPCParams, MPCRobot
 from cmommt.errors import ConfigError
 from cmommt.mld.cmommt_model import CmommtModelParams, TargetWeights
 from cmommt.planning import Planner, PlanOutcome
-from cmommt.sim.interface import Command, Observation, RobotCommand
+from cmommt.sim.interface import Decision, RobotCommand
+from cmommt.sim.network import Message
 from cmommt.sim.views import LocalView
 from cmommt.solvers import SolverOptions, Status
 from cmommt.validation import check_choice, check_int, check_real
 
-__all__ = ["FAST_SOLVER_OPTIONS", "CoopMPC", "CoopMPCParams", "Mailbox", "ModelData", "PlanMessage", "SEARCH_MODES",
-           "TIE_RULES", "UPDATE_SCHEMES", "best_group"]
+__all__ = ["FAST_SOLVER_OPTIONS", "CoopMPC", "CoopMPCParams", "CoopRobot", "ModelData",
+           "PlanMessage", "SEARCH_MODES", "TIE_RULES", "UPDATE_SCHEMES", "best_group"]
 
 #: Update schemes, see :attr:`CoopMPCParams.update`.
 UPDATE_SCHEMES = ("simultaneous", "sequential")
@@ -71,8 +72,11 @@ FAST_SOLVER_OPTIONS: dict[str, dict[str, Any]] = {
 
 # --------------------------------------------------------------------------- messages
 @dataclass(frozen=True, eq=False)
-class PlanMessage:
+class PlanMessage(Message):
     """What one robot broadcasts at the end of one step (every array is a copy).
+
+    The network (:mod:`cmommt.sim.network`) delivers it; its ``reach`` is
+    ``message_range``.
 
     Attributes
     ----------
@@ -99,8 +103,6 @@ class PlanMessage:
         otherwise).
     """
 
-    sender: int
-    step: int
     positions: np.ndarray
     claim_ids: np.ndarray
     claims: np.ndarray
@@ -144,42 +146,6 @@ def _columns(keys: np.ndarray, ids: np.ndarray) -> np.ndarray:
     found = pos >= 0
     found[found] = ordered[pos[found]] == ids[found]
     return np.where(found, order[np.maximum(pos, 0)], -1)
-
-
-class Mailbox:
-    """Delivery of :class:`PlanMessage` between robots within range at sending time.
-
-    ``post`` records the messages of one step with the range graph of that step (from
-    the senders' own positions); ``inbox`` returns what one robot has received.
-    """
-
-    def __init__(self, message_range: float) -> None:
-        self.message_range = float(message_range)
-        self.clear()
-
-    def clear(self) -> None:
-        self.step: int | None = None
-        self.messages: dict[int, PlanMessage] = {}
-        self.reach = np.zeros((0, 0), dtype=bool)
-
-    def in_range(self, positions: np.ndarray) -> np.ndarray:
-        """``(n, n)`` bool: robot ``i`` reaches robot ``j`` (``i != j``, distance <= range)."""
-        diff = positions[:, None, :] - positions[None, :, :]
-        reach = np.sqrt(np.einsum("ijk,ijk->ij", diff, diff)) <= self.message_range
-        np.fill_diagonal(reach, False)
-        return reach
-
-    def post(self, step: int, messages: dict[int, PlanMessage], reach: np.ndarray) -> None:
-        self.step, self.messages, self.reach = step, dict(messages), reach.copy()
-
-    def inbox(self, robot: int) -> list[PlanMessage]:
-        """Last posted messages of the senders that reached ``robot``, by sender index."""
-        return [m for j, m in sorted(self.messages.items())
-                if j != robot and self.reach[j, robot]]
-
-    def own(self, robot: int) -> PlanMessage | None:
-        """The robot's own last message (its memory of its own plan, not a delivery)."""
-        return self.messages.get(robot)
 
 
 # --------------------------------------------------------------------------- parameters
@@ -558,81 +524,26 @@ def _shift(rows: np.ndarray, k: int) -> np.ndarray:
     return np.concatenate([rows[k:], np.repeat(rows[-1:], k, axis=0)], axis=0)
 
 
-@register_controller
-class CoopMPC(DecentralizedMPC):
-    """The cooperative decentralized MPC (see the module docstring).
-
-    ``compute`` gets every robot's view at once, but robot ``i`` uses only its own view,
-    its own memory and the messages :class:`Mailbox` delivers to it.  After each step
-    :attr:`mailbox` holds the messages sent and :attr:`delivered` maps each robot to the
-    senders whose messages it used.
-    """
-
-    name = "mpc-coop"
-    description = ("cooperative decentralized MPC: own inputs only per MILP, plans "
-                   "exchanged within R3, a target a teammate's plan observes brings no reward")
-    Params = CoopMPCParams
+class CoopRobot(MPCRobot):
+    """One robot of ``mpc-coop`` (see the module docstring): its own view, its own memory,
+    its own last message and plan, and the messages the network delivered to it."""
 
     params: CoopMPCParams
 
-    def reset(self, scenario: Scenario, rngs: Sequence[np.random.Generator]) -> None:  # type: ignore[override]
-        p = self.params
-        r3 = scenario.communication_range
-        if p.message_range is not None and p.message_range > r3:
-            raise ConfigError("controller.message_range", f"must be <= the scenario's "
-                              f"communication_range R3 = {r3:g}, got {p.message_range:g}")
-        super().reset(scenario, rngs)
-        # mpc-coop's tuned settings are FAST_SOLVER_OPTIONS (one-robot models); the raw
-        # solver_options, when given, replace them.
-        if p.solver_options is not None:
-            extra = p.solver_options
-        else:
-            extra = FAST_SOLVER_OPTIONS.get(p.backend, {}) if p.solver_tuning else {}
-        self.planner.close()
-        self.planner = Planner(p.backend, SolverOptions(time_limit=self.budget,
-                                                        mip_rel_gap=p.mip_rel_gap,
-                                                        threads=1, extra=extra))
-        try:  # bad backend options: an error now, not a fallback at every call
-            self.planner.bank.session(1, 1, p.horizon, self.model_params)
-        except ConfigError as exc:
-            raise ConfigError("controller.solver_options", exc.message) from None
-        self.mailbox = Mailbox(r3 if p.message_range is None else p.message_range)
-        self.delivered: dict[int, tuple[int, ...]] = {}
-        self._plans: dict[int, _StoredPlan] = {}
-        self._groups: dict[int, np.ndarray] = {}  # each robot's last group (target ids)
-        # Per robot: target id -> (message step, state then, step last seen).
-        self._reports: dict[int, dict[int, tuple[int, np.ndarray, int]]] = {}
+    def __init__(self, params: CoopMPCParams, scenario: Scenario, robot: int,
+                 rng: np.random.Generator, planner: Planner) -> None:
+        super().__init__(params, scenario, robot, rng, planner)
+        self._stored: _StoredPlan | None = None
+        self._last_group: np.ndarray | None = None  # the last group (target ids)
+        # Target id -> (message step, state then, step last seen).
+        self._reports: dict[int, tuple[int, np.ndarray, int]] = {}
+        self.last_message: PlanMessage | None = None  # its own, not a delivery
 
-    # ------------------------------------------------------------------ step
-    def compute(self, obs: Observation) -> Command:
-        p = self.params
-        views = obs.views
-        positions = np.array([v.state[0:2] for v in views]).reshape(-1, 2)
-        reach_now = self.mailbox.in_range(positions)
-        fresh: dict[int, PlanMessage] = {}
-        sent: dict[int, PlanMessage] = {}
-        cmds: list[RobotCommand] = [RobotCommand(np.zeros(2))] * len(views)
-        self.delivered = {}
-        for view in sorted(views, key=lambda v: v.robot):  # priority order
-            i = view.robot
-            inbox = self.mailbox.inbox(i)
-            if p.update == "sequential":
-                # This step's plans of higher-priority teammates in range now replace
-                # their previous ones; the others' previous plans stay.
-                inbox = [m for m in inbox if m.sender not in fresh]
-                inbox += [m for j, m in fresh.items() if reach_now[j, i]]
-                inbox.sort(key=lambda m: m.sender)
-            self.delivered[i] = tuple(m.sender for m in inbox)
-            cmd, msg = self.decide(view, inbox, self.mailbox.own(i), self.rngs[i])
-            cmds[i] = cmd
-            sent[i] = msg
-            fresh[i] = msg
-        self.mailbox.post(obs.step, sent, reach_now)
-        return Command.from_robots(cmds)
-
-    def act(self, view: LocalView, rng: np.random.Generator) -> RobotCommand:
-        """One robot alone (no messages): what it does without teammates' plans."""
-        return self.decide(view, [], None, rng)[0]
+    def act(self, view: LocalView, inbox: Sequence[Message]) -> Decision:
+        plans = [m for m in inbox if isinstance(m, PlanMessage)]
+        cmd, msg = self.decide(view, plans, self.last_message)
+        self.last_message = msg
+        return Decision(cmd, msg)
 
     # ------------------------------------------------------------------ one robot
     def candidates(self, view: LocalView, inbox: Sequence[PlanMessage]) -> Candidates:
@@ -653,7 +564,7 @@ class CoopMPC(DecentralizedMPC):
         if p.share_targets:
             reports = [(m.step, m.target_ids, m.target_states, m.target_seen) for m in inbox]
             if p.keep_reports:
-                reports = self._kept_reports(view.robot, inbox, t - max_age)
+                reports = self._kept_reports(inbox, t - max_age)
             if reports:  # all messages at once, row by row as one message at a time
                 r_step = np.concatenate([np.full(r[1].size, r[0]) for r in reports])
                 r_ids = np.concatenate([r[1] for r in reports])
@@ -678,11 +589,11 @@ class CoopMPC(DecentralizedMPC):
         return Candidates(all_ids[pick], all_states[pick], all_seen[pick], pick < n_view,
                           pick >= n_own, n_own, own)
 
-    def _kept_reports(self, robot: int, inbox: Sequence[PlanMessage], oldest: int
+    def _kept_reports(self, inbox: Sequence[PlanMessage], oldest: int
                       ) -> list[tuple[int, np.ndarray, np.ndarray, np.ndarray]]:
         """This robot's kept reports after adding ``inbox``: one per target, the freshest
         sighting (ties: the later message), sightings before ``oldest`` forgotten."""
-        kept = self._reports.setdefault(robot, {})
+        kept = self._reports
         for m in inbox:
             for tid, st, seen in zip(m.target_ids.tolist(), m.target_states, m.target_seen.tolist()):
                 old = kept.get(tid)
@@ -757,14 +668,14 @@ class CoopMPC(DecentralizedMPC):
                 assigned = self._assigned_group(view, cand, age <= p.memory_steps, inbox)
                 if (assigned & usable).any():
                     group = assigned & usable
-            self._groups[view.robot] = cand.ids[group]
+            self._last_group = cand.ids[group]
             if group.any() and p.group_other_weight < 1.0:
                 weight = np.where(group[None, :], weight, weight * p.group_other_weight)
                 usable &= weight.max(axis=0, initial=0.0) > 0.0
         # Known targets first, then remembered and reported ones; closest first in each
         # (with ``sticky``, the targets of the robot's last model before all others).
         held = np.zeros(cand.ids.size, dtype=bool)
-        last = self._plans.get(view.robot)
+        last = self._stored
         if p.sticky and last is not None:
             held = np.isin(cand.ids, last.target_ids)
         order = np.lexsort((dist, ~cand.in_view, ~held, ~group))
@@ -824,7 +735,7 @@ class CoopMPC(DecentralizedMPC):
         ``group_keep``, the robot's last group (the ids it still knows)."""
         p = self.params
         out: dict[str, Any] = {"discount": p.group_discount}
-        last = self._groups.get(view.robot)
+        last = self._last_group
         if p.group_keep > 0.0 and last is not None and last.size:
             out["keep"], out["keep_ratio"] = np.isin(cand.ids, last), p.group_keep
         return out
@@ -885,15 +796,15 @@ class CoopMPC(DecentralizedMPC):
                 row_of.append(row)
         return np.array(sel, dtype=int), np.array(row_of, dtype=int)
 
-    def decide(self, view: LocalView, inbox: Sequence[PlanMessage], own: PlanMessage | None,
-               rng: np.random.Generator) -> tuple[RobotCommand, PlanMessage]:
+    def decide(self, view: LocalView, inbox: Sequence[PlanMessage], own: PlanMessage | None
+               ) -> tuple[RobotCommand, PlanMessage]:
         """One robot's command and the message it broadcasts."""
         N, t = self.params.horizon, view.step
         data = self.model_data(view, inbox, own)
         cand, n_sel = data.candidates, data.n_rows
         sel_ids = cand.ids[data.selected]
         if n_sel == 0:
-            cmd, positions = self._search(view, cand, data.covered, data.age, inbox, rng)
+            cmd, positions = self._search(view, cand, data.covered, data.age, inbox)
             return cmd, self._message(view, positions, sel_ids, np.zeros((N + 1, 0), bool),
                                       data)
         reused = self._reuse(view, data.ids, data.weights, data.targets)
@@ -906,9 +817,9 @@ class CoopMPC(DecentralizedMPC):
         cmd = self._command_from(view.robot, t, view.state, outcome, row=0)
         w = data.weights.count[:, :n_sel]
         positions, claims = self._plan_claims(view, outcome, w)
-        self._plans.pop(view.robot, None)
+        self._stored = None
         if outcome.plan is not None and outcome.status is Status.OPTIMAL:
-            self._plans[view.robot] = _StoredPlan(
+            self._stored = _StoredPlan(
                 t, data.ids, data.weights, outcome.plan.target_states,
                 outcome.plan.robot_states[0], outcome.plan.inputs[0], claims)
         return cmd, self._message(view, positions, sel_ids, self._member_claims(claims, data),
@@ -925,7 +836,7 @@ class CoopMPC(DecentralizedMPC):
                targets: np.ndarray) -> tuple[RobotCommand, np.ndarray, np.ndarray] | None:
         """The stored plan's command, positions and claims if it may be reused now."""
         p = self.params
-        old = self._plans.get(view.robot)
+        old = self._stored
         if old is None or p.reuse_steps == 0:
             return None
         k = view.step - old.step
@@ -985,8 +896,7 @@ class CoopMPC(DecentralizedMPC):
         return states[None, :, 0:2] + states[None, :, 2:4] * travel[:, None, None]
 
     def _search(self, view: LocalView, cand: Candidates, cov: np.ndarray, age: np.ndarray,
-                inbox: Sequence[PlanMessage], rng: np.random.Generator
-                ) -> tuple[RobotCommand, np.ndarray]:
+                inbox: Sequence[PlanMessage]) -> tuple[RobotCommand, np.ndarray]:
         """Command of a robot with no target in its model, and its extrapolated positions."""
         p, sc = self.params, self.scenario
         cmd: RobotCommand | None = None
@@ -1019,11 +929,11 @@ class CoopMPC(DecentralizedMPC):
                                                            sc.robot_max_accel), role="seek")
         if cmd is None:
             if p.search == "random":
-                u = self.search.accel(view, rng, sc.dt, sc.robot_max_speed,
+                u = self.search.accel(view, self.rng, sc.dt, sc.robot_max_speed,
                                       sc.robot_max_accel, sc.work_radius)
                 cmd = RobotCommand(accel=u, role="random")
             else:
-                cmd = self._no_target(view, rng)
+                cmd = self._no_target(view)
         k = np.arange(p.horizon + 1)[:, None] * sc.dt
         return cmd, view.state[0:2] + view.state[2:4] * k
 
@@ -1065,7 +975,59 @@ class CoopMPC(DecentralizedMPC):
         ids, states, seen = cand.own  # first-hand only: nothing is relayed
         if self.params.claim_radius > 0.0 and cand.ids.size:
             claim_ids, claims = self._claim_all(positions, claim_ids, claims, data)
-        return PlanMessage(sender=view.robot, step=view.step, positions=positions.copy(),
+        return PlanMessage(sender=view.robot, step=view.step, reach=self.params.message_range,
+                           positions=positions.copy(),
                            claim_ids=np.asarray(claim_ids, dtype=int).copy(),
                            claims=claims.copy(), target_ids=ids, target_states=states,
                            target_seen=seen, group_ids=cand.ids[data.group].astype(int))
+
+
+@register_controller
+class CoopMPC(DecentralizedMPC):
+    """The cooperative decentralized MPC: a team of :class:`CoopRobot` (module docstring).
+
+    After each step :attr:`heard` maps each robot to the senders of the messages it read.
+    """
+
+    name = "mpc-coop"
+    description = ("cooperative decentralized MPC: own inputs only per MILP, plans "
+                   "exchanged within R3, a target a teammate's plan observes brings no reward")
+    Params = CoopMPCParams
+    Robot = CoopRobot
+
+    params: CoopMPCParams
+    robots: list[CoopRobot]  # type: ignore[assignment]
+
+    @property
+    def sequential(self) -> bool:
+        return self.params.update == "sequential"
+
+    @property
+    def heard(self) -> dict[int, tuple[int, ...]]:
+        return self.team.heard
+
+    def reset(self, scenario: Scenario, rngs: Sequence[np.random.Generator]) -> None:
+        p = self.params
+        r3 = scenario.communication_range
+        if p.message_range is not None and p.message_range > r3:
+            raise ConfigError("controller.message_range", f"must be <= the scenario's "
+                              f"communication_range R3 = {r3:g}, got {p.message_range:g}")
+        super().reset(scenario, rngs)
+
+    def make_planner(self, scenario: Scenario) -> Planner:
+        p = self.params
+        # mpc-coop's tuned settings are FAST_SOLVER_OPTIONS (one-robot models); the raw
+        # solver_options, when given, replace them.
+        if p.solver_options is not None:
+            extra = p.solver_options
+        else:
+            extra = FAST_SOLVER_OPTIONS.get(p.backend, {}) if p.solver_tuning else {}
+        budget = p.time_limit if p.time_limit is not None else scenario.dt
+        planner = Planner(p.backend, SolverOptions(time_limit=budget, mip_rel_gap=p.mip_rel_gap,
+                                                   threads=1, extra=extra))
+        try:  # bad backend options: an error now, not a fallback at every call
+            planner.bank.session(1, 1, p.horizon, p.model_params(scenario))
+        except ConfigError as exc:
+            planner.close()
+            raise ConfigError("controller.solver_options", exc.message) from None
+        return planner

@@ -6,6 +6,12 @@ step and receives a :class:`Command`; any object with the members of
 :class:`ControllerProtocol` can be simulated.  The controllers' base class
 (:class:`cmommt.controllers.base.Controller`) implements that protocol, and the registry
 by name lives with the controllers, above the simulator.
+
+A decentralized controller is written as what one robot does
+(:class:`RobotControllerProtocol`): its own view and the messages it received in, its
+:class:`Decision` (command and message) out.  :class:`cmommt.sim.team.Team` runs one
+such controller per robot over the network layer (:mod:`cmommt.sim.network`) and answers
+the simulator as one team.
 """
 
 from __future__ import annotations
@@ -17,6 +23,7 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 
 from cmommt.config import Scenario
+from cmommt.sim.network import Message
 from cmommt.sim.views import LocalView
 
 
@@ -70,6 +77,29 @@ class Command:
             statuses=tuple(c.status for c in cmds),
             deadline_missed=np.array([c.deadline_missed for c in cmds], dtype=bool),
         )
+
+
+@dataclass(frozen=True, eq=False)
+class Decision:
+    """What one robot decides at one step: its command and what it tells the others."""
+
+    command: RobotCommand
+    message: Message | None = None  # None: it sends nothing this step
+
+
+@runtime_checkable
+class RobotControllerProtocol(Protocol):
+    """What one robot of a decentralized team does (run by :class:`cmommt.sim.team.Team`).
+
+    An instance belongs to one robot for one run: it is built for that robot (with the
+    robot's own random stream), called once per step, and closed at the end.
+    """
+
+    def act(self, view: LocalView, inbox: Sequence[Message]) -> Decision:
+        """The robot's decision from its own view and what reached it since its last call."""
+
+    def close(self) -> None:
+        """Release what the robot holds."""
 
 
 @runtime_checkable

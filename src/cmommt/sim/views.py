@@ -18,6 +18,9 @@ Three knowledge rules (``Scenario.knowledge``):
 Under every rule a robot knows the states (position and velocity) of its teammates
 within R3 and, for each teammate, how many targets that teammate observes (which the
 seed's follow rule of section 4 needs).  Distances are Euclidean; "within" means ``<=``.
+Who hears whom ("within R3") is the network layer's answer
+(:meth:`cmommt.sim.network.RangeChannel.links` of :func:`~cmommt.sim.network.channel_of`),
+the same that delivers the controllers' messages.
 """
 
 from __future__ import annotations
@@ -27,6 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cmommt.config import Scenario
+from cmommt.sim.network import RangeChannel, channel_of
 
 
 @dataclass(frozen=True, eq=False)
@@ -97,13 +101,14 @@ def observed_matrix(geometry: Geometry, observation_range: float) -> np.ndarray:
     return geometry.rt <= observation_range
 
 
-def knowledge_matrix(scenario: Scenario, geometry: Geometry) -> tuple[np.ndarray, np.ndarray]:
+def knowledge_matrix(scenario: Scenario, geometry: Geometry,
+                     channel: RangeChannel | None = None) -> tuple[np.ndarray, np.ndarray]:
     """``(known, comm)``: ``known[i, j]`` robot i knows target j; ``comm[i, k]`` i and k talk.
 
-    ``comm`` excludes the diagonal.  Vectorised over all robots at once.
+    ``comm`` is ``channel.links`` (the scenario's channel by default; no diagonal).
+    Vectorised over all robots at once.
     """
-    comm = geometry.rr <= scenario.communication_range
-    np.fill_diagonal(comm, False)
+    comm = (channel_of(scenario) if channel is None else channel).links(geometry.rr)
     senses = geometry.rt <= scenario.sensing_range
     observes = observed_matrix(geometry, scenario.observation_range)
     comm_i = comm.astype(np.int32)
@@ -118,10 +123,12 @@ def knowledge_matrix(scenario: Scenario, geometry: Geometry) -> tuple[np.ndarray
 
 
 def build_views(scenario: Scenario, robots: np.ndarray, targets: np.ndarray, step: int = 0,
-                geometry: Geometry | None = None) -> list[LocalView]:
-    """The local view of every robot for one global state."""
+                geometry: Geometry | None = None,
+                channel: RangeChannel | None = None) -> list[LocalView]:
+    """The local view of every robot for one global state (``channel``: as
+    :func:`knowledge_matrix`)."""
     geo = geometry if geometry is not None else Geometry.of(robots, targets)
-    known, comm = knowledge_matrix(scenario, geo)
+    known, comm = knowledge_matrix(scenario, geo, channel)
     observes = observed_matrix(geo, scenario.observation_range)
     obs_counts = observes.sum(axis=1)
     comm_i = comm.astype(np.int32)
