@@ -119,8 +119,7 @@ def foresight_controller(truth: np.ndarray, lookahead: int, kind: str = "chord")
                 now, later = truth[t, cand.ids, 0:2], truth[t + h, cand.ids, 0:2]
                 states[:, 0:2] = now
                 states[:, 2:4] = (later - now) / (h * sc.dt)
-            group, _ = self._best_group(states, eligible, view.state[0:2],
-                                        **self._group_options(view, cand))
+            group, _ = self._best_group(states, eligible, view.state[0:2])
             return group
 
     class ForesightCoop(CoopMPC):

@@ -25,7 +25,7 @@ CASES = [(name, key) for name in available_controllers()
 
 
 def test_the_controllers_have_flags_to_check():
-    assert {"lp_first", "warm_start", "sticky", "model.fixed_targets"} <= {k for _, k in CASES}
+    assert {"lp_first", "warm_start", "seek_held", "model.fixed_targets"} <= {k for _, k in CASES}
 
 
 @pytest.mark.parametrize(("name", "key"), CASES)

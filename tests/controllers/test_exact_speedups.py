@@ -13,7 +13,8 @@ import pytest
 from cmommt.config import Scenario
 from cmommt.controllers import make_controller
 from cmommt.controllers.memory import TargetMemory
-from cmommt.controllers.mpc_coop import PlanMessage, _columns, best_group
+from cmommt.controllers.coop_group import best_group
+from cmommt.controllers.coop_messages import PlanMessage, _columns
 from cmommt.sim.views import LocalView, build_views
 from cmommt.solvers import get_backend
 from cmommt.solvers.milp import MILP

@@ -59,9 +59,9 @@ def test_messages_only_within_range_at_sending():
                              [(300, 0), (3300, 0), (12300, 0)])
     ctrl = _coop(sc)
     _step(ctrl, sc, robots, targets, 0)
-    assert ctrl.heard == {0: (), 1: (), 2: ()}          # nothing sent before step 0
+    assert ctrl.team.heard == {0: (), 1: (), 2: ()}          # nothing sent before step 0
     _step(ctrl, sc, robots, targets, 1)
-    assert ctrl.heard == {0: (1,), 1: (0,), 2: ()}      # robot 2 gets nothing
+    assert ctrl.team.heard == {0: (1,), 1: (0,), 2: ()}      # robot 2 gets nothing
     # A robot outside R3 decides exactly as the same robot alone in the world does.
     sc1 = Scenario(n_robots=1, n_targets=1)
     alone = _coop(sc1)
@@ -73,7 +73,7 @@ def test_messages_only_within_range_at_sending():
     short = _coop(sc, message_range=2000.0)
     for t in (0, 1):
         _step(short, sc, robots, targets, t)
-    assert short.heard == {0: (), 1: (), 2: ()}
+    assert short.team.heard == {0: (), 1: (), 2: ()}
 
 
 def test_claims_are_shifted_to_the_receiver_step():
@@ -117,35 +117,9 @@ def test_target_covered_by_a_teammate_is_not_rewarded():
     np.testing.assert_array_equal(data.weights.count[:, j], [0, 0, 0, 1, 1, 1])
 
 
-def test_release_others_covers_only_the_senders_group():
-    # Robot 0 sits between A and B and its plan observes both at every step, but only A
-    # is in its group.  By default both are covered for robot 1; with release_others
-    # only A is, so B keeps its full weight (and the nearest rule may hand it over).
-    sc = Scenario(n_robots=2, n_targets=2, communication_range=5000.0)
-    robots, targets = _scene([(0, 0), (1500, 0)], [(-1000, 0), (1000, 0)], (0.0, 0.0))
-    view = build_views(sc, robots, targets, 1)[1]
-    N = 5
-    msg0 = PlanMessage(0, 0, np.tile([-3000.0, 0.0], (N + 1, 1)), np.array([0, 1]),
-                       np.ones((N + 1, 2), dtype=bool), np.array([0, 1]), targets,
-                       np.array([0, 0]), group_ids=np.array([0]))
-    for release, covered in ((False, [True, True]), (True, [True, False])):
-        ctrl = _coop(sc, release_others=release, tie_rule="priority")
-        cand = ctrl.robots[view.robot].candidates(view, [msg0])
-        cov = ctrl.robots[view.robot].coverage(cand, view, [msg0], None)[:, np.argsort(cand.ids)]
-        assert sorted(cand.ids.tolist()) == [0, 1]
-        assert cov.all(axis=0).tolist() == covered and cov.any(axis=0).tolist() == covered
-    # A sender without a group (group_steps = 0) covers all it claims.
-    plain = PlanMessage(0, 0, msg0.positions, msg0.claim_ids, msg0.claims, msg0.target_ids,
-                        msg0.target_states, msg0.target_seen)
-    ctrl = _coop(sc, release_others=True, tie_rule="priority")
-    cand = ctrl.robots[view.robot].candidates(view, [plain])
-    assert ctrl.robots[view.robot].coverage(cand, view, [plain], None).all()
-
-
 def test_reported_targets_guide_the_search_not_the_plan():
     # Robot 1 holds target 0; robot 0 knows target 1 only from robot 1's report (its
-    # memory).  By default the report does not enter robot 0's MILP; it may with
-    # plan_shared.
+    # memory).  The report is a candidate of robot 0 but does not enter its MILP.
     sc = Scenario(n_robots=2, n_targets=2)
     robots, targets = _scene([(0, 0), (4000, 0)], [(300, 0), (4000, 300)], (0.0, 0.0))
     N = 5
@@ -154,9 +128,9 @@ def test_reported_targets_guide_the_search_not_the_plan():
                          np.array([[6500.0, 0.0, 0.0, 0.0]]), np.array([0]))
     view = build_views(sc, robots, targets, 1)[0]
     assert view.target_ids.tolist() == [0]
-    assert _coop(sc).robots[view.robot].model_data(view, [report], None).ids.tolist() == [0]
-    shared = _coop(sc, plan_shared=True).robots[view.robot].model_data(view, [report], None)
-    assert sorted(shared.ids.tolist()) == [0, 1]
+    data = _coop(sc).robots[view.robot].model_data(view, [report], None)
+    assert data.ids.tolist() == [0]
+    assert sorted(data.candidates.ids.tolist()) == [0, 1] and data.candidates.reported[1]
 
 
 def test_zero_weight_target_is_as_if_absent():
@@ -232,7 +206,7 @@ def test_sequential_scheme_uses_this_steps_plan_of_higher_priority():
     seq = _coop(sc, update="sequential", tie_rule="priority")
     _step(seq, sc, robots, targets, 0)
     # Robot 1 already sees robot 0's fresh claim at step 0 and leaves the target to it.
-    assert seq.heard == {0: (), 1: (0,)}
+    assert seq.team.heard == {0: (), 1: (0,)}
     assert seq.robots[0].last_message.claims.any() and not seq.robots[1].last_message.claims.any()
 
 
@@ -349,116 +323,6 @@ def test_best_group_keeps_the_slow_pair_and_counts_the_way_there():
     assert long_.tolist() == [True, True, False] and v_long == 2 * (80 - 38 + 1)
 
 
-def test_best_group_discount_against_brute_force():
-    # With a discount a pair at step k counts discount**k: the brute-force value of every
-    # pair disc, weighted so, is never above the returned value.
-    rng = np.random.default_rng(5)
-    for _ in range(10):
-        n = int(rng.integers(2, 6))
-        states = np.column_stack([rng.uniform(-4000, 4000, (n, 2)),
-                                  rng.uniform(-150, 150, (n, 2))])
-        robot = rng.uniform(-3000, 3000, 2)
-        _, value = best_group(states, np.ones(n, bool), robot, 20, 2400.0, 1.0, 200.0,
-                              discount=0.9)
-        best = 0.0
-        for a in range(n):
-            for b in range(a, n):
-                c0, vc = (states[a, :2] + states[b, :2]) / 2, (states[a, 2:] + states[b, 2:]) / 2
-                closing = max(200.0 - float(np.hypot(*vc)), 50.0)
-                k0 = int(np.ceil(max(float(np.hypot(*(c0 - robot))) - 2400.0, 0.0) / closing
-                                 - 1e-9))
-                v = sum(0.9**k for k in range(k0, 21) for m in range(n)
-                        if np.hypot(*(states[m, :2] + states[m, 2:] * k - c0 - vc * k)) <= 2400)
-                best = max(best, v)
-        assert value >= best - 1e-9
-    # A resting pair reached at step 15 against one resting target at the robot: over 30
-    # steps the pair is worth 2 x 16 = 32 pairs against 31; discounted 0.9 per step, the
-    # target now is worth more than the pair later.
-    states = np.array([[5400.0, -200.0, 0.0, 0.0], [5400.0, 200.0, 0.0, 0.0],
-                       [0.0, 300.0, 0.0, 0.0]])
-    m1, v1 = best_group(states, np.ones(3, bool), np.zeros(2), 30, 2400.0, 1.0, 200.0)
-    m2, v2 = best_group(states, np.ones(3, bool), np.zeros(2), 30, 2400.0, 1.0, 200.0,
-                        discount=0.9)
-    assert m1.tolist() == [True, True, False] and v1 == 32
-    assert m2.tolist() == [False, False, True]
-    assert v2 == pytest.approx(sum(0.9**k for k in range(31)))
-
-
-def test_best_group_keeps_the_last_group_unless_clearly_worse():
-    # Two resting clusters near the robot: a pair and a triple.  The triple is the best
-    # disc (value 3 per step against 2); the pair, kept from the last step, stays the group
-    # while its value (2/3 of the best) reaches keep_ratio.
-    states = np.array([[0.0, 0.0, 0.0, 0.0], [500.0, 0.0, 0.0, 0.0],
-                       [0.0, 8000.0, 0.0, 0.0], [500.0, 8000.0, 0.0, 0.0],
-                       [250.0, 8300.0, 0.0, 0.0]])
-    robot = np.array([250.0, 4000.0])   # 1600 from both discs' rims: counted from k = 8
-    pair = np.array([True, True, False, False, False])
-    best, v_best = best_group(states, np.ones(5, bool), robot, 30, 2400.0, 1.0, 200.0)
-    assert best.tolist() == [False, False, True, True, True] and v_best == 3 * 23
-    kept, v_kept = best_group(states, np.ones(5, bool), robot, 30, 2400.0, 1.0, 200.0,
-                              keep=pair, keep_ratio=0.6)
-    assert kept.tolist() == pair.tolist() and v_kept == pytest.approx(2 / 3 * v_best)
-    left, _ = best_group(states, np.ones(5, bool), robot, 30, 2400.0, 1.0, 200.0,
-                         keep=pair, keep_ratio=0.7)
-    assert left.tolist() == best.tolist()
-    # A kept member no longer eligible does not count; with none left the best disc wins.
-    gone, _ = best_group(states, np.array([False, False, True, True, True]), robot, 30,
-                         2400.0, 1.0, 200.0, keep=pair, keep_ratio=0.1)
-    assert gone.tolist() == best.tolist()
-
-
-def test_group_keep_holds_the_robots_last_group():
-    # Step 0: the robot sees a resting pair alone, its group.  Step 1: it has moved 3500
-    # east, remembers the pair (3500 away) and sees a resting triple 2250 away, a disc
-    # worth 93 against the pair's 52.  With group_keep 0.5 it keeps the pair (52 >= 0.5 x
-    # 93), without commitment (or with 0.6) it takes the triple.
-    sc = Scenario(n_robots=1, n_targets=5)
-    pair = [[-6650.0, 0.0, 0.0, 0.0], [-6350.0, 0.0, 0.0, 0.0]]
-    triple = [[-900.0, 0.0, 0.0, 0.0], [-600.0, 0.0, 0.0, 0.0], [-750.0, 300.0, 0.0, 0.0]]
-    far = [[1500.0, 15000.0, 0.0, 0.0]] * 3
-    groups = []
-    for keep in (0.0, 0.5, 0.6):
-        ctrl = _coop(sc, group_steps=30, group_keep=keep, n_targets_max=5)
-        at0 = build_views(sc, np.array([[-6500.0, 0.0, 0.0, 0.0]]), np.array(pair + far), 0)
-        first = ctrl.robots[0].model_data(at0[0], [], None)
-        assert sorted(first.candidates.ids[first.group].tolist()) == [0, 1]
-        at1 = build_views(sc, np.array([[-3000.0, 0.0, 0.0, 0.0]]), np.array(pair + triple), 1)
-        data = ctrl.robots[0].model_data(at1[0], [], None)
-        assert at1[0].n_targets == 3 and data.candidates.ids.size == 5
-        groups.append(sorted(data.candidates.ids[data.group].tolist()))
-    assert groups == [[2, 3, 4], [0, 1], [2, 3, 4]]
-
-
-def test_group_assign_leaves_the_better_placed_teammate_its_disc():
-    # As above, robot 1 remembers a resting pair 3500 away and sees a resting triple 2250
-    # away; its own best disc is the triple.  Robot 0's message (no claims) puts it right
-    # at the triple: in the greedy assignment robot 0 takes the triple (value 93, equal to
-    # robot 1's, priority first), robot 1 the pair.  With robot 0 4000 north the triple
-    # is worth less to it (63), so robot 1 takes it first.
-    sc = Scenario(n_robots=2, n_targets=5)
-    pair = [[-6650.0, 0.0, 0.0, 0.0], [-6350.0, 0.0, 0.0, 0.0]]
-    triple = [[-900.0, 0.0, 0.0, 0.0], [-600.0, 0.0, 0.0, 0.0], [-750.0, 300.0, 0.0, 0.0]]
-    far = [[1500.0, 15000.0, 0.0, 0.0]] * 3
-    N = 5
-
-    def message(at):
-        return PlanMessage(0, 0, np.tile(at, (N + 1, 1)), np.zeros(0, int),
-                           np.zeros((N + 1, 0), bool), np.zeros(0, int), np.zeros((0, 4)),
-                           np.zeros(0, int))
-
-    groups = []
-    for assign, at in ((False, [-750.0, 1000.0]), (True, [-750.0, 1000.0]),
-                       (True, [-3000.0, 4000.0])):
-        ctrl = _coop(sc, group_steps=30, group_assign=assign)
-        robots0 = np.array([[0.0, 15000.0, 0.0, 0.0], [-6500.0, 0.0, 0.0, 0.0]])
-        ctrl.robots[1].model_data(build_views(sc, robots0, np.array(pair + far), 0)[1], [], None)
-        robots1 = np.array([[*at, 0.0, 0.0], [-3000.0, 0.0, 0.0, 0.0]])
-        data = ctrl.robots[1].model_data(build_views(sc, robots1, np.array(pair + triple), 1)[1],
-                               [message(at)], None)
-        groups.append(sorted(data.candidates.ids[data.group].tolist()))
-    assert groups == [[2, 3, 4], [0, 1], [2, 3, 4]]
-
-
 def test_group_selects_and_weighs_the_models_targets():
     # Robot at the origin sees four targets; two targets near it race apart, a resting pair
     # 1500 away stays.  With 2 targets per model the closest pair is chosen
@@ -481,176 +345,6 @@ def test_group_selects_and_weighs_the_models_targets():
     assert sorted(msg.group_ids.tolist()) == [2, 3]
 
 
-def test_group_yield_leaves_a_higher_prioritys_group_alone():
-    # Robot 1 sees two pairs, one resting, one moving off together.  Robot 0's message
-    # claims the pair robot 1 would choose as its group (robot 0's plan covers nothing):
-    # with group_yield robot 1 chooses the other pair, without it the same one.
-    sc = Scenario(n_robots=2, n_targets=4)
-    robots = np.zeros((2, 4))
-    targets = np.array([[0.0, -1500.0, 150.0, 0.0], [300.0, -1500.0, 150.0, 0.0],
-                        [0.0, 1500.0, 0.0, 0.0], [0.0, 1800.0, 0.0, 0.0]])
-    view = build_views(sc, robots, targets, 1)[1]
-    N = 5
-
-    def message(sender, group):
-        return PlanMessage(sender, 0, np.tile([-20000.0, 0.0], (N + 1, 1)), np.zeros(0, int),
-                           np.zeros((N + 1, 0), bool), np.zeros(0, int), np.zeros((0, 4)),
-                           np.zeros(0, int), group_ids=np.array(group))
-
-    def group_of(data):
-        return sorted(data.candidates.ids[data.group].tolist())
-
-    first = group_of(_coop(sc, group_steps=60).robots[view.robot].model_data(view, [], None))
-    assert first in ([0, 1], [2, 3])
-    other = [0, 1] if first == [2, 3] else [2, 3]
-    free = _coop(sc, group_steps=60).robots[view.robot].model_data(view, [message(0, first)], None)
-    assert group_of(free) == first
-    yields = _coop(sc, group_steps=60, group_yield=True)
-    assert group_of(yields.robots[view.robot].model_data(view, [message(0, first)], None)) == other
-    # A lower-priority teammate's group does not count.
-    view0 = build_views(sc, robots, targets, 1)[0]
-    assert group_of(yields.robots[view0.robot].model_data(view0, [message(1, first)], None)) == first
-
-
-def test_merged_targets_share_one_model_row_and_are_claimed_each():
-    # Three targets: 0 and 1 side by side with the same velocity, 2 apart.  With
-    # merge_radius they are one model row (mean state, weights summed); the plan that
-    # observes the row claims both members.
-    sc = Scenario(n_robots=1, n_targets=3)
-    robots = np.array([[0.0, 0.0, 0.0, 0.0]])
-    targets = np.array([[1000.0, 0.0, 50.0, 0.0], [1000.0, 100.0, 50.0, 0.0],
-                        [-1500.0, 0.0, 0.0, 0.0]])
-    view = build_views(sc, robots, targets, 0)[0]
-    plain = _coop(sc).robots[view.robot].model_data(view, [], None)
-    assert plain.targets.shape[0] == 3 and plain.row_of.tolist() == [0, 1, 2]
-    ctrl = _coop(sc, merge_radius=150.0)
-    data = ctrl.robots[view.robot].model_data(view, [], None)
-    ids = data.candidates.ids[data.selected].tolist()
-    rows = dict(zip(ids, data.row_of.tolist()))
-    assert data.n_rows == 2 and rows[0] == rows[1] != rows[2]
-    np.testing.assert_allclose(data.targets[rows[0]], [1000.0, 50.0, 50.0, 0.0])
-    np.testing.assert_array_equal(data.weights.count[:, rows[0]], 2.0)
-    np.testing.assert_array_equal(data.weights.count[:, rows[2]], 1.0)
-    _, msg = ctrl.robots[view.robot].decide(view, [], None)
-    assert sorted(msg.claim_ids.tolist()) == [0, 1, 2] and msg.claims.all()
-    # A tighter radius than their distance keeps them apart; one slot holds both.
-    assert _coop(sc, merge_radius=50.0).robots[view.robot].model_data(view, [], None).n_rows == 3
-    one = _coop(sc, merge_radius=150.0, n_targets_max=1).robots[view.robot].model_data(view, [], None)
-    assert one.n_rows == 1 and sorted(one.candidates.ids[one.selected].tolist()) == [0, 1]
-
-
-def test_group_goal_pulls_the_plans_end_to_the_group():
-    # The robot saw two resting targets at (0, 0) and (0, 3000) and is now 3500 west of
-    # the first, out of sight of both (remembered).  With one model slot the model holds
-    # the closer one; the terminal row sits at the members' mean (0, 1500), counts
-    # nothing, is charged only at the last step and draws the plan's end north.  It does
-    # not block reuse of a plan.
-    sc = Scenario(n_robots=1, n_targets=2)
-    targets = np.array([[0.0, 0.0, 0.0, 0.0], [0.0, 3000.0, 0.0, 0.0]])
-    seen = build_views(sc, np.array([[0.0, 1500.0, 0.0, 0.0]]), targets, 0)[0]
-    away = np.array([[-3500.0, 0.0, 0.0, 0.0]])
-    view = build_views(sc, away, targets, 1)[0]
-    assert seen.n_targets == 2 and view.n_targets == 0
-    ends = []
-    for wt in (0.0, 10.0):
-        ctrl = _coop(sc, n_targets_max=1, group_steps=20, group_goal_weight=wt)
-        ctrl.robots[seen.robot].candidates(seen, [])
-        data = ctrl.robots[view.robot].model_data(view, [], None)
-        assert sorted(data.candidates.ids[data.group].tolist()) == [0, 1]
-        if wt:
-            assert data.ids.tolist() == [0, -1] and data.n_rows == 1
-            np.testing.assert_allclose(data.targets[-1], [0.0, 1500.0, 0.0, 0.0])
-            np.testing.assert_array_equal(data.weights.count[:, -1], 0.0)
-            np.testing.assert_array_equal(data.weights.distance[:-1, -1], 0.0)
-            assert data.weights.distance[-1, -1] == wt
-        else:
-            assert data.ids.tolist() == [0]
-        cmd, msg = ctrl.robots[view.robot].decide(view, [], None)
-        assert cmd.role == "mpc" and msg.claim_ids.tolist() == [0]
-        ends.append(msg.positions[-1])
-    assert ends[1][1] > ends[0][1] + 100.0
-    # The next step differs only by the terminal row's moved pull: the plan is reused.
-    moved = ctrl.robots[0]._stored.robot[1][None, :]
-    nxt = build_views(sc, moved, targets, 2)[0]
-    assert ctrl.robots[nxt.robot].decide(nxt, [], msg)[0].role == "reuse"
-
-
-def test_claim_radius_claims_the_core_of_a_cluster_beyond_the_model():
-    # One model slot, three resting targets around the robot (300, 900, 2000 away):
-    # with claim_radius the message also claims those within that fraction of R1 of the
-    # planned positions (not the one at 2000 for 0.5 R1), never one a teammate covers.
-    sc = Scenario(n_robots=2, n_targets=3)
-    robots = np.array([[0.0, 0.0, 0.0, 0.0], [-4000.0, 0.0, 0.0, 0.0]])
-    targets = np.array([[300.0, 0.0, 0.0, 0.0], [0.0, 900.0, 0.0, 0.0],
-                        [0.0, -2000.0, 0.0, 0.0]])
-    view = build_views(sc, robots, targets, 1)[0]
-    N = 5
-
-    def claimed(msg):
-        return sorted(int(t) for t, c in zip(msg.claim_ids, msg.claims.T) if c.any())
-
-    _, plain = _coop(sc, n_targets_max=1).robots[view.robot].decide(view, [], None)
-    assert claimed(plain) == [0]
-    _, half = _coop(sc, n_targets_max=1, claim_radius=0.5).robots[0].decide(view, [], None)
-    assert claimed(half) == [0, 1] and half.claims.shape == (N + 1, 2)
-    ctrl = _coop(sc, n_targets_max=1, claim_radius=1.0)
-    _, full = ctrl.robots[view.robot].decide(view, [], None)
-    assert claimed(full) == [0, 1, 2]
-    # Robot 1's plan observes target 1 at every step (and is nearer to it: the tie rule
-    # keeps its claim), so robot 0 does not claim it.
-    msg1 = PlanMessage(1, 0, np.tile([0.0, 900.0], (N + 1, 1)), np.array([1]),
-                       np.ones((N + 1, 1), dtype=bool), np.zeros(0, int), np.zeros((0, 4)),
-                       np.zeros(0, int))
-    _, other = ctrl.robots[view.robot].decide(view, [msg1], None)
-    assert claimed(other) == [0, 2]
-
-
-def test_group_reports_let_a_reported_cluster_be_the_group():
-    # Robot 0 sees one target racing off; robot 1 reports three resting targets 3500
-    # away.  Only with group_reports is the reported cluster robot 0's group; the MILP
-    # still holds only what robot 0 knows first-hand.
-    sc = Scenario(n_robots=2, n_targets=4)
-    robots = np.array([[0.0, 0.0, 0.0, 0.0], [3500.0, 0.0, 0.0, 0.0]])
-    targets = np.array([[500.0, 0.0, -150.0, 0.0], [3500.0, 500.0, 0.0, 0.0],
-                        [3500.0, -500.0, 0.0, 0.0], [3900.0, 0.0, 0.0, 0.0]])
-    view = build_views(sc, robots, targets, 1)[0]
-    assert view.target_ids.tolist() == [0]
-    N = 5
-    report = PlanMessage(1, 0, np.tile([3500.0, 0.0], (N + 1, 1)), np.zeros(0, int),
-                         np.zeros((N + 1, 0), bool), np.array([1, 2, 3]), targets[1:],
-                         np.array([0, 0, 0]))
-    for on, group in ((False, [0]), (True, [1, 2, 3])):
-        data = _coop(sc, group_steps=40, group_reports=on).robots[view.robot].model_data(view, [report], None)
-        assert sorted(data.candidates.ids[data.group].tolist()) == group
-        assert data.ids.tolist() == [0]
-
-
-def test_kept_reports_outlive_the_senders_range():
-    # Robot 1 reports target 1 at step 0; at step 1 no message arrives.  Robot 0 still
-    # knows target 1 (dead-reckoned from the report) with keep_reports, not without.
-    sc = Scenario(n_robots=2, n_targets=2)
-    robots, targets = _scene([(0, 0), (4000, 0)], [(300, 0), (4000, 300)], (0.0, 0.0))
-    N = 5
-    report = PlanMessage(1, 0, np.tile([4000.0, 0.0], (N + 1, 1)), np.zeros(0, int),
-                         np.zeros((N + 1, 0), bool), np.array([1]),
-                         np.array([[6500.0, 0.0, 50.0, 0.0]]), np.array([0]))
-    for keep, known in ((False, [0]), (True, [0, 1])):
-        ctrl = _coop(sc, keep_reports=keep)
-        v0, v1 = (build_views(sc, robots, targets, t)[0] for t in (0, 1))
-        assert sorted(ctrl.robots[v0.robot].candidates(v0, [report]).ids.tolist()) == [0, 1]
-        cand = ctrl.robots[v1.robot].candidates(v1, [])
-        assert sorted(cand.ids.tolist()) == known
-        if keep:
-            j = cand.ids.tolist().index(1)
-            np.testing.assert_allclose(cand.states[j], [6550.0, 0.0, 50.0, 0.0])
-            assert cand.reported[j] and cand.seen[j] == 0
-    # Forgotten once older than max(memory_steps, search_memory_steps).
-    ctrl = _coop(sc, keep_reports=True, memory_steps=2, search_memory_steps=3)
-    ctrl.robots[0].candidates(build_views(sc, robots, targets, 0)[0], [report])
-    assert ctrl.robots[0].candidates(build_views(sc, robots, targets, 3)[0], []).ids.tolist() == [0, 1]
-    assert ctrl.robots[0].candidates(build_views(sc, robots, targets, 4)[0], []).ids.tolist() == [0]
-
-
 # --------------------------------------------------------------------------- bad input
 @pytest.mark.parametrize("params, field", [
     ({"model.input_blocks": [6]}, "controller.model.input_blocks"),
@@ -659,7 +353,6 @@ def test_kept_reports_outlive_the_senders_range():
     ({"update": "jacobi"}, "controller.update"),
     ({"tie_rule": "coin"}, "controller.tie_rule"),
     ({"n_robots_max": 3}, "controller.n_robots_max"),
-    ({"model.target_weights": False}, "controller.model.target_weights"),
     ({"coverage_weight": 1.5}, "controller.coverage_weight"),
     ({"reuse_steps": 5}, "controller.reuse_steps"),
     ({"tie_rule": "nearest ", "update": "sequential"}, "controller.tie_rule"),
@@ -667,23 +360,51 @@ def test_kept_reports_outlive_the_senders_range():
     ({"group_steps": -1}, "controller.group_steps"),
     ({"group_steps": 2.5}, "controller.group_steps"),
     ({"group_other_weight": 1.5}, "controller.group_other_weight"),
-    ({"group_yield": "yes"}, "controller.group_yield"),
-    ({"keep_reports": 1}, "controller.keep_reports"),
-    ({"merge_radius": -1.0}, "controller.merge_radius"),
-    ({"group_goal_weight": -0.5}, "controller.group_goal_weight"),
     ({"group_covered": None}, "controller.group_covered"),
-    ({"claim_radius": 1.2}, "controller.claim_radius"),
-    ({"group_reports": "no"}, "controller.group_reports"),
-    ({"group_keep": 1.5}, "controller.group_keep"),
-    ({"group_assign": 1}, "controller.group_assign"),
-    ({"release_others": "on"}, "controller.release_others"),
-    ({"group_discount": 0.0}, "controller.group_discount"),
-    ({"group_discount": 1.1}, "controller.group_discount"),
 ])
 def test_bad_parameters_name_the_field(params, field):
     with pytest.raises(ConfigError) as err:
         make_controller("mpc-coop", params)
     assert err.value.field == field
+
+
+RETIRED_OFF = {"plan_shared": False, "goal_weight": 0.0, "sticky": False, "merge_radius": 0.0,
+               "group_reports": False, "claim_radius": 0.0, "keep_reports": False,
+               "group_goal_weight": 0.0, "group_yield": False, "group_keep": 0.0,
+               "group_assign": False, "release_others": False, "group_discount": 1.0,
+               "n_robots_max": 1}
+
+
+@pytest.mark.parametrize("name", sorted(RETIRED_OFF))
+def test_retired_options_are_unknown_keys(name):
+    # The 13 options that lost their screens (and n_robots_max, now the structure: one
+    # robot per MILP) are no parameters any more: a user who names one is told so.
+    with pytest.raises(ConfigError, match="unknown key") as err:
+        make_controller("mpc-coop", {name: RETIRED_OFF[name]})
+    assert err.value.field == f"controller.{name}"
+
+
+def test_stored_records_with_retired_options_rerun_at_their_off_value():
+    from cmommt.controllers.base import stored_params
+    from cmommt.controllers.mpc_coop import CoopMPC
+
+    # A record of f6412a5 names every retired option at the value the controller now
+    # always has (and model.target_weights = true): it reruns as today's defaults.
+    old = {**make_controller("mpc-coop").params_dict(), **RETIRED_OFF}
+    old["model"] = {**old["model"], "target_weights": True}
+    again = make_controller("mpc-coop", stored_params(CoopMPC, old))
+    assert again.params == make_controller("mpc-coop").params
+    # A record made with a screened variant cannot be rerun by this controller.
+    with pytest.raises(ConfigError, match="reruns only with the cmommt that made it") as err:
+        stored_params(CoopMPC, {**old, "group_keep": 0.6})
+    assert err.value.field == "controller.group_keep"
+
+
+def test_one_robot_per_milp_and_target_weights_are_structure():
+    sc = Scenario(n_robots=2, n_targets=2)
+    ctrl = _coop(sc, **{"model.target_weights": False})
+    assert ctrl.robots[0].model_params.target_weights
+    assert "n_robots_max" not in ctrl.params_dict()
 
 
 def test_bad_solver_options_fail_at_reset():

@@ -212,10 +212,19 @@ def stored_params(cls: type[Controller], params: Mapping[str, Any] | None) -> di
     As :func:`normalize_params`, and a field the record does not name takes the value
     listed for it in the Params class's ``absent_means`` (fields added, or whose default
     changed, after runs of an older cmommt were stored without them); any other missing
-    field had today's default.  Feeding the result to :func:`make_controller` reruns the
+    field had today's default.  A name in the Params class's ``retired`` (an option
+    removed since) is dropped when the record holds the value the controller now always
+    behaves as, and is a :class:`~cmommt.errors.ConfigError` otherwise (that run needs
+    the cmommt that made it).  Feeding the result to :func:`make_controller` reruns the
     stored run.
     """
     flat = normalize_params(cls, params)
+    retired: Mapping[str, Any] = getattr(cls.Params, "retired", {})
+    for key, value in retired.items():
+        if key in flat and (given := flat.pop(key)) != value:
+            raise ConfigError(f"controller.{key}", f"was removed from {cls.name} (it is "
+                              f"always {value!r} now); a run made with {key} = {given!r} "
+                              f"reruns only with the cmommt that made it")
     absent: Mapping[str, Any] = getattr(cls.Params, "absent_means", {})
     return {**{k: v for k, v in absent.items() if k not in flat}, **flat}
 

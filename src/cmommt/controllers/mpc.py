@@ -170,7 +170,8 @@ class MPCParams:
             observation_range_model=None if r1_model == r1 else float(r1_model))
 
 
-def _improved_model() -> CmommtModelParams:
+def improved_model() -> CmommtModelParams:
+    """The model options of ``mpc`` (and, with per-call target weights, of ``mpc-coop``)."""
     return CmommtModelParams(velocity_constraint="polygon", q_center=1e-4,
                              center_weighting="terminal",
                              fixed_targets=True, reach_bounds=True, continuous_s=True,
@@ -187,7 +188,7 @@ class ImprovedMPCParams(MPCParams):
     solver's measured settings.
     """
 
-    model: CmommtModelParams = field(default_factory=_improved_model)
+    model: CmommtModelParams = field(default_factory=improved_model)
     observation_margin: bool = True
     memory_steps: int = 20
     n_targets_max: int = 5

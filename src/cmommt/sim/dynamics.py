@@ -28,6 +28,13 @@ def target_prediction(dt: float, rho: float) -> np.ndarray:
     )
 
 
+def damped_steps(rho: float, k: int) -> float:
+    """``sum_{i<k} rho^i``: eq. (3) applied ``k`` times moves a target by ``v dt`` times
+    this (its predicted position is ``p + v dt damped_steps(rho, k)``, :func:`target_prediction`
+    in closed form)."""
+    return sum(rho**i for i in range(k))
+
+
 def step(states: np.ndarray, accel: np.ndarray, dt: float) -> np.ndarray:
     """Advance ``(n, 4)`` robot states by one step under ``(n, 2)`` accelerations (eq. (2))."""
     out = np.empty_like(states)

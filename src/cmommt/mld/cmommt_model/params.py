@@ -10,6 +10,7 @@ import numpy as np
 
 from cmommt.errors import ConfigError
 from cmommt.mld.cmommt_model.coop import check_input_blocks
+from cmommt.sim.dynamics import damped_steps
 from cmommt.validation import check_bool_fields, check_int, check_real
 
 VelocityConstraint = Literal["box", "polygon"]
@@ -244,7 +245,7 @@ class BigM:
     def for_model(cls, params: CmommtModelParams, horizon: int) -> BigM:
         r_poly = params.polygon_radius
         # Geometric sum of the damped velocity of eq. (3) over N steps.
-        travel = params.target_speed * params.dt * sum(params.rho**i for i in range(horizon))
+        travel = params.target_speed * params.dt * damped_steps(params.rho, horizon)
         r_t = r_poly + travel
         d_max = 2.0 * r_t
         return cls(robot_radius=r_poly, target_radius=r_t, d_max=d_max,
