@@ -186,6 +186,27 @@ def _nested_fields(params_cls: type) -> dict[str, type]:
             if isinstance(hints.get(f.name), type) and dataclasses.is_dataclass(hints[f.name])}
 
 
+def flat_params(params: Any, prefix: str = "") -> dict[str, Any]:
+    """Parameters as one flat mapping with dotted names: ``{"model.q_center": 1e-4}``.
+
+    ``params`` is a parameter dataclass (its nested dataclasses are tables) or a mapping
+    such as a stored ``params_dict`` (its nested mappings are tables).  The one
+    flattening of parameters in the package.
+    """
+    if dataclasses.is_dataclass(params) and not isinstance(params, type):
+        items = [(f.name, getattr(params, f.name)) for f in dataclasses.fields(params)]
+    else:
+        items = list(params.items())
+    out: dict[str, Any] = {}
+    for key, value in items:
+        if (dataclasses.is_dataclass(value) and not isinstance(value, type)) \
+                or isinstance(value, Mapping):
+            out.update(flat_params(value, f"{prefix}{key}."))
+        else:
+            out[prefix + key] = value
+    return out
+
+
 def normalize_params(cls: type[Controller], params: Mapping[str, Any] | None) -> dict[str, Any]:
     """User parameters as one flat mapping with dotted names for nested tables.
 

@@ -36,6 +36,7 @@ from cmommt.controllers.base import (
     Controller,
     DecentralizedController,
     RobotController,
+    flat_params,
     register_controller,
 )
 from cmommt.controllers.baselines import RandomWalk, velocity_tracking
@@ -195,20 +196,9 @@ class ImprovedMPCParams(MPCParams):
     solver_tuning: bool = True
 
 
-def _flat(params: Any, prefix: str = "") -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for f in dataclasses.fields(params):
-        value = getattr(params, f.name)
-        if dataclasses.is_dataclass(value):
-            out.update(_flat(value, f"{prefix}{f.name}."))
-        else:
-            out[prefix + f.name] = value
-    return out
-
-
 #: Parameters of ``mpc`` whose defaults differ from the seed's letter (dotted names).
-MPC_DEFAULTS = {k: v for k, v in _flat(ImprovedMPCParams()).items()
-                if _flat(MPCParams())[k] != v}
+MPC_DEFAULTS = {k: v for k, v in flat_params(ImprovedMPCParams()).items()
+                if flat_params(MPCParams())[k] != v}
 
 
 def _brake(state: np.ndarray, dt: float, a_max: float) -> np.ndarray:

@@ -145,15 +145,6 @@ def validate_sweep(defn: Definition, grid: Grid) -> None:
         parse_params(get_controller(c), defn.controller_params.get(c, {}))
 
 
-def _flat(d: Any, prefix: str = "") -> dict[str, Any]:
-    if not isinstance(d, dict):
-        return {prefix[:-1]: d}
-    out: dict[str, Any] = {}
-    for k, v in d.items():
-        out.update(_flat(v, f"{prefix}{k}."))
-    return out
-
-
 def check_stored_params(defn: Definition, grid: Grid, rows: list[dict[str, Any]]) -> None:
     """Refuse to resume runs whose stored parameters differ from what would run now.
 
@@ -167,7 +158,7 @@ def check_stored_params(defn: Definition, grid: Grid, rows: list[dict[str, Any]]
     import json
 
     from cmommt.controllers import get_controller, make_controller
-    from cmommt.controllers.base import stored_params
+    from cmommt.controllers.base import flat_params, stored_params
 
     current: dict[str, dict[str, Any]] = {}
     seen: set[tuple[str, str]] = set()
@@ -178,9 +169,9 @@ def check_stored_params(defn: Definition, grid: Grid, rows: list[dict[str, Any]]
         seen.add((ctrl, text))
         if ctrl not in current:
             made = make_controller(ctrl, defn.controller_params.get(ctrl, {})).params_dict()
-            current[ctrl] = _flat(json.loads(json.dumps(made, default=str)))
+            current[ctrl] = flat_params(json.loads(json.dumps(made, default=str)))
         now = current[ctrl]
-        stored = _flat(stored_params(get_controller(ctrl), json.loads(text)))
+        stored = flat_params(stored_params(get_controller(ctrl), json.loads(text)))
         for key in sorted(stored):
             if key not in now:
                 raise ConfigError(f"param.{ctrl}", f"the store's runs of {ctrl} have a "
