@@ -99,17 +99,20 @@ def test_network_delivers_once_to_recipients_fixed_at_sending():
     net.send([Message(0, 0), Message(2, 0)], near)
     far = _distances([(0, 0), (30000, 0), (20000, 0)])
     # Robot 1 moved away after the sending: it still gets what reached it then.
-    assert [(m.sender, m.step) for m in net.receive(1)] == [(0, 0)]
-    assert net.receive(1) == ()                         # reading empties the inbox
-    assert net.receive(2) == () and net.receive(0) == ()
+    assert [(m.sender, m.step) for m in net.receive(1, 0)] == [(0, 0)]
+    assert net.receive(1, 0) == ()                      # reading empties the inbox
+    assert net.receive(2, 0) == () and net.receive(0, 0) == ()
     net.send([Message(1, 1)], far)
-    assert net.receive(0) == ()
+    assert net.receive(0, 1) == ()
+    # The seed's channel has no delay: a message is due at its own step, not before.
+    net.send([Message(0, 3)], near)
+    assert net.receive(1, 2) == () and [m.step for m in net.receive(1, 3)] == [3]
 
 
 def test_message_reach_limits_delivery_and_is_validated():
     net = Network(RangeChannel(5000.0), 3)
     net.send([Message(0, 0, reach=3500.0)], _distances([(0, 0), (3000, 0), (4000, 0)]))
-    assert [m.sender for m in net.receive(1)] == [0] and net.receive(2) == ()
+    assert [m.sender for m in net.receive(1, 0)] == [0] and net.receive(2, 0) == ()
     with pytest.raises(Exception, match="message.reach"):
         Message(0, 0, reach=-1.0)
     with pytest.raises(Exception, match="channel.range"):

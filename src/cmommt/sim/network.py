@@ -15,13 +15,19 @@ delayed.  Delivery semantics that every channel keeps:
 * a message is stamped with its sender and the step it was sent at;
 * its recipients are fixed at the time of sending, from the robots' positions then
   (and, for a message with a ``reach``, also no farther than that);
-* a robot's inbox holds what reached it since it last read its inbox, in the order of
-  the senders' indices (then of sending), and reading empties it.
+* a message is due at the receiver at the step the channel says (the seed's channel:
+  the step it was sent at, no delay);
+* a robot's inbox holds what is due and reached it since it last read its inbox, in the
+  order of the senders' indices (then of sending), and reading empties it.
 
 So a robot that acts once per step reads, at step ``t``, what the others sent after its
 own action at ``t - 1``: the messages of step ``t - 1`` when all robots act at once, and
 also the messages of step ``t`` of the robots acting before it when they act in turn
 (:class:`cmommt.sim.team.Team`).
+
+Channel models beyond the seed's (relaying, delay, loss, a bound on a message's size)
+are further channel classes on this seam: they decide the recipients and the due step
+of each message in :meth:`Network.send`; controllers see only their inboxes.
 """
 
 from __future__ import annotations
@@ -81,6 +87,10 @@ class RangeChannel:
     def __post_init__(self) -> None:
         object.__setattr__(self, "range", check_real("channel.range", self.range, 0.0))
 
+    def due(self, message: Message) -> int:
+        """The step at which ``message`` reaches its recipients: the step it was sent."""
+        return message.step
+
     def links(self, distances: np.ndarray) -> np.ndarray:
         """``(n, n)`` bool: robot ``i`` hears robot ``j`` now (``i != j``).
 
@@ -113,7 +123,8 @@ class Network:
     def __init__(self, channel: RangeChannel, n_robots: int) -> None:
         self.channel = channel
         self.n_robots = check_int("n_robots", n_robots, 1)
-        self._inboxes: list[list[Message]] = [[] for _ in range(self.n_robots)]
+        # Per robot: (due step, message) not read yet.
+        self._inboxes: list[list[tuple[int, Message]]] = [[] for _ in range(self.n_robots)]
 
     def send(self, messages: Sequence[Message], distances: np.ndarray) -> None:
         """Hand ``messages`` to their recipients, fixed now from ``distances`` ``(n, n)``."""
@@ -127,11 +138,13 @@ class Network:
             to = hears[msg.sender]
             if msg.reach is not None:
                 to = to & (distances[msg.sender] <= msg.reach)
+            due = self.channel.due(msg)
             for r in np.flatnonzero(to).tolist():
-                self._inboxes[r].append(msg)
+                self._inboxes[r].append((due, msg))
 
-    def receive(self, robot: int) -> tuple[Message, ...]:
-        """What reached ``robot`` since its last call, by sender index, then sending order."""
+    def receive(self, robot: int, step: int) -> tuple[Message, ...]:
+        """What is due at ``step`` and reached ``robot`` since its last call, by sender
+        index, then sending order; what is not due yet stays for a later call."""
         box = self._inboxes[robot]
-        self._inboxes[robot] = []
-        return tuple(sorted(box, key=lambda m: m.sender))
+        self._inboxes[robot] = [(d, m) for d, m in box if d > step]
+        return tuple(sorted((m for d, m in box if d <= step), key=lambda m: m.sender))

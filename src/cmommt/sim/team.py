@@ -3,7 +3,7 @@
 :class:`Team` is the adapter between what one robot does
 (:class:`~cmommt.sim.interface.RobotControllerProtocol`) and the simulator's loop, which
 asks for the whole team's :class:`~cmommt.sim.interface.Command` once per step.  Per
-step it hands each robot its own view and its inbox (:meth:`Network.receive`), collects
+step it hands each robot its own view and its inbox (:meth:`~cmommt.sim.network.Network.receive`), collects
 its decision and hands the robot's message to the network, which fixes the recipients
 from the robots' positions at that moment.  Nothing else passes between the robots.
 
@@ -69,7 +69,7 @@ class Team:
         held: list[Message] = []
         self.heard = {}
         for view in views:
-            inbox = self.network.receive(view.robot)
+            inbox = self.network.receive(view.robot, obs.step)
             self.heard[view.robot] = tuple(m.sender for m in inbox)
             decision = self.robots[view.robot].act(view, inbox)
             decisions.append(decision)
