@@ -394,6 +394,9 @@ def test_stored_records_with_retired_options_rerun_at_their_off_value():
     old["model"] = {**old["model"], "target_weights": True}
     again = make_controller("mpc-coop", stored_params(CoopMPC, old))
     assert again.params == make_controller("mpc-coop").params
+    # A record from before the group choice (benchmarks/results/study_coop) ran without it.
+    before_groups = {k: v for k, v in old.items() if not k.startswith("group_")}
+    assert make_controller("mpc-coop", stored_params(CoopMPC, before_groups)).params.group_steps == 0
     # A record made with a screened variant cannot be rerun by this controller.
     with pytest.raises(ConfigError, match="reruns only with the cmommt that made it") as err:
         stored_params(CoopMPC, {**old, "group_keep": 0.6})

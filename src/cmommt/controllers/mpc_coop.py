@@ -68,8 +68,7 @@ FAST_SOLVER_OPTIONS: dict[str, dict[str, Any]] = {
     "highs": {"mip_heuristic_effort": 0.0, "mip_heuristic_run_feasibility_jump": False,
               "mip_allow_restart": False},
 }
-#: Options that lost their screens and were removed after f6412a5, with the value the
-#: controller has behaved as since; stored runs name them (read by ``stored_params``).
+#: Options removed after f6412a5 (they lost their screens), at the value they always have now.
 RETIRED: dict[str, Any] = {
     "n_robots_max": 1, "plan_shared": False, "goal_weight": 0.0, "sticky": False,
     "merge_radius": 0.0, "group_reports": False, "claim_radius": 0.0, "keep_reports": False,
@@ -91,6 +90,8 @@ class CoopMPCParams(ImprovedMPCParams):
 
     n_robots_max: ClassVar[int] = 1  # type: ignore[misc]  # as a ClassVar: no field, no option
     retired: ClassVar[Mapping[str, Any]] = RETIRED
+    # Runs stored before the group choice ran without one (benchmarks/results/study_coop).
+    absent_means: ClassVar[Mapping[str, Any]] = {**ImprovedMPCParams.absent_means, "group_steps": 0}
     lp_first: bool = True
     """As for ``mpc``; on here: the same A on the tuning seeds at about 0.85x the time."""
     drop_bound: bool = True
@@ -509,8 +510,7 @@ class CoopMPC(DecentralizedMPC):
         return self.params.update == "sequential"
 
     def reset(self, scenario: Scenario, rngs: Sequence[np.random.Generator]) -> None:
-        p = self.params
-        r3 = scenario.communication_range
+        p, r3 = self.params, scenario.communication_range
         if p.message_range is not None and p.message_range > r3:
             raise ConfigError("controller.message_range", f"must be <= the scenario's "
                               f"communication_range R3 = {r3:g}, got {p.message_range:g}")
