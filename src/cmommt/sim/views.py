@@ -18,6 +18,9 @@ Three knowledge rules (``Scenario.knowledge``):
 Under every rule a robot knows the states (position and velocity) of its teammates
 within R3 and, for each teammate, how many targets that teammate observes (which the
 seed's follow rule of section 4 needs).  Distances are Euclidean; "within" means ``<=``.
+Who hears whom ("within R3") is the network layer's answer
+(:meth:`cmommt.sim.network.RangeChannel.links` of :func:`~cmommt.sim.network.channel_of`),
+the same that delivers the controllers' messages.
 """
 
 from __future__ import annotations
@@ -29,6 +32,7 @@ import numpy as np
 
 from cmommt.config import Scenario
 from cmommt.sim.neighbours import Pairs, distances, pairs_within
+from cmommt.sim.network import RangeChannel, channel_of
 
 #: Above this many robot-target pairs a :class:`Geometry` finds neighbours through the
 #: grid of :mod:`cmommt.sim.neighbours` instead of all-pairs distance matrices (below it
@@ -175,14 +179,15 @@ def observed_any(geometry: Geometry, observation_range: float) -> np.ndarray:
     return out
 
 
-def knowledge_matrix(scenario: Scenario, geometry: Geometry) -> tuple[np.ndarray, np.ndarray]:
+def knowledge_matrix(scenario: Scenario, geometry: Geometry,
+                     channel: RangeChannel | None = None) -> tuple[np.ndarray, np.ndarray]:
     """``(known, comm)``: ``known[i, j]`` robot i knows target j; ``comm[i, k]`` i and k talk.
 
-    ``comm`` excludes the diagonal.  Vectorised over all robots at once, on the dense
-    matrices (the reference the indexed path of :func:`build_views` is tested against).
+    ``comm`` is ``channel.links`` (the scenario's channel by default; no diagonal).
+    Vectorised over all robots at once, on the dense matrices (the reference the indexed
+    path of :func:`build_views` is tested against).
     """
-    comm = geometry.rr <= scenario.communication_range
-    np.fill_diagonal(comm, False)
+    comm = (channel_of(scenario) if channel is None else channel).links(geometry.rr)
     senses = geometry.rt <= scenario.sensing_range
     observes = observed_matrix(geometry, scenario.observation_range)
     comm_i = comm.astype(np.int32)
@@ -206,8 +211,8 @@ class _Knowledge:
     obs_counts: np.ndarray      # (nR,) targets each robot observes
 
 
-def _dense_knowledge(scenario: Scenario, geo: Geometry) -> _Knowledge:
-    known, comm = knowledge_matrix(scenario, geo)
+def _dense_knowledge(scenario: Scenario, geo: Geometry, channel: RangeChannel) -> _Knowledge:
+    known, comm = knowledge_matrix(scenario, geo, channel)
     observes = observed_matrix(geo, scenario.observation_range)
     by_teammate = (comm.astype(np.int32) @ observes.astype(np.int32)) > 0
     ki, kj = np.nonzero(known)
@@ -259,9 +264,9 @@ def view_reach(scenario: Scenario) -> float:
     return scenario.sensing_range
 
 
-def _indexed_knowledge(scenario: Scenario, geo: Geometry) -> _Knowledge:
-    r1, r2, r3 = (scenario.observation_range, scenario.sensing_range,
-                  scenario.communication_range)
+def _indexed_knowledge(scenario: Scenario, geo: Geometry, channel: RangeChannel) -> _Knowledge:
+    # The grid answers "within the channel's range", the same pairs as channel.links.
+    r1, r2, r3 = scenario.observation_range, scenario.sensing_range, channel.range
     comm = geo.robot_pairs(r3)
     if scenario.knowledge == "sensing":
         cand = geo.target_pairs(view_reach(scenario))
@@ -280,13 +285,16 @@ def _indexed_knowledge(scenario: Scenario, geo: Geometry) -> _Knowledge:
 
 
 def build_views(scenario: Scenario, robots: np.ndarray, targets: np.ndarray, step: int = 0,
-                geometry: Geometry | None = None) -> list[LocalView]:
-    """The local view of every robot for one global state."""
+                geometry: Geometry | None = None,
+                channel: RangeChannel | None = None) -> list[LocalView]:
+    """The local view of every robot for one global state (``channel``: who hears whom,
+    the scenario's by default, as :func:`knowledge_matrix`)."""
     geo = geometry if geometry is not None else Geometry.of(robots, targets)
+    ch = channel_of(scenario) if channel is None else channel
     if geo.indexed and scenario.knowledge != "global":
-        kn = _indexed_knowledge(scenario, geo)
+        kn = _indexed_knowledge(scenario, geo, ch)
     else:
-        kn = _dense_knowledge(scenario, geo)
+        kn = _dense_knowledge(scenario, geo, ch)
     n_r = robots.shape[0]
     ks, cs = kn.known.start(n_r), kn.comm.start(n_r)
     # One gather for all robots; each view holds its own slices of these fresh arrays.
