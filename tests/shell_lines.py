@@ -45,6 +45,9 @@ REPO = Path(__file__).resolve().parent.parent
 SETUP = {"python3 -m venv", "python -m venv", ".", "source", "pip", "pip3", "cd", "git",
          "apt-get", "apt", "sudo", "python -m pip", "python3 -m pip"}
 
+#: pytest options that take a separate value (``-n 2``, ``-m "not slow"``).
+PYTEST_VALUED = {"-n", "-m", "-k", "-p", "--durations", "--deselect", "--maxfail"}
+
 #: Options whose value is a file or folder the command writes.
 OUTPUT_FLAGS = {"--out", "-o", "--output", "--plot", "--csv", "--db"}
 
@@ -334,8 +337,11 @@ def check_line(line: str, ws: Workspace, execute: bool) -> None:
             continue
         if words[0] in ("python", "python3") and len(words) > 1:
             if words[1:3] == ["-m", "pytest"]:
-                for w in words[3:]:
-                    if not w.startswith("-") and not (REPO / w).exists():
+                args = iter(words[3:])
+                for w in args:
+                    if w in PYTEST_VALUED:
+                        next(args, None)  # the option's value, not a path
+                    elif not w.startswith("-") and not (REPO / w).exists():
                         raise LineError(f"{line!r}: no such path {w}")
                 continue
             script = REPO / words[1]
