@@ -87,3 +87,53 @@ def test_sigterm_exits_143_and_leaves_no_files(tmp_path):
     assert proc.returncode == 143, err
     assert "terminated" in err and "Traceback" not in err
     assert list(tmp_path.iterdir()) == []
+
+
+def test_baseline_and_bound_put_a_run_beside_its_yardstick(capsys):
+    """`--baseline NAME --bound`: the baseline's A is a separate run of NAME on the same
+    seed (checked against simulating it directly), and the gap share is the closed form
+    (A - A_base) / (bound - A_base) of those three numbers."""
+    from cmommt.analysis.bound import static_bound
+    from cmommt.config import Scenario
+    from cmommt.controllers import make_controller
+    from cmommt.sim.simulator import simulate
+
+    args = ["run", "--controller", "random", "--robots", "2", "--targets", "6",
+            "--steps", "40", "--seed", "4", "--baseline", "acmommt", "--bound",
+            "--no-progress"]
+    assert main([*args, "--json"]) == 0
+    s = json.loads(capsys.readouterr().out)
+    sc = Scenario(n_robots=2, n_targets=6, steps=40, seed=4)
+    ref_base = simulate(sc, make_controller("acmommt")).a_metric
+    ref_run = simulate(sc, make_controller("random"))
+    ref_bound = static_bound(ref_run.targets, 2, sc.observation_range).a_bound
+    assert s["baseline"] == "acmommt"
+    assert s["a_baseline"] == ref_base and s["a_metric"] == ref_run.a_metric
+    assert s["a_bound"] == pytest.approx(ref_bound, abs=1e-12)
+    assert s["gap_share"] == pytest.approx(
+        (ref_run.a_metric - ref_base) / (ref_bound - ref_base), rel=1e-12)
+    assert main(args) == 0
+    text = capsys.readouterr().out
+    assert f"baseline acmommt on the same seed: A-metric {ref_base:.4f}" in text
+    assert f"gap closed: {100 * s['gap_share']:.1f} %" in text
+
+
+def test_baseline_without_a_gap_says_so(capsys):
+    """At the bound (one robot, one target that never leaves R1 in 3 steps) the share is
+    undefined: None in JSON, said in words in the text."""
+    args = ["run", "--controller", "acmommt", "--robots", "1", "--targets", "1",
+            "--steps", "3", "--baseline", "acmommt", "--bound", "--no-progress"]
+    assert main([*args, "--json"]) == 0
+    s = json.loads(capsys.readouterr().out)
+    assert s["a_baseline"] == s["a_metric"] == s["a_bound"] == 1.0
+    assert s["gap_share"] is None
+    assert main(args) == 0
+    assert "none to close" in capsys.readouterr().out
+
+
+def test_bad_baseline_fails_before_the_run(tmp_path):
+    p = cli("run", "--controller", "random", "--steps", "5", "--baseline", "nope",
+            "--out", str(tmp_path / "x.npz"), cwd=tmp_path)
+    assert p.returncode == 2 and "Traceback" not in p.stderr
+    assert len(p.stderr.strip().splitlines()) == 1 and "baseline: unknown controller" in p.stderr
+    assert list(tmp_path.iterdir()) == []

@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 from typing import Any
 
 from cmommt.cli.common import (FIGURE_FORMATS, DelayedProgress, check_suffix, format_default,
                                parse_key_values, prose)
 from cmommt.config import KNOWLEDGE_RULES, RunConfig, Scenario, load_toml
 from cmommt.controllers import make_controller
+from cmommt.errors import ConfigError
 from cmommt.fileio import check_writable
 from cmommt.sim.result import RunResult
 from cmommt.sim.simulator import simulate
@@ -27,6 +29,8 @@ examples:
   cmommt run --config scenario.toml --steps 100 --plot run.png
   cmommt run --controller mpc --param horizon=3 --targets 4 --steps 20
   cmommt run --controller random --steps 50 --json
+  cmommt run --controller mpc-coop --robots 3 --targets 12 --work-radius 30000 \
+             --seed 1 --baseline acmommt --bound
 
 """ + prose("Lengths are in the seed's length unit (R1 = 2600, R2 = 3000, R3 = 5000), "
             "times in seconds.  Every other scenario field (ranges, speeds, the start "
@@ -78,6 +82,11 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--bound", action="store_true",
                    help="also compute the static upper bound on the A-metric (a_bound, "
                         "covered_bound per step) for the summary and the trajectory file")
+    p.add_argument("--baseline", metavar="NAME",
+                   help="also run controller NAME (its defaults) on the same scenario and "
+                        "seed and print its A-metric; with --bound, the share of the "
+                        "baseline -> bound gap this run closes (one seed: an example, not a "
+                        "comparison; the README's study table has 32 paired seeds)")
     p.add_argument("--no-progress", action="store_true", help="never show a progress bar")
     p.set_defaults(func=run)
 
@@ -118,12 +127,45 @@ def format_summary(summary: dict[str, Any]) -> str:
             if bound > 0 else ""
         lines.append(f"  static bound A <= {bound:.4f} (robots placed anew at every step"
                      f"{share}; per-step counts covered_bound in --json and --out)")
+    if "a_baseline" in summary:
+        base, a = summary["a_baseline"], summary["a_metric"]
+        lines.append(f"  baseline {summary['baseline']} on the same seed: A-metric "
+                     f"{base:.4f} ({a - base:+.4f})")
+        if "gap_share" in summary:
+            closed = summary["gap_share"]
+            lines.append(f"  share of the {summary['baseline']} -> bound gap closed: "
+                         + ("none to close (the baseline is at the bound)" if closed is None
+                            else f"{100 * closed:.1f} %")
+                         + " (one seed; see the README's study table for paired seeds)")
     return "\n".join(lines)
+
+
+def compare(summary: dict[str, Any], baseline: str, a_baseline: float) -> dict[str, Any]:
+    """``summary`` plus the baseline's A-metric and, with a bound, the share of its gap.
+
+    The share is :func:`cmommt.experiments.report.gap_share` on one seed:
+    ``(A - A_base) / (bound - A_base)``; ``None`` when the gap is below
+    :data:`~cmommt.experiments.report.GAP_MIN` (nothing to close).
+    """
+    from cmommt.experiments.report import gap_share
+
+    out = {**summary, "baseline": baseline, "a_baseline": float(a_baseline)}
+    if "a_bound" in summary:
+        share, _ = gap_share([summary["a_metric"]], [a_baseline], [summary["a_bound"]])
+        out["gap_share"] = None if math.isnan(share) else share
+    return out
 
 
 def run(args: argparse.Namespace) -> int:
     config = build_config(args)
     controller = make_controller(config.controller, config.controller_params)
+    # Built now so that a bad name fails before the run, not after it.
+    baseline = None
+    if args.baseline is not None:
+        try:
+            baseline = make_controller(args.baseline, {})
+        except ConfigError as exc:
+            raise ConfigError("baseline", exc.message) from None
     # Fail on an unwritable destination now, not after the run.
     # An empty --out/--plot is an error, not "no file": `is not None`, not truthiness.
     for field, path, formats in (("out", args.out, (".npz",)),
@@ -145,6 +187,11 @@ def run(args: argparse.Namespace) -> int:
 
         save_run_plot(result, args.plot)
     summary = result.summary()
+    if baseline is not None:
+        with DelayedProgress(f"{args.baseline} run", enabled=not args.no_progress) as bar:
+            base = simulate(RunConfig(scenario=config.scenario, controller=args.baseline),
+                            baseline, progress=bar)
+        summary = compare(summary, args.baseline, base.a_metric)
     print(json.dumps(summary, sort_keys=True) if args.json else format_summary(summary))
     if args.out and not args.json:
         print(f"  trajectory file: {args.out}")
