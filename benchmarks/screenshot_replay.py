@@ -18,6 +18,26 @@ ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-f
         "--disable-background-networking", "--disable-component-update", "--disable-sync"]
 
 
+#: The page's elements whose text a screenshot records (cmommt.viz.provenance), so that
+#: tests/viz/test_committed_figures.py can hold the committed screenshot to today's run.
+SHOWN = ("step", "steps", "time", "observed", "n-targets", "ametric", "ametric-final")
+
+
+def _label(png: Path, config: dict, shown: list[str]) -> None:
+    """Rewrite ``png`` with the run's configuration and the shown texts as text chunks."""
+    from PIL import Image
+    from PIL.PngImagePlugin import PngInfo
+
+    from cmommt.viz.provenance import png_text
+
+    info = PngInfo()
+    for key, value in png_text([config], shown).items():
+        info.add_itxt(key, value)
+    with Image.open(png) as im:
+        im.load()
+        im.save(png, format="PNG", optimize=True, pnginfo=info)
+
+
 def main() -> int:
     p = argparse.ArgumentParser(description="Screenshot a cmommt replay page at one step.")
     p.add_argument("page", type=Path, help="the replay page (cmommt replay RUN.npz -o PAGE.html)")
@@ -51,6 +71,9 @@ def main() -> int:
             page.wait_for_function(f"document.body.dataset.step === '{step}'")
             tmp = args.out.with_name(args.out.name + ".tmp.png")
             page.screenshot(path=str(tmp), full_page=True)
+            shown = [f"#{key}={page.text_content('#' + key)}" for key in SHOWN]
+            config = page.evaluate("() => window.cmommtReplay.data.config")
+            _label(tmp, config, shown)
             tmp.replace(args.out)
         finally:
             ctx.close()

@@ -340,13 +340,21 @@ def save_frame(result: RunResult, path: str | Path, step: int | None = None,
         raise UsageError(f"frame: must be a step in [0, {result.steps}], got {step!r}")
     scene = Scene(result, opt)
     scene.render(int(t))
+    from cmommt.viz.provenance import figure_texts, png_text
+
+    chunks = png_text([result.config], figure_texts(scene.fig))
 
     def write(tmp: str) -> None:
         from PIL import Image
+        from PIL.PngImagePlugin import PngInfo
 
+        info = PngInfo()
+        for key, value in chunks.items():
+            info.add_itxt(key, value)
         rgba = scene.canvas.buffer_rgba()
         Image.frombuffer("RGBA", scene.canvas.get_width_height(), bytes(rgba), "raw", "RGBA",
-                         0, 1).convert("RGB").save(tmp, format="PNG", optimize=True)
+                         0, 1).convert("RGB").save(tmp, format="PNG", optimize=True,
+                                                   pnginfo=info)
 
     atomic_write(path, write, suffix=".png")
     return int(t)

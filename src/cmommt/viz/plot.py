@@ -197,14 +197,26 @@ def plot_runs(results: Sequence[RunResult], *, titles: Sequence[str] | None = No
     return fig
 
 
-def save_figure(fig: Any, path: str | Path, dpi: int = DPI) -> Path:
-    """Write ``fig`` atomically to ``path`` (format from the suffix) and close it."""
+def save_figure(fig: Any, path: str | Path, dpi: int = DPI,
+                runs: Sequence[RunResult] = ()) -> Path:
+    """Write ``fig`` atomically to ``path`` (format from the suffix) and close it.
+
+    A PNG of ``runs`` carries their configurations and the figure's printed text
+    (:mod:`cmommt.viz.provenance`), so a committed figure can be checked against today's.
+    """
     import matplotlib.pyplot as plt
 
     suffix = Path(path).suffix or ".png"
+    metadata = None
+    if runs and suffix.lower() == ".png":
+        from cmommt.viz.provenance import figure_texts, png_text
+
+        fig.canvas.draw()
+        metadata = png_text((r.config for r in runs), figure_texts(fig))
     try:
         return atomic_write(path, lambda tmp: fig.savefig(tmp, format=suffix[1:], dpi=dpi,
-                                                          bbox_inches="tight"),
+                                                          bbox_inches="tight",
+                                                          metadata=metadata),
                             suffix=suffix)
     finally:
         plt.close(fig)
@@ -222,10 +234,12 @@ def save_run_plot(result: RunResult | Sequence[RunResult], path: str | Path, *,
     matplotlib.use("Agg", force=False)
 
     if isinstance(result, RunResult):
+        runs: Sequence[RunResult] = (result,)
         fig = plot_run(result, **kwargs).figure
     else:
-        fig = plot_runs(result, **kwargs)
-    return save_figure(fig, path, dpi)
+        runs = tuple(result)
+        fig = plot_runs(runs, **kwargs)
+    return save_figure(fig, path, dpi, runs=runs)
 
 
 __all__ = ["DPI", "default_title", "plot_run", "plot_runs", "range_handles", "robot_colors",
