@@ -12,6 +12,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from cmommt.cli.main import main
@@ -111,3 +112,97 @@ def test_solve_reads_a_file_with_a_byte_order_mark(tmp_path: Path) -> None:
     p = subprocess.run([*CLI, "solve", str(tmp_path / "r.jsonl")], capture_output=True,
                        timeout=120)
     assert p.returncode == 0 and json.loads(p.stdout)["status"] == "optimal"
+
+
+def _damaged(run_file: Path, folder: Path, name: str, change) -> Path:
+    """A copy of ``run_file`` with its arrays changed by ``change(arrays)``."""
+    import numpy as np
+
+    with np.load(run_file) as d:
+        arrays = {k: d[k] for k in d.files}
+    change(arrays)
+    out = folder / f"{name}.npz"
+    np.savez(out, **arrays)
+    return out
+
+
+def _set(key, index, value):
+    def change(a):
+        arr = a[key].astype(float) if a[key].dtype.kind in "iu" else a[key].copy()
+        arr[index] = value
+        a[key] = arr
+    return change
+
+
+def _config(**changes):
+    def change(a):
+        cfg = json.loads(str(a["config"]))
+        cfg.update(changes)
+        a["config"] = np.array(json.dumps(cfg))  # json writes NaN as NaN, as Python reads it
+    import numpy as np
+    return change
+
+
+def _put(key, value):
+    def change(a):
+        import numpy as np
+        a[key] = np.asarray(value)
+    return change
+
+
+# Every kind of damage a reader of a trajectory file met; each must be one line naming
+# the array or field, from every reader (plot, animate, replay, bound), checked once in
+# RunResult.load.
+DAMAGE = {
+    "robots-nan": (_set("robots", (2, 0, 0), float("nan")), "robots: must be finite"),
+    "robots-inf": (_set("robots", (1, 0, 3), float("inf")), "robots: must be finite"),
+    "targets-nan": (_set("targets", (0, 1, 1), float("nan")), "targets: must be finite"),
+    "accel-nan": (_set("accelerations", (0, 0, 0), float("nan")),
+                  "accelerations: must be finite"),
+    "robots-str": (lambda a: a.update(robots=a["robots"].astype(str)),
+                   "robots: expected numbers"),
+    "a-metric-nan": (_put("a_metric", float("nan")), "a_metric: must be in [0, 1]"),
+    "a-metric-2": (_put("a_metric", 2.0), "a_metric: must be in [0, 1]"),
+    "a-metric-vector": (_put("a_metric", [0.5, 0.5]), "a_metric: expected a number"),
+    "R1-nan": (_config(observation_range=float("nan")), "config.observation_range"),
+    "R1-negative": (_config(observation_range=-5.0), "config.observation_range"),
+    "work-radius-str": (_config(work_radius="big"), "config.work_radius"),
+    "dt-zero": (_config(dt=0.0), "config.dt"),
+    "roles-shape": (_put("roles", [["mpc"]]), "roles: expected str shape (5, 2)"),
+    "solve-times-negative": (_put("solve_times", -np.ones((5, 2))), "solve_times: must be"),
+    "solve-times-shape": (_put("solve_times", np.zeros(3)), "solve_times: expected float"),
+    "commanded-nan": (_put("commanded_accelerations", np.full((5, 2, 2), np.nan)),
+                      "commanded_accelerations: must be finite"),
+    "deadline-int": (_put("deadline_missed", np.zeros((5, 2), dtype=int)),
+                     "deadline_missed: expected bool"),
+    "a-bound-3": (_put("a_bound", 3.0), "a_bound: must be in [0, 1]"),
+    "covered-too-many": (_put("covered_bound", np.full(6, 99)), "covered_bound: counts"),
+}
+
+
+@pytest.fixture(scope="module")
+def two_robot_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("run2") / "run.npz"
+    assert main(["run", "--controller", "random", "--robots", "2", "--steps", "5",
+                 "--out", str(out), "--no-progress"]) == 0
+    return out
+
+
+@pytest.mark.parametrize("damage", sorted(DAMAGE))
+@pytest.mark.parametrize("command", [["plot", "-o", "x.png"], ["animate", "-o", "x.gif"],
+                                     ["replay", "-o", "x.html"], ["bound"]],
+                         ids=["plot", "animate", "replay", "bound"])
+def test_damaged_trajectory_file_is_one_line_from_every_reader(
+        damage: str, command: list[str], two_robot_run: Path, tmp_path: Path,
+        capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch) -> None:
+    change, needle = DAMAGE[damage]
+    src = tmp_path / "in"
+    src.mkdir()
+    bad = _damaged(two_robot_run, src, damage, change)
+    work = tmp_path / "work"
+    work.mkdir()
+    monkeypatch.chdir(work)
+    assert main([command[0], str(bad), *command[1:]]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and needle in err[0], err
+    assert list(work.iterdir()) == []

@@ -29,8 +29,7 @@ examples:
   cmommt run --config scenario.toml --steps 100 --plot run.png
   cmommt run --controller mpc --param horizon=3 --targets 4 --steps 20
   cmommt run --controller random --steps 50 --json
-  cmommt run --controller mpc-coop --robots 3 --targets 12 --work-radius 30000 \
-             --seed 1 --baseline acmommt --bound
+  cmommt run --controller mpc-coop --targets 12 --baseline acmommt --bound
 
 """ + prose("Lengths are in the seed's length unit (R1 = 2600, R2 = 3000, R3 = 5000), "
             "times in seconds.  Every other scenario field (ranges, speeds, the start "

@@ -18,6 +18,12 @@ str, ``solve_times`` (T, nR) float seconds (NaN where no solve ran), ``solver_st
 (``cmommt run --bound``, :mod:`cmommt.analysis.bound`), ``a_bound`` float () and
 ``covered_bound`` int (T+1,), the most targets nR discs of radius R1 cover at each step.
 Files without the optional arrays load as before.
+
+:meth:`RunResult.load` is the one reader of the format and checks everything once:
+shapes and dtypes of every array it knows, finite positions, velocities and
+accelerations, fractions in [0, 1], and the scenario fields of ``config`` against
+:class:`~cmommt.config.Scenario`; any failure is one :class:`UsageError` naming the array
+or field, so ``plot``, ``animate``, ``replay`` and ``bound`` never meet a NaN.
 """
 
 from __future__ import annotations
@@ -187,22 +193,80 @@ class RunResult:
         if ob.shape != (steps + 1, tg.shape[1]) or ob.dtype != bool:
             raise UsageError(f"observed: expected bool shape {(steps + 1, tg.shape[1])}, got "
                              f"{ob.dtype} {ob.shape}")
+        for name, a in (("robots", r), ("targets", tg), ("accelerations", u)):
+            _check_finite(name, a)
+        a_metric = _fraction("a_metric", arrays["a_metric"])
         try:
             config = json.loads(str(arrays["config"]))
         except json.JSONDecodeError:
             raise UsageError("config: not valid JSON") from None
         if not isinstance(config, dict):
             raise UsageError("config: must be a JSON object")
+        _check_scenario(config)
         optional = {k: arrays[k] for k in OPTIONAL_ARRAYS if k in arrays}
+        per_step = (steps, r.shape[1])
+        for name, kind, shape in (("commanded_accelerations", "f", (*per_step, 2)),
+                                  ("solve_times", "f", per_step), ("roles", "U", per_step),
+                                  ("solver_status", "U", per_step),
+                                  ("deadline_missed", "b", per_step)):
+            a = optional.get(name)
+            if a is None:
+                continue
+            if a.shape != shape or a.dtype.kind not in _KINDS[kind]:
+                raise UsageError(f"{name}: expected {_KIND_NAMES[kind]} shape {shape}, got "
+                                 f"{a.dtype} {a.shape}")
+        if "commanded_accelerations" in optional:
+            _check_finite("commanded_accelerations", optional["commanded_accelerations"])
+        st = optional.get("solve_times")
+        if st is not None and (np.isinf(st).any() or (st < 0).any()):
+            raise UsageError("solve_times: must be seconds >= 0 (NaN where no solve ran), "
+                             "found a negative or infinite value")
         if "a_bound" in optional:
             ab = optional["a_bound"]
             if ab.shape != () or not np.issubdtype(ab.dtype, np.floating):
                 raise UsageError(f"a_bound: expected a float scalar, got {ab.dtype} {ab.shape}")
-            optional["a_bound"] = float(ab)
+            optional["a_bound"] = _fraction("a_bound", ab)
         cb = optional.get("covered_bound")
         if cb is not None and (cb.shape != (steps + 1,) or not np.issubdtype(cb.dtype,
                                                                            np.integer)):
             raise UsageError(f"covered_bound: expected int shape ({steps + 1},), got "
                              f"{cb.dtype} {cb.shape}")
+        if cb is not None and ((cb < 0) | (cb > tg.shape[1])).any():
+            raise UsageError(f"covered_bound: counts must be in [0, {tg.shape[1]}] (n_T)")
         return cls(robots=r, targets=tg, accelerations=u, observed=ob,
-                   a_metric=float(arrays["a_metric"]), config=config, **optional)
+                   a_metric=a_metric, config=config, **optional)
+
+
+#: dtype kinds accepted per declared kind (float arrays may be stored as integers).
+_KINDS = {"f": "fiu", "U": "U", "b": "b"}
+_KIND_NAMES = {"f": "float", "U": "str", "b": "bool"}
+
+
+def _check_finite(name: str, a: np.ndarray) -> None:
+    """A numeric array of the file holds finite numbers only (one line naming it)."""
+    if a.dtype.kind not in "fiu":
+        raise UsageError(f"{name}: expected numbers, got dtype {a.dtype}")
+    bad = ~np.isfinite(a)
+    if bad.any():
+        where = tuple(int(i) for i in np.argwhere(bad)[0])
+        raise UsageError(f"{name}: must be finite numbers, found {a[where]} at index {where}")
+
+
+def _fraction(name: str, a: np.ndarray) -> float:
+    """A scalar of the file that is a fraction of targets, in [0, 1]."""
+    if a.shape != () or a.dtype.kind not in "fiu":
+        raise UsageError(f"{name}: expected a number, got {a.dtype} {a.shape}")
+    value = float(a)
+    if not 0.0 <= value <= 1.0:
+        raise UsageError(f"{name}: must be in [0, 1], got {value}")
+    return value
+
+
+def _check_scenario(config: dict[str, Any]) -> None:
+    """The scenario fields a file's config holds pass :class:`~cmommt.config.Scenario`'s
+    own checks (ranges, speeds, the work radius), so no reader meets a NaN or negative
+    radius.  Fields the file lacks take their defaults; unknown keys are left alone."""
+    from cmommt.config import Scenario
+
+    fields = {k: config[k] for k in Scenario.field_names() if k in config}
+    Scenario.from_dict(fields, prefix="config")
