@@ -116,8 +116,6 @@ def test_solve_reads_a_file_with_a_byte_order_mark(tmp_path: Path) -> None:
 
 def _damaged(run_file: Path, folder: Path, name: str, change) -> Path:
     """A copy of ``run_file`` with its arrays changed by ``change(arrays)``."""
-    import numpy as np
-
     with np.load(run_file) as d:
         arrays = {k: d[k] for k in d.files}
     change(arrays)
@@ -139,13 +137,11 @@ def _config(**changes):
         cfg = json.loads(str(a["config"]))
         cfg.update(changes)
         a["config"] = np.array(json.dumps(cfg))  # json writes NaN as NaN, as Python reads it
-    import numpy as np
     return change
 
 
 def _put(key, value):
     def change(a):
-        import numpy as np
         a[key] = np.asarray(value)
     return change
 
