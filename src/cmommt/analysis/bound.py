@@ -100,8 +100,9 @@ TRAJECTORY_FIELDS: tuple[str, ...] = (
 
 _EPS = float(np.finfo(float).eps)
 _REL_SLACK = 1e-9
-#: Cells (candidate x target) handled per vectorised block.
-_BLOCK_CELLS = 2_000_000
+#: Cells (candidate x target) handled per vectorised block (also read by the memory
+#: estimate of cmommt.experiments.memory).
+BLOCK_CELLS = 2_000_000
 #: Pairs of masks compared at once when removing dominated masks.
 _PAIR_BUDGET = 1_000_000
 #: Branch-and-bound nodes before a cluster is handed to the MILP: the bounds of the
@@ -222,7 +223,7 @@ def _candidate_masks(xy: np.ndarray, r_c: float, r_t: float) -> tuple[np.ndarray
     centres = np.concatenate((xy.reshape(-1, 2), 0.5 * (a + b) + left))
     steps = np.concatenate((np.repeat(np.arange(s_count), n), s_idx))
     masks = np.empty((centres.shape[0], words), dtype=np.uint64)
-    block = max(1, _BLOCK_CELLS // max(n, 1))
+    block = max(1, BLOCK_CELLS // max(n, 1))
     px, py = np.ascontiguousarray(xy[:, :, 0]), np.ascontiguousarray(xy[:, :, 1])
     for lo in range(0, centres.shape[0], block):
         st = steps[lo:lo + block]
@@ -323,7 +324,7 @@ def maximal_sets(targets_xy: np.ndarray, radius: float) -> list[list[int]]:
     r_c, r_t = _radii(float(radius), scale)
     n = xy.shape[1]
     out: list[list[int]] = []
-    chunk = max(1, _BLOCK_CELLS // max(1, n * n))
+    chunk = max(1, BLOCK_CELLS // max(1, n * n))
     for lo in range(0, xy.shape[0], chunk):
         part = xy[lo:lo + chunk]
         steps, masks = _candidate_masks(part, r_c, r_t)

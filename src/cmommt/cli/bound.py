@@ -42,6 +42,7 @@ def add_parser(sub: Any) -> None:
 def bound_of_result(result: Any) -> Any:
     """The :class:`~cmommt.analysis.bound.BoundResult` of a loaded run (one-line errors)."""
     from cmommt.analysis.bound import static_bound
+    from cmommt.experiments.memory import bound_bytes, check_fits
 
     if result.n_targets == 0:
         raise UsageError("targets: the run has no targets; the bound is a fraction of "
@@ -50,6 +51,8 @@ def bound_of_result(result: Any) -> Any:
     if isinstance(radius, bool) or not isinstance(radius, (int, float)) \
             or not math.isfinite(radius) or radius <= 0:
         raise UsageError(f"config: observation_range must be a number > 0, got {radius!r}")
+    check_fits(bound_bytes(result.n_targets, result.steps),
+               f"the bound of {result.n_targets} targets over {result.steps} steps", "targets")
     return static_bound(result.targets, result.n_robots, float(radius))
 
 

@@ -7,7 +7,6 @@ again skips stored runs.  See ``docs/experiments.md``.
 from __future__ import annotations
 
 import argparse
-import os
 import shlex
 import sys
 import textwrap
@@ -145,7 +144,9 @@ def add_parser(sub: Any) -> None:
                    help="SQLite store (default OUT/results.sqlite)")
     p.add_argument("--engine", choices=available_engines(),
                    help="where runs execute (default local; ray uses RAY_ADDRESS if set)")
-    p.add_argument("--workers", type=_positive_int, help="parallel workers (default: CPU count)")
+    p.add_argument("--workers", type=_positive_int,
+                   help="parallel workers, at most the CPUs this process may use (Ray "
+                        "cluster: 4096) (default: those CPUs)")
     p.add_argument("--batch", type=_positive_int, help="runs per task (default: automatic)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--dry-run", action="store_true",
@@ -206,7 +207,9 @@ def build_request(args: argparse.Namespace) -> Any:
         grid = Grid(controllers=controllers, teams=api.teams_for(info, args.robots),
                     radii=args.work_radius or info.radii, runs=args.runs or info.runs)
     command = command_line(args)
-    workers = args.workers or os.cpu_count() or 1
+    from cmommt.experiments.engines import usable_cpus
+
+    workers = args.workers or usable_cpus()
     return api.ExperimentRequest(definition=defn, grid=grid, out=out, db=db,
                                  engine=args.engine or "local", workers=workers, batch=args.batch,
                                  show_progress=not args.no_progress, command=command,

@@ -155,6 +155,22 @@ def compare(summary: dict[str, Any], baseline: str, a_baseline: float) -> dict[s
     return out
 
 
+def _check_memory(config: RunConfig, args: argparse.Namespace) -> None:
+    """Refuse a run (with its bound and baseline) that would not fit in memory."""
+    from cmommt.experiments.memory import BASE_BYTES, bound_bytes, check_fits, run_bytes
+
+    sc = config.scenario
+    need = run_bytes(sc.n_robots, sc.n_targets, sc.steps, config.controller)
+    if args.baseline is not None:
+        need = max(need, run_bytes(sc.n_robots, sc.n_targets, sc.steps, args.baseline))
+    if args.bound:
+        # The bound runs after the simulation, while the record is held.
+        need = max(need, need + bound_bytes(sc.n_targets, sc.steps) - BASE_BYTES)
+    check_fits(need, f"a run of {sc.n_robots} robots, {sc.n_targets} targets and "
+                     f"{sc.steps} steps" + (" with its bound" if args.bound else ""),
+               "robots/targets/steps")
+
+
 def run(args: argparse.Namespace) -> int:
     config = build_config(args)
     controller = make_controller(config.controller, config.controller_params)
@@ -172,6 +188,7 @@ def run(args: argparse.Namespace) -> int:
         if path is not None:
             check_suffix(path, field, formats)
             check_writable(path, field)
+    _check_memory(config, args)
     with DelayedProgress(f"{config.controller} run", enabled=not args.no_progress) as bar:
         result: RunResult = simulate(config, controller, progress=bar)
     if args.bound:

@@ -13,8 +13,8 @@ Order of work, chosen so that bad input never touches an existing store:
 
 from __future__ import annotations
 
-import os
 import sys
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -22,12 +22,13 @@ from typing import Any
 from cmommt._version import source_version
 from cmommt.config import Scenario
 from cmommt.errors import ConfigError, UsageError
+from cmommt.validation import check_int
 from cmommt.experiments import bounds as bounds_mod
 from cmommt.experiments import estimate, report
 from cmommt.experiments import fig2 as fig2_mod
 from cmommt.experiments.definitions import (Definition, ExperimentInfo, Grid, RunSpec,
                                             get_experiment, plan_runs, plan_solves)
-from cmommt.experiments.engines import make_engine
+from cmommt.experiments.engines import ENGINES, make_engine, usable_cpus
 from cmommt.experiments.execute import execute_runs
 from cmommt.experiments.runner import Progress, auto_batch, chunks, execute, ramped_chunks
 from cmommt.experiments.store import ResultStore, check_store, row_key
@@ -93,8 +94,9 @@ class ExperimentRequest:
     """SQLite store."""
     engine: str = "local"
     """Engine name (see :func:`~cmommt.experiments.engines.available_engines`)."""
-    workers: int = field(default_factory=lambda: os.cpu_count() or 1)
-    """Parallel workers (local engine, local Ray)."""
+    workers: int = field(default_factory=usable_cpus)
+    """Parallel workers (local engine, local Ray); at most the engine's
+    :meth:`~cmommt.experiments.engines.Engine.max_workers`."""
     batch: int | None = None
     """Runs per task; ``None`` chooses automatically."""
     show_progress: bool = True
@@ -109,6 +111,13 @@ class ExperimentRequest:
     def __post_init__(self) -> None:
         if self.batch is not None and (isinstance(self.batch, bool) or self.batch < 1):
             raise ConfigError("batch", f"must be an integer >= 1, got {self.batch!r}")
+        limit = ENGINES.get(self.engine).max_workers()
+        try:
+            check_int("workers", self.workers, 1, limit)
+        except ConfigError as exc:
+            why = ("the CPUs this process may use; more workers than cores add memory, "
+                   "not speed" if limit == usable_cpus() else "a cap on a Ray cluster's")
+            raise ConfigError("workers", f"{exc.message} ({limit}: {why})") from None
 
 
 @dataclass(frozen=True)
@@ -223,6 +232,7 @@ def run_experiment(req: ExperimentRequest) -> ExperimentOutcome:
                                {s.key() for s in specs} - todo_keys, stored_rows, req.workers)
     if req.dry_run:
         return _dry_run(req, plan, "controller")
+    _check_sweep_memory(req, specs)
     with make_engine(req.engine, req.workers) as engine:
         # Notes only now, so that a bad input is still reported as exactly one line.
         for note in req.notes:
@@ -258,6 +268,23 @@ def run_experiment(req: ExperimentRequest) -> ExperimentOutcome:
     stats = report.point_stats(rows, bounds)
     files = _sweep_outputs(req, info, stats, specs, rows, bounds)
     return ExperimentOutcome(progress, stats, files, plan, bound_progress)
+
+
+def _check_sweep_memory(req: ExperimentRequest, specs: Sequence[RunSpec]) -> None:
+    """Refuse a local sweep whose workers would not fit in memory at once
+    (:func:`cmommt.experiments.memory.sweep_bytes`); a Ray cluster's memory is its own."""
+    if req.engine != "local" or not specs:
+        return
+    from cmommt.experiments import memory
+
+    biggest = max(specs, key=lambda s: memory.run_bytes(s.n_robots, s.n_targets, s.steps,
+                                                        s.controller))
+    run = memory.run_bytes(biggest.n_robots, biggest.n_targets, biggest.steps,
+                           biggest.controller)
+    bound = max(memory.bound_bytes(s.n_targets, s.steps) for s in specs)
+    memory.check_fits(memory.sweep_bytes(req.workers, run, bound),
+                      f"{req.workers} worker(s) of runs up to {biggest.n_robots} robots, "
+                      f"{biggest.n_targets} targets and {biggest.steps} steps", "workers")
 
 
 def _run_key(row: dict[str, Any]) -> tuple[Any, ...]:

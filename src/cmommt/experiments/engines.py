@@ -64,6 +64,13 @@ class Engine(ABC):
             raise UsageError(f"workers: must be an integer >= 1, got {workers!r}")
         self.workers = workers
 
+    @classmethod
+    def max_workers(cls) -> int:
+        """The most workers this engine accepts: the CPUs this process may use
+        (:func:`usable_cpus`), since more processes than cores on one machine add memory
+        and contention, never speed (results do not depend on the worker count)."""
+        return usable_cpus()
+
     def start(self) -> None:
         """Acquire resources; raise :class:`UsageError` if the engine cannot run."""
 
@@ -80,6 +87,15 @@ class Engine(ABC):
 
     def __exit__(self, *exc: Any) -> None:
         self.close()
+
+
+def usable_cpus() -> int:
+    """CPUs this process may run on (its affinity mask; ``os.cpu_count()`` where the
+    platform has none)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):
+        return os.cpu_count() or 1
 
 
 ENGINES: Registry[type[Engine]] = Registry("engine")
@@ -163,6 +179,15 @@ class RayEngine(Engine):
 
     #: Seconds to wait for the head node's port before declaring it unreachable.
     connect_timeout = 5.0
+    #: Workers of a cluster (``RAY_ADDRESS``) are its CPUs, known only once connected:
+    #: a cap on typing errors, not a measure.  A local Ray is this machine's CPUs.
+    cluster_max_workers = 4096
+
+    @classmethod
+    def max_workers(cls) -> int:
+        if os.environ.get("RAY_ADDRESS", "").strip():
+            return cls.cluster_max_workers
+        return usable_cpus()
 
     def __init__(self, workers: int) -> None:
         super().__init__(workers)
