@@ -72,3 +72,17 @@ def test_toml_roundtrip_and_errors(tmp_path):
     top.write_text("[senario]\n")
     with pytest.raises(ConfigError, match="did you mean 'scenario'"):
         load_toml(top)
+
+
+@pytest.mark.parametrize("field", ["observation_range", "sensing_range",
+                                   "communication_range", "start_square", "work_radius",
+                                   "robot_max_speed", "robot_max_accel", "target_max_speed"])
+def test_lengths_and_speeds_are_capped_as_the_model_is(field):
+    """A scenario's lengths and speeds become the MPC model's: the same 1e9 cap, so an
+    out-of-range value names the scenario field, not a model field or a solver error."""
+    from cmommt.config import MAX_MAGNITUDE
+    from cmommt.mld.cmommt_model.params import MAX_MAGNITUDE as MODEL_MAX
+
+    assert MAX_MAGNITUDE == MODEL_MAX
+    with pytest.raises(ConfigError, match=f"^scenario.{field}: must be .*<= 1e\\+09"):
+        Scenario.from_dict({field: 2e9})

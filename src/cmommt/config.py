@@ -31,6 +31,11 @@ from cmommt.validation import check_int, check_real, key_text, unknown_key_messa
 
 #: Knowledge rules: what a robot knows about targets (see :mod:`cmommt.sim.views`).
 KNOWLEDGE_RULES = ("seed-4.2", "sensing", "global")
+#: Largest length, speed or acceleration of a scenario [length units, /s, /s^2]: the
+#: world stays far from float overflow, and the MPC's model (whose lengths and speeds
+#: come from the scenario) from the solvers' "infinite" thresholds; the same cap as
+#: :data:`cmommt.mld.cmommt_model.params.MAX_MAGNITUDE`.
+MAX_MAGNITUDE = 1e9
 
 
 
@@ -85,17 +90,17 @@ class Scenario:
     def __post_init__(self) -> None:
         check_int("n_robots", self.n_robots, 1, 10_000)
         check_int("n_targets", self.n_targets, 1, 100_000)
-        check_real("observation_range", self.observation_range, 0.0)
-        check_real("sensing_range", self.sensing_range, 0.0)
-        check_real("communication_range", self.communication_range, 0.0)
+        check_real("observation_range", self.observation_range, 0.0, MAX_MAGNITUDE)
+        check_real("sensing_range", self.sensing_range, 0.0, MAX_MAGNITUDE)
+        check_real("communication_range", self.communication_range, 0.0, MAX_MAGNITUDE)
         if self.observation_range > self.sensing_range:
             raise ConfigError("observation_range", f"must be <= sensing_range "
                               f"({self.sensing_range:g}), got {self.observation_range:g}")
         if self.sensing_range >= self.communication_range:
             raise ConfigError("sensing_range", f"must be < communication_range "
                               f"({self.communication_range:g}), got {self.sensing_range:g}")
-        check_real("start_square", self.start_square, 0.0)
-        check_real("work_radius", self.work_radius, 0.0, 1e9)
+        check_real("start_square", self.start_square, 0.0, MAX_MAGNITUDE)
+        check_real("work_radius", self.work_radius, 0.0, MAX_MAGNITUDE)
         # The start square's corners must lie strictly inside the work area.
         min_radius = self.start_square / math.sqrt(2.0)
         if self.work_radius <= min_radius:
@@ -104,9 +109,10 @@ class Scenario:
                               f"fits inside, got {self.work_radius:g}")
         check_real("dt", self.dt, 0.0, 3600.0)
         check_int("steps", self.steps, 1, 10_000_000)
-        check_real("robot_max_speed", self.robot_max_speed, 0.0)
-        check_real("robot_max_accel", self.robot_max_accel, 0.0)
-        check_real("target_max_speed", self.target_max_speed, 0.0, lo_open=False)
+        check_real("robot_max_speed", self.robot_max_speed, 0.0, MAX_MAGNITUDE)
+        check_real("robot_max_accel", self.robot_max_accel, 0.0, MAX_MAGNITUDE)
+        check_real("target_max_speed", self.target_max_speed, 0.0, MAX_MAGNITUDE,
+                   lo_open=False)
         check_real("turn_probability", self.turn_probability, 0.0, 1.0, lo_open=False)
         check_real("max_turn_angle_deg", self.max_turn_angle_deg, 0.0, 180.0, lo_open=False)
         if self.knowledge not in KNOWLEDGE_RULES:

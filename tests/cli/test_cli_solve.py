@@ -138,3 +138,63 @@ def test_unreadable_file_is_a_usage_error():
     p = subprocess.run([sys.executable, "-m", "cmommt", "solve", "/nonexistent.jsonl"],
                        capture_output=True, text=True)
     assert p.returncode == 2 and p.stdout == "" and len(p.stderr.strip().splitlines()) == 1
+
+
+def _answers(capsys, monkeypatch, requests):
+    import io
+
+    from cmommt.cli.main import main
+
+    text = "".join(json.dumps(r) + "\n" for r in requests)
+    monkeypatch.setattr(sys, "stdin", io.TextIOWrapper(io.BytesIO(text.encode())))
+    status = main(["solve", "-"])
+    return status, [json.loads(line) for line in capsys.readouterr().out.splitlines()]
+
+
+ONE = {"robots": [[0, 0, 0, 0]], "targets": [[2000, 0, 50, 0]], "horizon": 2}
+
+
+@pytest.mark.parametrize("model, field", [
+    ({"work_radius": 1e300, "u_max": 1e300}, "model.work_radius"),
+    ({"work_radius": 1e15}, "model.work_radius"),
+    ({"u_max": 2e9}, "model.u_max"),
+    ({"v_max": 1e10}, "model.v_max"),
+    ({"observation_range": 1e12}, "model.observation_range"),
+    ({"q_center": 1e10}, "model.q_center"),
+    ({"target_speed_bound": 1e10}, "model.target_speed_bound"),
+    ({"dt": 1e5}, "model.dt"),
+])
+def test_ranges_a_solver_cannot_represent_are_refused_naming_the_field(
+        model, field, capsys, monkeypatch):
+    status, [answer] = _answers(capsys, monkeypatch, [{**ONE, "model": model}])
+    assert status == 2 and answer["status"] == "error"
+    assert answer["message"].startswith(f"line 1: {field}: must be"), answer["message"]
+
+
+@pytest.mark.parametrize("where", ["robots", "targets"])
+def test_states_beyond_the_cap_are_refused(where, capsys, monkeypatch):
+    status, [answer] = _answers(capsys, monkeypatch, [{**ONE, where: [[1e10, 0, 0, 0]]}])
+    assert status == 2 and answer["message"] == \
+        f"line 1: {where}[0]: must be numbers with |value| <= 1e+09"
+
+
+def test_the_largest_allowed_values_build_and_solve(capsys, monkeypatch):
+    """At every cap at once (and states at the cap) the backend still builds the model:
+    an answer other than `error` (the solver may well find it infeasible)."""
+    model = {k: 1e9 for k in ("work_radius", "u_max", "v_max", "observation_range", "q_delta",
+                              "q_z", "q_u", "q_center", "target_speed_bound")}
+    req = {"robots": [[1e9, 0, 0, 0]], "targets": [[0, -1e9, 1e9, 0]], "horizon": 5,
+           "model": {**model, "dt": 3600.0}, "solver": {"time_limit": 20}}
+    status, [answer] = _answers(capsys, monkeypatch, [req])
+    assert status == 0 and answer["status"] in ("optimal", "infeasible", "time_limit"), answer
+
+
+def test_a_valid_request_the_backend_fails_on_exits_1(capsys, monkeypatch):
+    from cmommt.cli import solve as solve_cli
+
+    def failing(self, *args, **kwargs):
+        return {"status": "error", "message": "highs: building the model failed"}
+
+    monkeypatch.setattr(solve_cli.MPCService, "solve", failing)
+    status, answers = _answers(capsys, monkeypatch, [ONE, ONE])
+    assert status == 1 and [a["status"] for a in answers] == ["error", "error"]

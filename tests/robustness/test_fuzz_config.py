@@ -202,9 +202,9 @@ def extreme_scenario(draw: st.DrawFn) -> Scenario:
         start_square=start, work_radius=radius, observation_range=r1,
         sensing_range=r1 * draw(st.sampled_from([1.0, 1.5])), communication_range=r1 * 2,
         dt=draw(st.sampled_from([1e-9, 1.0, 3600.0])), steps=draw(st.integers(1, 6)),
-        robot_max_speed=draw(st.sampled_from([1e-9, 200.0, 1e12])),
-        robot_max_accel=draw(st.sampled_from([1e-9, 100.0, 1e12])),
-        target_max_speed=draw(st.sampled_from([0.0, 150.0, 1e12])),
+        robot_max_speed=draw(st.sampled_from([1e-9, 200.0, 1e9])),  # 1e9: the cap
+        robot_max_accel=draw(st.sampled_from([1e-9, 100.0, 1e9])),
+        target_max_speed=draw(st.sampled_from([0.0, 150.0, 1e9])),
         turn_probability=draw(st.sampled_from([0.0, 0.05, 1.0])),
         max_turn_angle_deg=draw(st.sampled_from([0.0, 90.0, 180.0])),
         knowledge=draw(st.sampled_from(["seed-4.2", "sensing"])),

@@ -36,6 +36,7 @@ from typing import Any, BinaryIO
 import numpy as np
 
 from cmommt.errors import ConfigError, UsageError
+from cmommt.mld.cmommt_model.params import MAX_MAGNITUDE
 from cmommt.planning import Planner, PlanStage
 from cmommt.solvers import SolverOptions, get_backend
 from cmommt.validation import is_finite_number, is_number, short
@@ -67,8 +68,8 @@ def request_format() -> str:
                       for f in fields(CmommtModelParams))
     return f"""\
 request (a JSON object per line; lengths in the seed's length units, times in s)
-  robots   required; [[x, y, vx, vy], ...], one row per robot (>= 1), finite
-           numbers: positions [length units], velocities [length units/s]
+  robots   required; [[x, y, vx, vy], ...], one row per robot (>= 1), numbers in
+           [-1e9, 1e9]: positions [length units], velocities [length units/s]
   targets  required; [[x, y, vx, vy], ...], one row per target (>= 1)
   horizon  prediction horizon N [steps], integer in [1, {MAX_HORIZON}] (default 5)
   model    object of model parameters, listed below (default: all defaults)
@@ -99,7 +100,8 @@ answer (one JSON object per request, in order; non-finite numbers as null):
   id            the request's id, if it had one
   An invalid request gets only status, message, line (and id).
 
-exit status: 0; 2 if any request was invalid; 1 if one met an internal error.
+exit status: 0; 2 if any request was invalid; 1 if one met an internal error
+or the backend failed on a valid request (status error).
 
 model fields (name = default):
 {model}
@@ -154,6 +156,11 @@ def _states(value: Any, field: str, allow_empty: bool) -> np.ndarray:
             raise RequestError(f"{field}[{i}]", "must be a list of 4 numbers [x, y, vx, vy]")
         if not all(is_finite_number(v) for v in row):
             raise RequestError(f"{field}[{i}]", "must be finite numbers")
+        if any(abs(v) > MAX_MAGNITUDE for v in row):
+            # As the model's own lengths and speeds: larger values reach the solvers'
+            # "infinite" thresholds once written as column bounds.
+            raise RequestError(f"{field}[{i}]", f"must be numbers with |value| <= "
+                                                f"{MAX_MAGNITUDE:g}")
         rows.append([float(v) for v in row])
     return np.array(rows, dtype=float).reshape(len(rows), 4)
 
@@ -334,6 +341,8 @@ def run(args: argparse.Namespace) -> int:
                     raise obj
                 robots, targets, horizon, params, solver = parse_request(obj)
                 answer = service.solve(robots, targets, horizon, params, **solver)
+                # A valid request the backend could not handle: exit status 1, as said.
+                internal = internal or answer["status"] == "error"
             except RequestError as exc:
                 failed = True
                 answer = {"status": "error", "message": f"line {number}: {exc}"}

@@ -34,6 +34,13 @@ def polygon_directions(n: int) -> np.ndarray:
 #: Largest polygon order of n_s, n_d, n_v: each adds rows per pair and stage, and 1024
 #: already approximates a circle to 5e-6 (the controllers use the same cap).
 MAX_POLYGON_SIDES = 1024
+#: Largest length, speed, acceleration and cost weight of the model [length units, /s,
+#: /s^2]: the work radius's cap in :class:`cmommt.config.Scenario`.  Big-M constants and
+#: bounds are sums and products of these; larger values reach the backends' "infinite"
+#: thresholds (HiGHS rejects a model whose coefficients reach 1e15) and fail the build.
+MAX_MAGNITUDE = 1e9
+#: Largest control period [s], as :class:`cmommt.config.Scenario` allows.
+MAX_DT = 3600.0
 
 
 @dataclass(frozen=True)
@@ -159,10 +166,10 @@ class CmommtModelParams:
         set_ = object.__setattr__
         check_bool_fields(self)
         set_(self, "input_blocks", check_input_blocks(self.input_blocks))
-        set_(self, "dt", check_real("dt", self.dt, 0.0))
+        set_(self, "dt", check_real("dt", self.dt, 0.0, MAX_DT))
         set_(self, "rho", check_real("rho", self.rho, 0.0, 1.0))
         for name in ("observation_range", "work_radius", "u_max", "v_max"):
-            set_(self, name, check_real(name, getattr(self, name), 0.0))
+            set_(self, name, check_real(name, getattr(self, name), 0.0, MAX_MAGNITUDE))
         set_(self, "n_s", check_int("n_s", self.n_s, 3, MAX_POLYGON_SIDES))
         set_(self, "n_d", check_int("n_d", self.n_d, 3, MAX_POLYGON_SIDES))
         set_(self, "n_v", check_int("n_v", self.n_v, 3, MAX_POLYGON_SIDES))
@@ -170,7 +177,8 @@ class CmommtModelParams:
             raise ConfigError("velocity_constraint",
                               f"must be 'box' or 'polygon', got {self.velocity_constraint!r}")
         for name in ("q_delta", "q_z", "q_u", "q_center"):
-            set_(self, name, check_real(name, getattr(self, name), 0.0, lo_open=False))
+            set_(self, name, check_real(name, getattr(self, name), 0.0, MAX_MAGNITUDE,
+                                        lo_open=False))
         if self.center_weighting not in ("uniform", "terminal", "linear"):
             raise ConfigError("center_weighting", "must be 'uniform', 'terminal' or 'linear', "
                               f"got {self.center_weighting!r}")
@@ -178,7 +186,7 @@ class CmommtModelParams:
         for name in ("observation_range_model", "target_speed_bound"):
             value = getattr(self, name)
             if value is not None:
-                set_(self, name, check_real(name, value, 0.0))
+                set_(self, name, check_real(name, value, 0.0, MAX_MAGNITUDE))
 
     @property
     def canonical_s_h(self) -> bool:
