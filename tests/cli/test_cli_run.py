@@ -137,3 +137,40 @@ def test_bad_baseline_fails_before_the_run(tmp_path):
     assert p.returncode == 2 and "Traceback" not in p.stderr
     assert len(p.stderr.strip().splitlines()) == 1 and "baseline: unknown controller" in p.stderr
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_run_with_time_limit_hits_says_it_is_not_reproducible(capsys):
+    """A budget far below any solve's time makes every MILP stop at its limit; the
+    summary says on stdout what that costs.  With a generous budget it says nothing."""
+    args = ["run", "--controller", "mpc", "--robots", "1", "--targets", "3", "--steps", "3",
+            "--no-progress", "--param"]
+    assert main([*args, "time_limit=1e-6"]) == 0
+    out = capsys.readouterr().out
+    assert "time-limit hits 0" not in out
+    assert "not reproducible bit for bit: " in out and "wall-clock limit" in out
+    assert main([*args, "time_limit=60"]) == 0
+    out = capsys.readouterr().out
+    assert "time-limit hits 0" in out and "not reproducible" not in out
+
+
+def test_mpc_central_takes_only_the_parameters_it_uses():
+    """mpc-central has no local models, ignore rule, memory or search: its Params holds
+    none of them, so `--param` refuses them and `controllers -v` does not list them."""
+    import dataclasses
+
+    from cmommt.controllers import get_controller, make_controller
+    from cmommt.errors import ConfigError
+
+    central = {f.name for f in dataclasses.fields(get_controller("mpc-central").Params)}
+    decentral = {f.name for f in dataclasses.fields(get_controller("mpc").Params)}
+    unused = {"n_robots_max", "n_targets_max", "memory_steps", "ignore_rule",
+              "follow_min_targets", "search_speed"}
+    assert unused <= decentral and not unused & central
+    for name in sorted(unused):
+        with pytest.raises(ConfigError, match=f"^controller.{name}: unknown key"):
+            make_controller("mpc-central", {name: 1})
+    make_controller("mpc-central", {"horizon": 2, "model.q_center": 1e-4, "lp_first": True})
+    p = cli("controllers", "-v")
+    listing = p.stdout.split("mpc-central", 1)[1].split("\nmpc-coop", 1)[0]
+    for name in unused:
+        assert f"    {name} = " not in listing

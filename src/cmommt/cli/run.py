@@ -117,6 +117,10 @@ def format_summary(summary: dict[str, Any]) -> str:
             f"{100 * summary['solver_share']:.0f}% of wall time in the solver; "
             f"time-limit hits {summary['time_limit_hits']}, fallbacks {summary['fallbacks']}, "
             f"deadlines missed {summary['deadline_missed']}")
+    if summary.get("time_limit_hits"):
+        lines.append(f"  not reproducible bit for bit: {summary['time_limit_hits']} solve(s) "
+                     "stopped at their wall-clock limit, where a faster or less loaded "
+                     "machine would have gone on (raise --param time_limit=S)")
     if "roles" in summary:
         lines.append("  roles (robot-steps): " +
                      ", ".join(f"{k} {v}" for k, v in sorted(summary["roles"].items())))

@@ -58,8 +58,11 @@ LEGACY_NAMES: dict[str, tuple[str, ...]] = {
 
 
 @dataclass(frozen=True)
-class MPCParams:
-    """Parameters of the MPC controllers (defaults: the seed's letter, as ``mpc-seed``).
+class CentralMPCParams:
+    """Parameters of ``mpc-central``, which plans one MILP for the whole team: the horizon,
+    the model and how it is solved.  The decentralized MPCs add theirs in
+    :class:`MPCParams`; the central one has no local models, ignore rule, memory of lost
+    targets or search, so it neither lists nor accepts those.
 
     The MILP's own options are one :class:`~cmommt.mld.cmommt_model.CmommtModelParams`
     in ``model`` (``--param model.q_center=1e-4``); its scenario fields (``dt``, ``R1``,
@@ -69,10 +72,6 @@ class MPCParams:
 
     horizon: int = 5
     """Prediction horizon N [steps] (seed Fig. 3: 5)."""
-    n_robots_max: int = 3
-    """Largest number of robots in a local model, the robot itself included (seed: 3)."""
-    n_targets_max: int = 3
-    """Largest number of targets in a local model (seed: 3)."""
     model: CmommtModelParams = field(default_factory=CmommtModelParams)
     """Options of the MLD model (cost weights, polygons, centring cost, exact speed-ups);
     the seed's plain model by default."""
@@ -84,19 +83,6 @@ class MPCParams:
     """[units] Further shrinks the in-model R1 (after the ``observation_margin`` factor, if
     on), so that targets the model counts as observed are held this far inside R1 and a
     turn of the target does not at once take it out of range.  Seed: 0."""
-    memory_steps: int = 0
-    """[steps] Per-robot memory of lost targets.  A target this robot itself observed and
-    that no teammate observed at its last sighting is kept in the robot's subsystem at its
-    dead-reckoned state ``(p + v age dt, v)`` for at most this many steps after it left the
-    robot's knowledge, or until it is known again; the memory holds only what this robot
-    saw (as A-CMOMMT's predictive tracking).  Remembered targets fill the subsystem slots
-    the known ones leave free, closest first.  Seed: 0 (no memory)."""
-    ignore_rule: bool = True
-    """Section 4: ignore targets in own R1 that are closer to a teammate."""
-    follow_min_targets: int = 2
-    """Section 4: follow a teammate observing at least this many targets."""
-    search_speed: float = 200.0
-    """Speed of the random-movement search [units/s]."""
     backend: str = "highs"
     """MILP backend (see ``cmommt.solvers``)."""
     time_limit: float | None = None
@@ -128,8 +114,6 @@ class MPCParams:
     def __post_init__(self) -> None:
         check_bool_fields(self)
         check_int("horizon", self.horizon, 1, 100)
-        check_int("n_robots_max", self.n_robots_max, 1, 50)
-        check_int("n_targets_max", self.n_targets_max, 1, 200)
         if not isinstance(self.model, CmommtModelParams):
             raise ConfigError("model", f"must be a table of model options, got {self.model!r}")
         plain = CmommtModelParams()
@@ -140,10 +124,7 @@ class MPCParams:
         if self.model.observation_range_model is not None:
             raise ConfigError("model.observation_range_model", "is derived from "
                               "observation_margin and observation_slack; set those instead")
-        check_int("follow_min_targets", self.follow_min_targets, 1, 10_000)
         check_real("observation_slack", self.observation_slack, 0.0, lo_open=False)
-        check_int("memory_steps", self.memory_steps, 0, 1_000_000)
-        check_real("search_speed", self.search_speed, 0.0)
         if self.time_limit is not None:
             check_real("time_limit", self.time_limit, 0.0)
         check_real("mip_rel_gap", self.mip_rel_gap, 0.0, lo_open=False)
@@ -162,6 +143,39 @@ class MPCParams:
             self.model, dt=scenario.dt, observation_range=r1, work_radius=scenario.work_radius,
             u_max=scenario.robot_max_accel, v_max=scenario.robot_max_speed,
             observation_range_model=None if r1_model == r1 else float(r1_model))
+
+
+@dataclass(frozen=True)
+class MPCParams(CentralMPCParams):
+    """Parameters of the decentralized MPC controllers (defaults: the seed's letter, as
+    ``mpc-seed``): those of :class:`CentralMPCParams` plus the local model's size, the
+    seed's section 4 rules and the memory of lost targets."""
+
+    n_robots_max: int = 3
+    """Largest number of robots in a local model, the robot itself included (seed: 3)."""
+    n_targets_max: int = 3
+    """Largest number of targets in a local model (seed: 3)."""
+    memory_steps: int = 0
+    """[steps] Per-robot memory of lost targets.  A target this robot itself observed and
+    that no teammate observed at its last sighting is kept in the robot's subsystem at its
+    dead-reckoned state ``(p + v age dt, v)`` for at most this many steps after it left the
+    robot's knowledge, or until it is known again; the memory holds only what this robot
+    saw (as A-CMOMMT's predictive tracking).  Remembered targets fill the subsystem slots
+    the known ones leave free, closest first.  Seed: 0 (no memory)."""
+    ignore_rule: bool = True
+    """Section 4: ignore targets in own R1 that are closer to a teammate."""
+    follow_min_targets: int = 2
+    """Section 4: follow a teammate observing at least this many targets."""
+    search_speed: float = 200.0
+    """Speed of the random-movement search [units/s]."""
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        check_int("n_robots_max", self.n_robots_max, 1, 50)
+        check_int("n_targets_max", self.n_targets_max, 1, 200)
+        check_int("follow_min_targets", self.follow_min_targets, 1, 10_000)
+        check_int("memory_steps", self.memory_steps, 0, 1_000_000)
+        check_real("search_speed", self.search_speed, 0.0)
 
 
 def _improved_model() -> CmommtModelParams:
@@ -267,7 +281,7 @@ class Subsystem:
 class _MPCBase:
     """Shared pieces of the MPC controllers."""
 
-    params: MPCParams
+    params: CentralMPCParams
     scenario: Any
 
     def _setup(self) -> None:
@@ -313,6 +327,7 @@ class DecentralizedMPC(_MPCBase, DecentralizedController):
     """The decentralized MPC controller of seed sections 2.2 and 4 (see module docstring)."""
 
     Params = MPCParams
+    params: MPCParams
 
     def reset(self, scenario, rngs) -> None:  # type: ignore[override]
         super().reset(scenario, rngs)
@@ -421,14 +436,15 @@ class ImprovedMPC(DecentralizedMPC):
 class CentralMPC(_MPCBase, Controller):
     """One MILP over all robots and targets with global knowledge (seed section 3).
 
-    Uses ``horizon`` and the model fields of :class:`MPCParams`; the subsystem limits,
-    the ignore rule and the search behaviour do not apply.
+    Takes :class:`CentralMPCParams`: the horizon, the model and the solve; the
+    decentralized MPCs' local-model limits, ignore rule, memory and search do not apply
+    and are not accepted.
     """
 
     name = "mpc-central"
     description = "MPC as one MILP over all robots and targets, with global knowledge"
     centralized = True
-    Params = MPCParams
+    Params = CentralMPCParams
 
     def reset(self, scenario, rngs) -> None:  # type: ignore[override]
         super().reset(scenario, rngs)
