@@ -486,7 +486,6 @@ def store_table(dbs: list[Path]) -> str:
     parameters (``--param``) has rows of its own, under a short name that a legend under
     the second table defines (:func:`short_names`).
     """
-    import sqlite3
     import statistics
     import textwrap
 
@@ -496,7 +495,10 @@ def store_table(dbs: list[Path]) -> str:
     rows: list[dict[str, Any]] = []
     bounds: dict[tuple[Any, ...], float] = {}
     for db in dbs:
-        with sqlite3.connect(f"{db.resolve().as_uri()}?mode=ro", uri=True) as con:
+        from cmommt.experiments.store import connect_read_only
+
+        # Read-only without leaving -wal/-shm beside the committed stores.
+        with connect_read_only(db) as con:
             labels = _store_labels(con)
             cur = con.execute("select * from runs where steps = 200")
             names = [d[0] for d in cur.description]

@@ -65,3 +65,98 @@ def test_points_and_raw_csv_leave_missing_numbers_empty(
         assert "" in cells, name  # one run per point: no s.e.; no solver: no solve times
     with files["points"].open() as fh:
         assert next(csv.DictReader(fh))["a_se"] == ""
+
+
+@pytest.fixture(scope="module")
+def made_store(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    import subprocess
+    import sys
+
+    out = tmp_path_factory.mktemp("made") / "q"
+    subprocess.run([sys.executable, "-m", "cmommt", *tiny_args(out, "--workers", "1", runs=2)],
+                   check=True, capture_output=True, timeout=300)
+    db = out / "results.sqlite"
+    assert not db.with_name(db.name + "-wal").exists()  # the writer cleaned up
+    return db
+
+
+def _copy(src: Path, folder: Path, name: str = "s.sqlite") -> Path:
+    folder.mkdir(exist_ok=True)
+    dst = folder / name
+    dst.write_bytes(src.read_bytes())
+    return dst
+
+
+def _damage(db: Path, how: str) -> None:
+    data = bytearray(db.read_bytes())
+    if how == "truncated":
+        db.write_bytes(bytes(data[: len(data) // 2]))
+    elif how == "overwritten":
+        page = 4096
+        data[2 * page:3 * page] = b"\xff" * page
+        db.write_bytes(bytes(data))
+
+
+@pytest.mark.parametrize("args", [[], ["--paired", "random"], ["--csv", "p.csv"]],
+                         ids=["table", "paired", "csv"])
+def test_reading_a_store_leaves_no_file_beside_it(made_store, tmp_path, args, capsys,
+                                                   monkeypatch):
+    db = _copy(made_store, tmp_path / "s")
+    monkeypatch.chdir(tmp_path)
+    code, err = cli(capsys, "results", str(db), *args)
+    assert code == 0, err
+    assert sorted(p.name for p in db.parent.iterdir()) == ["s.sqlite"]
+
+
+@pytest.mark.parametrize("how", ["truncated", "overwritten"])
+def test_a_damaged_store_is_reported_as_damaged(made_store, tmp_path, how, capsys):
+    db = _copy(made_store, tmp_path / "s")
+    _damage(db, how)
+    for args in (["results", str(db)],
+                 tiny_args(tmp_path / "o", "--db", str(db), "--workers", "1", runs=2)):
+        code, err = cli(capsys, *args)
+        lines = err.strip().splitlines()
+        assert code == 2 and len(lines) == 1, err
+        assert f"db: {db} is damaged (SQLite: " in lines[-1], err
+        assert sorted(p.name for p in db.parent.iterdir()) == ["s.sqlite"]
+
+
+@pytest.mark.parametrize("content, needle", [
+    (b"\xff\xfe not sqlite" * 100, "is not a cmommt results store"),
+    (b"", "is not a cmommt results store"),
+])
+def test_a_file_that_is_no_store_is_said_so(tmp_path, content, needle, capsys):
+    db = tmp_path / "s" / "x.sqlite"
+    db.parent.mkdir()
+    db.write_bytes(content)
+    code, err = cli(capsys, "results", str(db))
+    assert code == 2 and needle in err and len(err.strip().splitlines()) == 1
+    assert sorted(p.name for p in db.parent.iterdir()) == ["x.sqlite"]
+
+
+def test_a_plain_sqlite_file_is_no_store_and_stays_untouched(tmp_path, capsys):
+    db = tmp_path / "s" / "other.sqlite"
+    db.parent.mkdir()
+    con = sqlite3.connect(db)
+    con.execute("PRAGMA journal_mode=WAL")
+    con.execute("create table t (x)")
+    con.commit()
+    con.close()
+    before = db.read_bytes()
+    code, err = cli(capsys, "results", str(db))
+    assert code == 2 and "is not a cmommt results store" in err
+    assert db.read_bytes() == before
+    assert sorted(p.name for p in db.parent.iterdir()) == ["other.sqlite"]
+
+
+@pytest.mark.parametrize("csv_path, needle", [
+    ("/proc/x.csv", "csv: cannot write to /proc"),
+    ("{tmp}/no/such/dir/p.csv", "csv: "),
+])
+def test_csv_destination_is_checked_before_the_table_is_printed(made_store, tmp_path, capsys,
+                                                                csv_path, needle):
+    code, err = cli(capsys, "results", str(made_store),
+                    "--csv", csv_path.replace("{tmp}", str(tmp_path)))
+    out = capsys.readouterr().out
+    assert code == 2 and needle in err and len(err.strip().splitlines()) == 1
+    assert out == ""

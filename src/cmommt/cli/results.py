@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from cmommt.cli.common import check_suffix, prose
+from cmommt.fileio import check_writable
 
 
 EPILOG = """\
@@ -102,7 +103,10 @@ def run(args: argparse.Namespace) -> int:
     if args.verify is not None and not 1 <= args.verify <= 1000:
         raise UsageError(f"verify: must be an integer in [1, 1000], got {args.verify}")
     if args.csv is not None:
+        # Before any work, as `run` does: a table printed and then a failed write is
+        # the worst of both.
         check_suffix(args.csv, "csv", (".csv",))
+        check_writable(args.csv, "csv")
     with ResultStore.read(args.db) as store:
         runs, solves = store.rows("runs"), store.rows("solves")
         meta = store.meta

@@ -98,11 +98,50 @@ def row_key(table: str, row: Mapping[str, Any]) -> tuple[Any, ...]:
     return tuple(row[c] for c in KEYS[table])
 
 
+_SQLITE_MAGIC = b"SQLite format 3\x00"
+
+
+def _is_sqlite(path: Path) -> bool:
+    """Whether the file starts as an SQLite database does (so damage is damage)."""
+    try:
+        with open(path, "rb") as fh:
+            return fh.read(len(_SQLITE_MAGIC)) == _SQLITE_MAGIC
+    except OSError:
+        return False
+
+
+def _not_a_store(path: Path, exc: sqlite3.Error) -> UsageError:
+    """The one-line error for a file that cannot be read as a store: damaged if it is an
+    SQLite file that SQLite cannot read, not a store if it is no SQLite file or has no
+    store tables."""
+    text = " ".join(str(exc).split())
+    if "locked" in text:
+        return UsageError(f"db: {path} is locked by another process; try again")
+    if _is_sqlite(path) and "no such table" not in text:
+        return UsageError(f"db: {path} is damaged (SQLite: {text}); restore it from a copy "
+                          "or use another --db")
+    return UsageError(f"db: {path} is not a cmommt results store")
+
+
+def connect_read_only(path: Path, timeout: float = 5.0) -> sqlite3.Connection:
+    """A read-only connection that leaves no file behind.
+
+    A store is written in WAL mode; SQLite's read-only mode still creates ``-wal`` and
+    ``-shm`` beside a WAL database, and cannot remove them on close.  When no ``-wal``
+    file exists, no writer has the store open, so it is opened ``immutable`` (no lock, no
+    side files); with a writer at work (a sweep being watched) the ``-wal`` file is the
+    writer's, and ``mode=ro`` shares it as SQLite intends.
+    """
+    wal = path.with_name(path.name + "-wal")
+    query = "mode=ro" if wal.exists() else "mode=ro&immutable=1"
+    return sqlite3.connect(f"{path.resolve().as_uri()}?{query}", uri=True, timeout=timeout)
+
+
 def _read_meta(conn: sqlite3.Connection, path: Path) -> dict[str, str]:
     try:
         return dict(conn.execute("SELECT key, value FROM meta").fetchall())
-    except sqlite3.DatabaseError:
-        raise UsageError(f"db: {path} is not a cmommt results store") from None
+    except sqlite3.DatabaseError as exc:
+        raise _not_a_store(path, exc) from None
 
 
 def _mismatch(path: Path, meta: Mapping[str, str], definition_json: str) -> str:
@@ -141,7 +180,7 @@ def check_store(path: str | Path, definition_json: str, definition_hash: str) ->
     if not path.is_file():
         raise UsageError(f"db: {path} is not a file")
     try:
-        conn = sqlite3.connect(f"{path.resolve().as_uri()}?mode=ro", uri=True)
+        conn = connect_read_only(path)
     except sqlite3.Error as exc:
         raise UsageError(f"db: cannot open {path}: {exc}") from None
     try:
@@ -165,7 +204,7 @@ def stored_count(path: str | Path, table: str = "runs") -> int:
     if not path.is_file():
         return 0
     try:
-        conn = sqlite3.connect(f"{path.resolve().as_uri()}?mode=ro", uri=True, timeout=1)
+        conn = connect_read_only(path, timeout=1)
         try:
             return int(conn.execute(f"SELECT COUNT(*) FROM {table}").fetchone()[0])
         finally:
@@ -256,13 +295,24 @@ class ResultStore:
         if not path.is_file():
             raise UsageError(f"db: no such store: {path}")
         try:
-            conn = sqlite3.connect(f"{path.resolve().as_uri()}?mode=ro", uri=True)
+            conn = connect_read_only(path)
         except sqlite3.Error as exc:
             raise UsageError(f"db: cannot open {path}: {exc}") from None
-        meta = _read_meta(conn, path)
-        if "definition_hash" not in meta:
+        try:
+            meta = _read_meta(conn, path)
+            if "definition_hash" not in meta:
+                raise UsageError(f"db: {path} is not a cmommt results store")
+            # Every page once, so that damage is one line now, not a traceback mid-table.
+            check = conn.execute("PRAGMA quick_check(1)").fetchone()[0]
+            if check != "ok":
+                raise UsageError(f"db: {path} is damaged (SQLite: {' '.join(check.split())}"
+                                 "); restore it from a copy or use another --db")
+        except sqlite3.DatabaseError as exc:
             conn.close()
-            raise UsageError(f"db: {path} is not a cmommt results store")
+            raise _not_a_store(path, exc) from None
+        except UsageError:
+            conn.close()
+            raise
         return cls(conn, path, meta)
 
     def has_table(self, table: str) -> bool:
