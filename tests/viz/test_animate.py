@@ -165,3 +165,42 @@ def test_progress_bar_on_a_terminal_only(tmp_path):
     assert b"animating" in b"".join(chunks)
     piped = subprocess.run(argv, capture_output=True, timeout=120)  # the same, on a pipe
     assert piped.returncode == 0 and piped.stderr == b""
+
+
+@pytest.mark.parametrize("command, suffix", [("animate", "x.png"), ("animate", "x.gif"),
+                                             ("plot", "x.png")])
+@pytest.mark.parametrize("dpi", ["9", "1201", "100000"])
+def test_dpi_is_capped_alike_for_every_figure_command(command, suffix, dpi, tmp_path,
+                                                      capsys, monkeypatch):
+    """One resolution range (cmommt.viz.view.MIN_DPI, MAX_DPI) for plot and animate: a
+    huge --dpi is one line and exit 2, not a MemoryError."""
+    from cmommt.cli.main import main
+    from cmommt.viz.view import MAX_DPI, MIN_DPI
+
+    run = tmp_path / "r.npz"
+    assert main(["run", "--controller", "random", "--steps", "3", "--out", str(run),
+                 "--no-progress"]) == 0
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(SystemExit) as exc:
+        main([command, str(run), "-o", suffix, "--dpi", dpi])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert f"argument --dpi: must be in [{MIN_DPI}, {MAX_DPI}], got {dpi}" in err[-1]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["r.npz"]
+
+
+@pytest.mark.parametrize("dpi", [5, 5000])
+def test_python_api_checks_dpi_too(dpi, tmp_path):
+    from cmommt.errors import ConfigError
+    from cmommt.viz import AnimationOptions, save_run_plot
+    from cmommt.config import Scenario
+    from cmommt.controllers import make_controller
+    from cmommt.errors import UsageError
+    from cmommt.sim.simulator import simulate
+
+    result = simulate(Scenario(n_robots=1, n_targets=1, steps=2), make_controller("random"))
+    with pytest.raises(ConfigError, match="dpi: must be an integer in"):
+        save_run_plot(result, tmp_path / "x.png", dpi=dpi)
+    with pytest.raises(UsageError, match="dpi: must be an integer in"):
+        AnimationOptions(dpi=dpi)
+    assert list(tmp_path.iterdir()) == []

@@ -9,6 +9,7 @@ from cmommt.cli.common import DelayedProgress, int_arg, prose
 from cmommt.errors import UsageError
 from cmommt.fileio import check_writable
 from cmommt.sim.result import RunResult
+from cmommt.viz.view import MAX_DPI, MIN_DPI
 
 
 def _positive_float(text: str) -> float:
@@ -48,7 +49,7 @@ def add_parser(sub: Any) -> None:
                    help="trail length in steps, 0 for none (default: 30)")
     p.add_argument("--frame", type=int_arg(0), default=None, metavar="STEP",
                    help="for .png output: the step to draw (default: the last)")
-    p.add_argument("--dpi", type=int_arg(10), default=80,
+    p.add_argument("--dpi", type=int_arg(MIN_DPI, MAX_DPI), default=80,
                    help="resolution of the 8 x 6 inch frame (default: 80, 640 x 480 px)")
     p.add_argument("--full-area", action="store_true",
                    help="always show the whole work area (default: the whole area unless "

@@ -8,6 +8,7 @@ from typing import Any
 from cmommt.cli.common import FIGURE_FORMATS, check_suffix, int_arg, prose
 from cmommt.fileio import check_writable
 from cmommt.sim.result import RunResult
+from cmommt.viz.view import MAX_DPI, MIN_DPI
 
 EPILOG = """\
 examples:
@@ -38,7 +39,7 @@ def add_parser(sub: Any) -> None:
                         "the run covers less than half of its width; a cropped view says "
                         "so)")
     p.add_argument("--no-ranges", action="store_true", help="omit the R1/R2/R3 circles")
-    p.add_argument("--dpi", type=int_arg(10, 1200), default=150,
+    p.add_argument("--dpi", type=int_arg(MIN_DPI, MAX_DPI), default=150,
                    help="resolution of raster formats [dots per inch] (default: 150)")
     p.set_defaults(func=run)
 

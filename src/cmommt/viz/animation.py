@@ -28,7 +28,7 @@ from cmommt.fileio import atomic_write
 from cmommt.sim.result import RunResult
 from cmommt.viz.plot import (OBSERVED, RANGE_STYLES, UNOBSERVED, range_handles, robot_colors,
                              style_axes)
-from cmommt.viz.view import Ranges, choose_view, config_number, crop_note
+from cmommt.viz.view import MAX_DPI, MIN_DPI, Ranges, choose_view, config_number, crop_note
 
 #: Output formats by file suffix.
 FORMATS = (".gif", ".mp4", ".png")
@@ -72,10 +72,13 @@ class AnimationOptions:
             raise UsageError(f"fps: must be a number in (0, 240], got {self.fps!r}")
         if self.full_area is not None and not isinstance(self.full_area, bool):
             raise UsageError(f"full_area: must be true, false or None, got {self.full_area!r}")
-        for name, lo in (("every", 1), ("trail", 0), ("dpi", 10)):
+        for name, lo, hi in (("every", 1, None), ("trail", 0, None),
+                             ("dpi", MIN_DPI, MAX_DPI)):
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < lo:
-                raise UsageError(f"{name}: must be an integer >= {lo}, got {value!r}")
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) \
+                    or value < lo or (hi is not None and value > hi):
+                allowed = f">= {lo}" if hi is None else f"in [{lo}, {hi}]"
+                raise UsageError(f"{name}: must be an integer {allowed}, got {value!r}")
 
 
 def frame_steps(steps: int, every: int) -> list[int]:

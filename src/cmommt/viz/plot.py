@@ -206,6 +206,15 @@ def save_figure(fig: Any, path: str | Path, dpi: int = DPI,
     """
     import matplotlib.pyplot as plt
 
+    from cmommt.errors import UsageError
+    from cmommt.validation import check_int
+    from cmommt.viz.view import MAX_DPI, MIN_DPI
+
+    try:
+        check_int("dpi", dpi, MIN_DPI, MAX_DPI)
+    except UsageError:
+        plt.close(fig)
+        raise
     suffix = Path(path).suffix or ".png"
     metadata = None
     if runs and suffix.lower() == ".png":

@@ -19,6 +19,10 @@ from cmommt.errors import UsageError
 from cmommt.sim.result import RunResult
 
 #: How lengths are labelled: the seed gives no unit, and neither does the simulator.
+#: Resolutions a figure or frame may be drawn at [dots per inch]: below 10 nothing is
+#: legible; at 1200 a frame is already about 10000 x 6000 pixels (230 MB as RGBA), and
+#: the canvas grows with the square, so more ends in an out-of-memory error, not a file.
+MIN_DPI, MAX_DPI = 10, 1200
 LENGTH_UNIT = "length units"
 
 #: A fitted view is used only when its width is below this fraction of the work area's;
