@@ -92,3 +92,17 @@ def check_writable(path: str | Path, field: str = "out") -> None:
             pass
     except OSError as exc:
         raise _folder_error(folder, exc, field) from None
+
+
+def progress_wanted(enabled: bool = True) -> bool:
+    """Whether to draw a progress bar: asked for, and standard error is a terminal.
+
+    The one rule for every bar (``run``, ``experiment``, ``train``, the bounds): redirected
+    to a file or a pipe, a bar's redraws would be log lines.
+    """
+    import sys
+
+    try:
+        return bool(enabled) and sys.stderr.isatty()
+    except (AttributeError, ValueError):  # closed or replaced by an object without it
+        return False

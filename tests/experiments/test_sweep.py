@@ -173,3 +173,17 @@ def test_study_grid_and_paired_report(tmp_path: Path, capsys: pytest.CaptureFixt
     assert code == 0, err
     new = [r for r in stored_rows(out / "results.sqlite") if r["run_index"] == 2]
     assert {(r["controller"], r["n_robots"]) for r in new} == {("random", 3)}
+
+
+def test_progress_bars_stay_out_of_redirected_stderr(tmp_path):
+    """docs/experiments.md: progress is shown on a terminal.  With stderr a file, the
+    sweep and its bounds write their plan and summary lines, and no bar."""
+    log = tmp_path / "err.log"
+    with open(log, "wb") as fh:
+        p = subprocess.run([sys.executable, "-m", "cmommt",
+                            *tiny_args(tmp_path / "q", "--workers", "1", runs=2)],
+                           stdout=subprocess.DEVNULL, stderr=fh, timeout=300)
+    text = log.read_text(encoding="utf-8")
+    assert p.returncode == 0, text
+    assert "new run(s)" in text and "bounds of" in text
+    assert "━" not in text and "ETA" not in text, text

@@ -8,7 +8,6 @@ import inspect
 import json
 import re
 import shutil
-import sys
 import textwrap
 import time
 from collections.abc import Callable, Sequence
@@ -16,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from cmommt.errors import UsageError
+from cmommt.fileio import progress_wanted
 
 
 def int_arg(lo: int, hi: int | None = None) -> Callable[[str], int]:
@@ -60,7 +60,7 @@ class DelayedProgress:
     def __init__(self, description: str, delay: float = 2.0, enabled: bool = True) -> None:
         self.description = description
         self.delay = delay
-        self.enabled = enabled and sys.stderr.isatty()
+        self.enabled = progress_wanted(enabled)
         self.start = time.perf_counter()
         self._progress: Any = None
         self._task: Any = None

@@ -4,13 +4,12 @@ from __future__ import annotations
 
 import argparse
 import shlex
-import sys
 from pathlib import Path
 from typing import Any
 
 from cmommt.cli.common import int_arg, prose
 from cmommt.errors import UsageError
-from cmommt.fileio import atomic_write, check_writable
+from cmommt.fileio import atomic_write, check_writable, progress_wanted
 
 EPILOG = """\
 examples:
@@ -141,7 +140,7 @@ class _Progress:
     """A rich progress bar over generations with the latest fitness (only on a terminal)."""
 
     def __init__(self, enabled: bool) -> None:
-        self.enabled = enabled and sys.stderr.isatty()
+        self.enabled = progress_wanted(enabled)
         self._progress: Any = None
         self._task: Any = None
 

@@ -14,6 +14,7 @@ from typing import Any
 from cmommt.experiments.engines import Engine
 from cmommt.experiments.estimate import Eta
 from cmommt.experiments.store import ResultStore
+from cmommt.fileio import progress_wanted
 
 
 @dataclass(frozen=True)
@@ -105,7 +106,8 @@ def _bar(label: str, total: int, done: int, enabled: bool, eta: Eta | None) -> A
     bar = RichProgress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
                        TaskProgressColumn(),
                        TextColumn("{task.fields[rate]}"), TimeElapsedColumn(),
-                       *remaining, console=Console(stderr=True), disable=not enabled)
+                       *remaining, console=Console(stderr=True),
+                       disable=not progress_wanted(enabled))
     task = bar.add_task(label, total=total, completed=done, rate="")
     return bar, task
 
