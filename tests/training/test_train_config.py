@@ -107,10 +107,17 @@ def test_without_the_extra_training_stops_at_once(tmp_path: Path, monkeypatch, c
     assert main(["train", "--out", "run"]) == 2
     assert "needs the optional 'train' extra" in capsys.readouterr().err
     assert not (tmp_path / "run").exists()
-    # The dry run and --write-config need no extra.
+    # --write-config needs no extra; the dry run shows its plan, then says in one line
+    # that the run itself could not start (exit 2), as the real run does.
     assert main(["train", "--write-config", "t.toml"]) == 0
     assert load_train_config(tmp_path / "t.toml") == TrainConfig()
-    assert main(["train", "--config", "t.toml", "--out", "run", "--dry-run"]) == 0
-    out = capsys.readouterr().out
+    capsys.readouterr()
+    assert main(["train", "--config", "t.toml", "--out", "run", "--dry-run"]) == 2
+    captured = capsys.readouterr()
+    out, err = captured.out, captured.err.strip().splitlines()
     assert "188 parameters" in out and "run_seed(101, e)" in out and "run_seed(202, i)" in out
+    assert len(err) == 1 and "needs the optional 'train' extra" in err[0]
+    assert "pip install 'cmommt[train]'" in err[0]
     assert not (tmp_path / "run").exists()
+    monkeypatch.delitem(sys.modules, "cma")
+    assert main(["train", "--config", "t.toml", "--out", "run", "--dry-run"]) == 0

@@ -103,12 +103,14 @@ def run(args: argparse.Namespace) -> int:
         except ModuleNotFoundError:
             raise UsageError("train.rollout: 'env' needs the optional 'rl' extra: "
                              "pip install 'cmommt[rl]'") from None
-    if not args.dry_run:
-        from cmommt.training.trainer import _require_cma
+    from cmommt.training.trainer import _require_cma
 
+    if not args.dry_run:
         _require_cma()
     print(_plan(config))
     if args.dry_run:
+        # The plan needs no extra, but a dry run that passes must mean the run can start.
+        _require_cma()
         return 0
 
     from cmommt.training.curve import plot_curve
