@@ -211,3 +211,31 @@ def test_every_example_word_is_shell_splittable(monkeypatch: pytest.MonkeyPatch)
     for name in ("", *COMMANDS):
         for line in examples(help_text(name, monkeypatch)):
             assert tokens(line)
+
+
+def test_controllers_verbose_fits_80_columns_and_lists_tables_by_key() -> None:
+    """`controllers -v` lists a nested table (the MPC's model) key by key, only where it
+    differs from the table's defaults, so no line runs to hundreds of characters and what
+    it calls the seed's plain model is the plain model."""
+    from cmommt.cli.controllers import describe
+    from cmommt.controllers import available_controllers, get_controller
+
+    for name in available_controllers():
+        text = describe(name, verbose=True)
+        assert max(len(line) for line in text.splitlines()) <= 80, name
+        assert "CmommtModelParams(" not in text
+    seed = describe("mpc-seed", verbose=True)
+    assert "model = CmommtModelParams: all its defaults" in seed
+    mpc = describe("mpc", verbose=True)
+    assert "model.velocity_constraint = polygon" in mpc
+    model = get_controller("mpc").Params().model
+    assert "model.q_center = 0.0001" in mpc and model.q_center == 1e-4
+    assert "the seed's plain model by default" not in mpc
+
+
+def test_readme_says_what_the_tuned_settings_turn_off() -> None:
+    from pathlib import Path
+
+    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text(encoding="utf-8")
+    assert "no feasibility jump, RINS/RENS, restart" not in readme
+    assert "no feasibility jump, no RINS/RENS, no restart" in readme

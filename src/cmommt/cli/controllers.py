@@ -47,9 +47,29 @@ def describe(name: str, verbose: bool = False) -> str:
         for f in params:
             default = f.default if f.default_factory is dataclasses.MISSING \
                 else f.default_factory()
-            lines.append(f"    {f.name} = {format_default(default)}")
+            table = dataclasses.is_dataclass(default) and not isinstance(default, type)
+            head, *keys = _table_lines(f.name, default) if table else \
+                [f"    {f.name} = {format_default(default)}"]
+            lines.append(head)
             lines.append(wrap(plain_text(docs.get(f.name, "(undocumented)")), 8))
+            lines.extend(keys)
     return "\n".join(lines)
+
+
+def _table_lines(name: str, default: Any) -> list[str]:
+    """A nested table of options (the MPC's ``model``): the keys whose defaults differ
+    from the table's own, one per line as ``--param`` takes them, instead of one
+    ``repr`` hundreds of characters long."""
+    plain = type(default)()
+    changed = [f.name for f in dataclasses.fields(default)
+               if getattr(default, f.name) != getattr(plain, f.name)]
+    head = f"    {name} = {type(default).__name__}: "
+    if not changed:
+        return [head + "all its defaults"]
+    lines = [head + "its defaults, except"]
+    lines += [f"        {name}.{key} = {format_default(getattr(default, key))}"
+              for key in changed]
+    return lines
 
 
 def run(args: argparse.Namespace) -> int:

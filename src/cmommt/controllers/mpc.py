@@ -196,6 +196,8 @@ class ImprovedMPCParams(MPCParams):
     """
 
     model: CmommtModelParams = field(default_factory=_improved_model)
+    """Options of the MLD model: the seed's plus the 16-gon speed limit, a centring cost
+    on the plan's last step and the exact speed-ups (``docs/mpc.md``)."""
     observation_margin: bool = True
     memory_steps: int = 20
     n_targets_max: int = 5
