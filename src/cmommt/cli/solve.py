@@ -75,7 +75,7 @@ request (a JSON object per line; lengths in the seed's length units, times in s)
   model    object of model parameters, listed below (default: all defaults)
   solver   object: backend (default {sd['backend']}; installed: see docs/solvers.md),
            time_limit [s] per solve, > 0 or null for none (default {sd['time_limit']}),
-           mip_rel_gap >= 0 (default {sd['mip_rel_gap']}), threads >= 1 (default {sd['threads']}),
+           mip_rel_gap >= 0 (default {sd['mip_rel_gap']}), threads in [1, 256] (default {sd['threads']}),
            tuned: measured solver settings, true/false (default {str(sd['tuned']).lower()})
   id       any JSON value, copied into the answer
   size     n_R * n_T * (N + 1) <= {MAX_PAIR_STAGES}; model n_s, n_d, n_v <= {MAX_POLYGON}

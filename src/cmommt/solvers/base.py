@@ -61,6 +61,10 @@ class Status(str, Enum):
     """The solver failed (including size-limited licenses); see ``message``."""
 
 
+#: Most solver threads a call may ask for (more than any machine this runs on has cores).
+MAX_THREADS = 256
+
+
 @dataclass(frozen=True)
 class SolverOptions:
     """Solver-independent options for one solve.
@@ -101,8 +105,10 @@ class SolverOptions:
             raise ConfigError("mip_rel_gap", f"must be a finite number >= 0, got {gap!r}")
         object.__setattr__(self, "mip_rel_gap", float(gap))
         th = self.threads
-        if isinstance(th, bool) or not isinstance(th, (int, np.integer)) or th < 1:
-            raise ConfigError("threads", f"must be an integer >= 1, got {th!r}")
+        if isinstance(th, bool) or not isinstance(th, (int, np.integer)) or not \
+                1 <= th <= MAX_THREADS:
+            # A solver starts a thread (and its memory) per count: 10^9 is a killed process.
+            raise ConfigError("threads", f"must be an integer in [1, {MAX_THREADS}], got {th!r}")
         object.__setattr__(self, "threads", int(th))
         check_bool_fields(self)
         if not isinstance(self.extra, Mapping):
