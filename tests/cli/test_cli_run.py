@@ -174,3 +174,18 @@ def test_mpc_central_takes_only_the_parameters_it_uses():
     listing = p.stdout.split("mpc-central", 1)[1].split("\nmpc-coop", 1)[0]
     for name in unused:
         assert f"    {name} = " not in listing
+
+
+def test_stored_mpc_central_runs_with_the_old_fields_still_resume():
+    """Runs stored before mpc-central had its own Params recorded the decentralized
+    fields (benchmarks/results/study); reading them drops those, accepting them does not."""
+    from cmommt.controllers import get_controller, make_controller
+    from cmommt.controllers.base import stored_params
+    from cmommt.errors import ConfigError
+
+    cls = get_controller("mpc-central")
+    old = {"horizon": 5, "follow_min_targets": 2, "n_robots_max": 3, "memory_steps": 0}
+    assert stored_params(cls, old) == {**stored_params(cls, {"horizon": 5})}
+    assert "follow_min_targets" in stored_params(get_controller("mpc"), old)
+    with pytest.raises(ConfigError):
+        make_controller("mpc-central", old)

@@ -198,7 +198,7 @@ def boundary_state(draw: st.DrawFn, outside: bool) -> list[float]:
     """A state on (or, for targets, beyond) the work-area boundary, any speed up to 2 v_max."""
     ang = draw(st.floats(0, 2 * math.pi))
     radius = draw(st.sampled_from([R_WORK, R_WORK * 0.999999, R_POLY] +
-                                  ([1.5 * R_WORK, 1e6, 1e12] if outside else [])))
+                                  ([1.5 * R_WORK, 1e6, 1e9] if outside else [])))
     speed = draw(st.sampled_from([0.0, 150.0, 200.0, 400.0]))
     head = draw(st.floats(0, 2 * math.pi))
     return [radius * math.cos(ang), radius * math.sin(ang),

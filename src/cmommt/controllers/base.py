@@ -152,6 +152,9 @@ def stored_params(cls: type[Controller], params: Mapping[str, Any] | None) -> di
     stored run.
     """
     flat = normalize_params(cls, params)
+    # Fields older records hold that the controller never used (``stored_unused``).
+    unused = getattr(cls.Params, "stored_unused", ())
+    flat = {k: v for k, v in flat.items() if k not in unused}
     absent: Mapping[str, Any] = getattr(cls.Params, "absent_means", {})
     return {**{k: v for k, v in absent.items() if k not in flat}, **flat}
 

@@ -110,6 +110,11 @@ class CentralMPCParams:
     # Stored runs from before these fields existed ran without them (see stored_params).
     absent_means: ClassVar[Mapping[str, Any]] = {"warm_start": False, "solver_tuning": False,
                                                  "lp_first": False, "drop_bound": False}
+    # Runs of mpc-central stored before it had its own Params recorded the decentralized
+    # fields, which it never used (see stored_params); they are read past, not accepted.
+    stored_unused: ClassVar[tuple[str, ...]] = (
+        "n_robots_max", "n_targets_max", "memory_steps", "ignore_rule",
+        "follow_min_targets", "search_speed")
 
     def __post_init__(self) -> None:
         check_bool_fields(self)
@@ -168,6 +173,8 @@ class MPCParams(CentralMPCParams):
     """Section 4: follow a teammate observing at least this many targets."""
     search_speed: float = 200.0
     """Speed of the random-movement search [units/s]."""
+
+    stored_unused: ClassVar[tuple[str, ...]] = ()
 
     def __post_init__(self) -> None:
         super().__post_init__()
