@@ -49,6 +49,7 @@ def bound_of_result(result: Any, method: str = "exact") -> Any:
     """The :class:`~cmommt.analysis.bound.BoundResult` of a loaded run (one-line errors);
     ``method`` is ``"exact"`` or ``"proven"``."""
     from cmommt.analysis.bound import proven_bound, static_bound
+    from cmommt.experiments.memory import bound_bytes, check_fits
 
     if result.n_targets == 0:
         raise UsageError("targets: the run has no targets; the bound is a fraction of "
@@ -57,6 +58,8 @@ def bound_of_result(result: Any, method: str = "exact") -> Any:
     if isinstance(radius, bool) or not isinstance(radius, (int, float)) \
             or not math.isfinite(radius) or radius <= 0:
         raise UsageError(f"config: observation_range must be a number > 0, got {radius!r}")
+    check_fits(bound_bytes(result.n_targets, result.steps),
+               f"the bound of {result.n_targets} targets over {result.steps} steps", "targets")
     fn = proven_bound if method == "proven" else static_bound
     return fn(result.targets, result.n_robots, float(radius))
 

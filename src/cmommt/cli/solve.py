@@ -45,8 +45,8 @@ def request_format() -> str:
     model, formulation = listing(CmommtModelParams), listing(Formulation)
     return f"""\
 request (a JSON object per line; lengths in the seed's length units, times in s)
-  robots   required; [[x, y, vx, vy], ...], one row per robot (>= 1), finite
-           numbers: positions [length units], velocities [length units/s]
+  robots   required; [[x, y, vx, vy], ...], one row per robot (>= 1), numbers in
+           [-1e9, 1e9]: positions [length units], velocities [length units/s]
   targets  required; [[x, y, vx, vy], ...], one row per target (>= 1)
   horizon  prediction horizon N [steps], integer in [1, {MAX_HORIZON}] (default 5)
   model    object of model parameters, listed below (default: all defaults)
@@ -54,7 +54,7 @@ request (a JSON object per line; lengths in the seed's length units, times in s)
            the exact speed-ups and tuned settings, the same optimum; seed: the
            seed's plain model), backend (default {sd['backend']}; see docs/solvers.md),
            time_limit [s] per solve, > 0 or null (default {sd['time_limit']}),
-           mip_rel_gap >= 0 (default {sd['mip_rel_gap']}), threads >= 1 (default {sd['threads']}),
+           mip_rel_gap >= 0 (default {sd['mip_rel_gap']}), threads in [1, 256] (default {sd['threads']}),
            verbose: solver log on stderr (false), presolve (true),
            tuned: measured solver settings (the preset's), tuning: general
            or one-robot, extra: raw backend options, lp_first, drop_bound,
@@ -86,7 +86,8 @@ answer (one JSON object per request, in order; non-finite numbers as null):
   id            the request's id, if it had one
   An invalid request gets only status, message, line (and id).
 
-exit status: 0; 2 if any request was invalid; 1 if one met an internal error.
+exit status: 0; 2 if any request was invalid; 1 if one met an internal error
+or the backend failed on a valid request (status error).
 
 model fields (name = default):
 {model}

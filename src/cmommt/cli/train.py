@@ -4,13 +4,12 @@ from __future__ import annotations
 
 import argparse
 import shlex
-import sys
 from pathlib import Path
 from typing import Any
 
 from cmommt.cli.common import int_arg, prose
 from cmommt.errors import UsageError
-from cmommt.fileio import atomic_write, check_writable
+from cmommt.fileio import atomic_write, check_writable, progress_wanted
 
 EPILOG = """\
 examples:
@@ -104,12 +103,14 @@ def run(args: argparse.Namespace) -> int:
         except ModuleNotFoundError:
             raise UsageError("train.rollout: 'env' needs the optional 'rl' extra: "
                              "pip install 'cmommt[rl]'") from None
-    if not args.dry_run:
-        from cmommt.training.trainer import _require_cma
+    from cmommt.training.trainer import _require_cma
 
+    if not args.dry_run:
         _require_cma()
     print(_plan(config))
     if args.dry_run:
+        # The plan needs no extra, but a dry run that passes must mean the run can start.
+        _require_cma()
         return 0
 
     from cmommt.training.curve import plot_curve
@@ -141,7 +142,7 @@ class _Progress:
     """A rich progress bar over generations with the latest fitness (only on a terminal)."""
 
     def __init__(self, enabled: bool) -> None:
-        self.enabled = enabled and sys.stderr.isatty()
+        self.enabled = progress_wanted(enabled)
         self._progress: Any = None
         self._task: Any = None
 

@@ -249,6 +249,9 @@ def stored_params(cls: type[Controller], params: Mapping[str, Any] | None) -> di
             raise ConfigError(f"controller.{key}", f"was removed from {cls.name} (it is "
                               f"always {value!r} now); a run made with {key} = {given!r} "
                               f"reruns only with the cmommt that made it")
+    # Fields older records hold that the controller never used (``stored_unused``).
+    unused = getattr(cls.Params, "stored_unused", ())
+    flat = {k: v for k, v in flat.items() if k not in unused}
     absent: Mapping[str, Any] = getattr(cls.Params, "absent_means", {})
     return {**{k: v for k, v in absent.items() if k not in flat}, **flat}
 

@@ -24,6 +24,7 @@ import numpy as np
 
 from cmommt.errors import ConfigError, UsageError
 from cmommt.mld.cmommt_model import CmommtModelParams, TargetWeights
+from cmommt.mld.cmommt_model.params import MAX_MAGNITUDE
 from cmommt.planning.planner import Planner, PlanStage
 from cmommt.planning.strategy import SolveStrategy, parse_strategy
 from cmommt.solvers import SolverOptions
@@ -79,6 +80,11 @@ def _states(value: Any, field: str, allow_empty: bool) -> np.ndarray:
             raise RequestError(f"{field}[{i}]", "must be a list of 4 numbers [x, y, vx, vy]")
         if not all(is_finite_number(v) for v in row):
             raise RequestError(f"{field}[{i}]", "must be finite numbers")
+        if any(abs(v) > MAX_MAGNITUDE for v in row):
+            # As the model's own lengths and speeds: larger values reach the solvers'
+            # "infinite" thresholds once written as column bounds.
+            raise RequestError(f"{field}[{i}]", f"must be numbers with |value| <= "
+                                                f"{MAX_MAGNITUDE:g}")
         rows.append([float(v) for v in row])
     return np.array(rows, dtype=float).reshape(len(rows), 4)
 
@@ -254,8 +260,9 @@ class MPCService:
 
 def serve(stream: BinaryIO, out: IO[str], pretty: bool = False) -> int:
     """Answer every request of ``stream`` on ``out``, in order; the exit status: 0, 2 if
-    any request was invalid, 1 if one met an internal error (answered with status
-    ``error``; the service goes on with the next request)."""
+    any request was invalid, 1 if one met an internal error or the backend failed on a
+    valid request (answered with status ``error``; the service goes on with the next
+    request)."""
     service = MPCService()
     failed = internal = False
     for number, obj in iter_requests(stream):
@@ -264,6 +271,8 @@ def serve(stream: BinaryIO, out: IO[str], pretty: bool = False) -> int:
             if isinstance(obj, Exception):
                 raise obj
             answer = service.solve(parse_request(obj))
+            # A valid request the backend could not handle: exit status 1, as said.
+            internal = internal or answer["status"] == "error"
         except UsageError as exc:
             failed = True
             answer = {"status": "error", "message": f"line {number}: {exc}"}

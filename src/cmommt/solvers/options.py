@@ -13,13 +13,17 @@ import numpy as np
 from cmommt.errors import ConfigError
 from cmommt.validation import check_bool_fields
 
-__all__ = ["SolverOptions", "TUNING_PROFILES"]
+__all__ = ["MAX_THREADS", "SolverOptions", "TUNING_PROFILES"]
 
 
 #: Named sets of measured solver settings (:attr:`SolverOptions.tuning`): ``"general"``
 #: chosen on the models of 1 to 5 robots (``docs/results/bench_solve.md``), ``"one-robot"``
 #: on ``mpc-coop``'s one-robot calls with per-call target weights (``docs/mpc_coop.md``).
 TUNING_PROFILES = ("general", "one-robot")
+
+
+#: Most solver threads a call may ask for (more than any machine this runs on has cores).
+MAX_THREADS = 256
 
 
 @dataclass(frozen=True)
@@ -36,7 +40,8 @@ class SolverOptions:
     mip_rel_gap: float = 1e-4
     """Relative MIP gap at which the solve counts as optimal; >= 0."""
     threads: int = 1
-    """Solver threads, >= 1.  One by default: experiments run one worker per core."""
+    """Solver threads, 1 to :data:`MAX_THREADS`.  One by default: experiments run one
+    worker per core."""
     verbose: bool = False
     """Show the solver log, on standard error (standard output is reserved for JSON)."""
     presolve: bool = True
@@ -64,8 +69,10 @@ class SolverOptions:
             raise ConfigError("mip_rel_gap", f"must be a finite number >= 0, got {gap!r}")
         object.__setattr__(self, "mip_rel_gap", float(gap))
         th = self.threads
-        if isinstance(th, bool) or not isinstance(th, (int, np.integer)) or th < 1:
-            raise ConfigError("threads", f"must be an integer >= 1, got {th!r}")
+        if isinstance(th, bool) or not isinstance(th, (int, np.integer)) or not \
+                1 <= th <= MAX_THREADS:
+            # A solver starts a thread (and its memory) per count: 10^9 is a killed process.
+            raise ConfigError("threads", f"must be an integer in [1, {MAX_THREADS}], got {th!r}")
         object.__setattr__(self, "threads", int(th))
         check_bool_fields(self)
         if self.tuning not in TUNING_PROFILES:
