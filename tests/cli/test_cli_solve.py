@@ -197,11 +197,11 @@ def test_the_largest_allowed_values_build_and_solve(capsys, monkeypatch):
 
 
 def test_a_valid_request_the_backend_fails_on_exits_1(capsys, monkeypatch):
-    from cmommt.cli import solve as solve_cli
+    from cmommt.planning import service
 
     def failing(self, *args, **kwargs):
         return {"status": "error", "message": "highs: building the model failed"}
 
-    monkeypatch.setattr(solve_cli.MPCService, "solve", failing)
+    monkeypatch.setattr(service.MPCService, "solve", failing)
     status, answers = _answers(capsys, monkeypatch, [ONE, ONE])
     assert status == 1 and [a["status"] for a in answers] == ["error", "error"]

@@ -42,7 +42,9 @@ BASE_BYTES = 150_000_000
 #: controller that allocates per pair (A-CMOMMT and its variants) and for one that does not.
 PAIR_BYTES = {"acmommt": 450, "local": 450}
 PAIR_BYTES_DEFAULT = 450
-ROBOT_PAIR_BYTES = 120
+#: Per robot pair: on a crowded start every robot's view holds every teammate, as index
+#: pairs (sim.neighbours) and the view's own copies of their states (151 measured).
+ROBOT_PAIR_BYTES = 170
 #: Bytes per robot or target and step of the record (x, y, vx, vy, accelerations, the
 #: observed flag) and per robot-step of the per-robot arrays (roles, statuses, times).
 RECORD_BYTES = 140

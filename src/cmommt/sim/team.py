@@ -64,7 +64,15 @@ class Team:
         if [v.robot for v in views] != list(range(len(self.robots))):
             raise ValueError(f"obs.views: one view per robot 0 .. {len(self.robots) - 1}, "
                              f"got robots {[v.robot for v in views]}")
-        distances = _distances(views)
+        # Robot-robot distances only when a message is sent: n_R^2 per step otherwise.
+        distances: np.ndarray | None = None
+
+        def now() -> np.ndarray:
+            nonlocal distances
+            if distances is None:
+                distances = _distances(views)
+            return distances
+
         decisions: list[Decision] = []
         held: list[Message] = []
         self.heard = {}
@@ -75,10 +83,11 @@ class Team:
             decisions.append(decision)
             if decision.message is not None:
                 if self.sequential:
-                    self.network.send([decision.message], distances)
+                    self.network.send([decision.message], now())
                 else:
                     held.append(decision.message)
-        self.network.send(held, distances)
+        if held:
+            self.network.send(held, now())
         return Command.from_robots([d.command for d in decisions])
 
     def close(self) -> None:
