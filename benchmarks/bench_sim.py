@@ -44,6 +44,7 @@ from typing import Any
 import numpy as np
 
 from cmommt.config import Scenario
+from cmommt.experiments.definitions import parse_team, seed_density_radius
 from cmommt.controllers import make_controller
 from cmommt.sim import views as views_mod
 from cmommt.sim.interface import Observation
@@ -54,7 +55,7 @@ from cmommt.sim.world import Snapshot, initial_state, seed_streams, step_world
 
 def scenario(n_robots: int, n_targets: int, steps: int, seed: int) -> Scenario:
     return Scenario(n_robots=n_robots, n_targets=n_targets, steps=steps, seed=seed,
-                    work_radius=20000.0 * math.sqrt(n_targets / 8))
+                    work_radius=seed_density_radius(n_targets))
 
 
 def stats(ms: list[float]) -> dict[str, float]:
@@ -195,7 +196,7 @@ def bench_crossing(args: argparse.Namespace) -> dict:
 
 
 def bench_teams(args: argparse.Namespace) -> dict:
-    teams = [tuple(int(x) for x in t.split("/")) for t in args.teams.split(",")]
+    teams = [parse_team(t) for t in args.teams.split(",")]
     rows: dict[str, dict] = {}
     for rep in range(args.repeats):
         for n_r, n_t in teams:

@@ -12,13 +12,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
 import sys
 import time
 
 from cmommt.analysis.bound import proven_bound, scenario_target_trajectory, static_bound
 from cmommt.config import Scenario
+from cmommt.experiments.definitions import parse_team, seed_density_radius
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -35,9 +35,9 @@ def main(argv: list[str] | None = None) -> int:
           f"{'gap':>7} {'exact steps':>12}")
     rows = []
     for team in args.teams.split(","):
-        n_r, n_t = (int(x) for x in team.split("/"))
+        n_r, n_t = parse_team(team)
         sc = Scenario(n_robots=n_r, n_targets=n_t, steps=args.steps, seed=args.seed,
-                      work_radius=20000.0 * math.sqrt(n_t / 8))
+                      work_radius=seed_density_radius(n_t))
         traj = scenario_target_trajectory(sc)
         row: dict = {"team": team}
         t0, c0 = time.perf_counter(), time.process_time()

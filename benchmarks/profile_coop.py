@@ -15,7 +15,6 @@ from __future__ import annotations
 import argparse
 import cProfile
 import json
-import math
 import os
 import pstats
 import sys
@@ -25,6 +24,8 @@ import numpy as np
 
 from cmommt.config import Scenario
 from cmommt.controllers import make_controller
+from cmommt.controllers.mpc_coop import CoopRobot
+from cmommt.experiments.definitions import parse_team, seed_density_radius
 from cmommt.sim.simulator import simulate
 
 #: The phases reported, as (label, function name in cProfile's table).
@@ -36,33 +37,36 @@ PHASES = (("candidates", "candidates"), ("coverage", "coverage"),
 
 def profile(n_r: int, n_t: int, steps: int, seed: int, time_limit: float) -> dict[str, Any]:
     sc = Scenario(n_robots=n_r, n_targets=n_t, steps=steps, seed=seed,
-                  work_radius=20000.0 * math.sqrt(n_t / 8))
+                  work_radius=seed_density_radius(n_t))
     ctrl: Any = make_controller("mpc-coop", {"time_limit": time_limit})
     sizes: dict[str, list[int]] = {"candidates": [], "inbox": [], "model_rows": [],
                                    "view_targets": []}
-    real = ctrl.model_data
+    real = CoopRobot.model_data  # each robot's own call (the per-robot interface)
 
-    def model_data(view: Any, inbox: Any, own: Any) -> Any:
-        data = real(view, inbox, own)
+    def model_data(self: CoopRobot, view: Any, inbox: Any, own: Any) -> Any:
+        data = real(self, view, inbox, own)
         sizes["candidates"].append(int(data.candidates.ids.size))
         sizes["inbox"].append(len(inbox))
-        sizes["model_rows"].append(data.n_rows)
+        sizes["model_rows"].append(int(data.ids.size))  # targets in the model
         sizes["view_targets"].append(view.n_targets)
         return data
 
-    ctrl.model_data = model_data
     prof = cProfile.Profile()
-    prof.enable()
-    res = simulate(sc, ctrl)
-    prof.disable()
+    CoopRobot.model_data = model_data  # type: ignore[method-assign]
+    try:
+        prof.enable()
+        res = simulate(sc, ctrl)
+        prof.disable()
+    finally:
+        CoopRobot.model_data = real  # type: ignore[method-assign]
     st = pstats.Stats(prof)
     rs = res.steps * res.n_robots
     cum: dict[str, float] = {}
     table: dict[Any, Any] = st.stats  # type: ignore[attr-defined]
     for (_file, _line, fn), (_cc, _nc, _tt, ct, _callers) in table.items():
         for label, name in PHASES:
-            if fn == name and ("mpc_coop" in _file or "planner" in _file
-                               or "views" in _file):
+            if fn == name and any(part in _file for part in
+                                  ("mpc_coop", "coop_group", "planner", "views")):
                 cum[label] = cum.get(label, 0.0) + ct
     return {"team": f"{n_r}/{n_t}", "steps": steps, "a_metric": res.a_metric,
             "wall_ms_per_robot_step": 1e3 * res.wall_time / rs,
@@ -83,7 +87,7 @@ def main(argv: list[str] | None = None) -> int:
     load = os.getloadavg()[0]
     rows = []
     for team in args.teams.split(","):
-        n_r, n_t = (int(x) for x in team.split("/"))
+        n_r, n_t = parse_team(team)
         rows.append(profile(n_r, n_t, args.steps, args.seed, args.time_limit))
     print(f"mpc-coop, {args.steps} steps, seed {args.seed}, load {load:.2f} before, "
           f"{os.getloadavg()[0]:.2f} after; ms per robot-step under cProfile")

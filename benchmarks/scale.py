@@ -12,10 +12,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 
 from cmommt.config import Scenario
+from cmommt.experiments.definitions import seed_density_radius
 from cmommt.controllers import make_controller
 from cmommt.sim.simulator import simulate
 
@@ -32,7 +32,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--json", metavar="FILE")
     args = ap.parse_args(argv)
 
-    radius = args.work_radius or 20000.0 * math.sqrt(args.targets / 8)
+    radius = args.work_radius or seed_density_radius(args.targets)
     sc = Scenario(n_robots=args.robots, n_targets=args.targets, steps=args.steps,
                   work_radius=radius, seed=args.seed)
     res = simulate(sc, make_controller(args.controller))

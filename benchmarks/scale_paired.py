@@ -21,6 +21,7 @@ import numpy as np
 
 from cmommt.analysis.bound import proven_bound, scenario_target_trajectory
 from cmommt.config import Scenario
+from cmommt.experiments.definitions import parse_team, seed_density_radius
 from cmommt.controllers import make_controller
 from cmommt.experiments.seeding import run_seed
 from cmommt.sim.simulator import simulate
@@ -34,12 +35,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--runs", type=int, default=16)
     ap.add_argument("--json", metavar="FILE")
     args = ap.parse_args(argv)
-    n_r, n_t = (int(x) for x in args.team.split("/"))
+    n_r, n_t = parse_team(args.team)
     load = os.getloadavg()[0]
     rows = []
     for i in range(args.runs):
         sc = Scenario(n_robots=n_r, n_targets=n_t, steps=200, seed=run_seed(SEED_BASE, i),
-                      work_radius=20000.0 * math.sqrt(n_t / 8))
+                      work_radius=seed_density_radius(n_t))
         row = {"index": i, "seed": sc.seed,
                "bound": proven_bound(scenario_target_trajectory(sc), n_r,
                                      sc.observation_range).a_bound}

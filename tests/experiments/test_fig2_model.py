@@ -90,3 +90,19 @@ def test_points_parse_once_and_name_back():
         with pytest.raises(ConfigError) as err:
             parse_point(bad)
         assert err.value.field == "points" and repr(bad) in err.value.message
+
+
+def test_teams_parse_once_and_the_seed_density_is_its_area():
+    import math
+
+    from cmommt.experiments.definitions import parse_team, seed_density_radius
+
+    assert parse_team("128/512") == (128, 512)
+    for bad in ("5x20", "0/4", "a/b", "5/", "5"):
+        with pytest.raises(ConfigError) as err:
+            parse_team(bad)
+        assert err.value.field == "teams" and repr(bad) in err.value.message
+    # Section 4.2: 8 targets in R_work = 20000; the target density stays at n_T / R^2.
+    assert seed_density_radius(8) == 20000.0
+    for n in (4, 20, 512, 4000):
+        assert math.isclose(n / seed_density_radius(n) ** 2, 8 / 20000.0 ** 2, rel_tol=1e-12)

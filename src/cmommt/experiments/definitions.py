@@ -17,6 +17,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -82,6 +83,32 @@ for _info in (
                        runs=32),
     ):
     EXPERIMENTS.add(_info.name, _info)
+
+
+#: The seed's target density: 8 targets in a work area of radius 20000 (section 4.2).
+SEED_DENSITY_RADIUS = 20000.0
+SEED_DENSITY_TARGETS = 8
+
+
+def seed_density_radius(n_targets: int) -> float:
+    """R_work [units] that holds ``n_targets`` at the seed's density (the area grows with
+    the targets): ``20000 sqrt(n_T / 8)``."""
+    return SEED_DENSITY_RADIUS * math.sqrt(n_targets / SEED_DENSITY_TARGETS)
+
+
+def parse_team(text: str) -> tuple[int, int]:
+    """A team written ``NR/NT`` (``"5/20"``) as ``(n_R, n_T)``.
+
+    Raises :class:`~cmommt.errors.ConfigError` on field ``teams`` otherwise.
+    """
+    n_r, slash, n_t = str(text).partition("/")
+    try:
+        if not slash:
+            raise ValueError
+        return check_int("teams", int(n_r), 1), check_int("teams", int(n_t), 1)
+    except (ValueError, ConfigError):
+        raise ConfigError("teams", "expected NR/NT with n_R, n_T >= 1, such as 5/20, "
+                          f"got {text!r}") from None
 
 
 def parse_point(text: str) -> tuple[int, int, float]:
