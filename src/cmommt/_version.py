@@ -10,7 +10,7 @@ import functools
 import subprocess
 from pathlib import Path
 
-__version__ = "0.2.0"
+__version__ = "0.3.0"
 
 
 def _git(top: Path, *args: str) -> subprocess.CompletedProcess[str]:

@@ -9,7 +9,7 @@ from typing import Any
 
 from cmommt.cli.common import (FIGURE_FORMATS, DelayedProgress, check_suffix, format_default,
                                parse_key_values, prose)
-from cmommt.config import KNOWLEDGE_RULES, RunConfig, Scenario, load_toml
+from cmommt.config import KNOWLEDGE_RULES, RunConfig, Scenario, load_toml, with_overrides
 from cmommt.controllers import make_controller
 from cmommt.errors import ConfigError
 from cmommt.fileio import check_writable
@@ -29,6 +29,7 @@ examples:
   cmommt run --config scenario.toml --steps 100 --plot run.png
   cmommt run --controller mpc --param horizon=3 --targets 4 --steps 20
   cmommt run --controller random --steps 50 --json
+  cmommt run --scenario communication_range=8000 --steps 50
   cmommt run --controller mpc-coop --targets 12 --baseline acmommt --bound
 
 """ + prose("Lengths are in the seed's length unit (R1 = 2600, R2 = 3000, R3 = 5000), "
@@ -74,6 +75,11 @@ def add_parser(sub: Any) -> None:
                                            "it observes plus those in its R2 observed by a "
                                            "teammate; sensing = those in its or a teammate's "
                                            "R2"))
+    p.add_argument("--scenario", action="append", metavar="KEY=VALUE",
+                   help="any other scenario field (repeatable; VALUE as JSON, else a "
+                        "string; a dotted KEY sets one field of a nested setting), e.g. "
+                        "--scenario channel.topology=mesh --scenario "
+                        "sensing.detection_range=5000")
     p.add_argument("--out", metavar="FILE.npz", help="write the trajectory file (.npz)")
     p.add_argument("--plot", metavar="FILE.png",
                    help=f"write a Fig. 4-style plot ({', '.join(FIGURE_FORMATS)})")
@@ -94,7 +100,9 @@ def build_config(args: argparse.Namespace) -> RunConfig:
     base = load_toml(args.config) if args.config else RunConfig()
     changes = {field: getattr(args, flag) for flag, field in _OVERRIDES.items()
                if getattr(args, flag) is not None}
-    scenario = Scenario.from_dict({**base.scenario.to_dict(), **changes})
+    extra = parse_key_values(args.scenario, field="scenario")
+    scenario = Scenario.from_dict(with_overrides(base.scenario.to_dict(),
+                                                 {**extra, **changes}))
     name = args.controller or base.controller
     params = dict(base.controller_params) if name == base.controller else {}
     params.update(parse_key_values(args.param))

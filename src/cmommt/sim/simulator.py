@@ -66,6 +66,7 @@ def simulate(config: RunConfig | Scenario, controller: ControllerProtocol,
                         f"{controller!r}; build one by name with "
                         f"cmommt.controllers.make_controller(name, params)")
     sc = config.scenario if isinstance(config, RunConfig) else config
+    _check_supported(sc)
     ctrl = controller
 
     T, nR, nT = sc.steps, sc.n_robots, sc.n_targets
@@ -130,3 +131,13 @@ def simulate(config: RunConfig | Scenario, controller: ControllerProtocol,
         roles=roles, solve_times=solve_t, solver_status=statuses, deadline_missed=missed,
         wall_time=wall, controller_time=controller_time,
     )
+
+
+def _check_supported(sc: Scenario) -> None:
+    """Refuse, in one line, the settings beyond the seed's world this loop cannot run."""
+    if not sc.sensing.is_seed:
+        raise UsageError("sensing: only the seed's sensor (the defaults) is simulated so far")
+    if not sc.channel.is_seed:
+        raise UsageError("channel: only the seed's channel (the defaults) is simulated so far")
+    if sc.faults:
+        raise UsageError("faults: faults are not simulated so far")

@@ -29,6 +29,21 @@ from cmommt.sim.bounds import admissible_accelerations
 from cmommt.sim.views import Geometry, observed_any, view_reach
 
 
+#: Spawn keys of the streams that only the settings beyond the seed's world draw from
+#: (:func:`extra_stream`); the first three children of a run's seed are
+#: :func:`seed_streams`', so runs in the seed's world draw exactly what they always drew.
+SENSING_STREAM, CHANNEL_STREAM = 3, 4
+
+
+def extra_stream(seed: int, key: int) -> np.random.Generator:
+    """The generator of child ``key`` (>= 3) of a run's seed, independent of
+    :func:`seed_streams`' (``SENSING_STREAM``: detections and noise; ``CHANNEL_STREAM``:
+    losses)."""
+    if key < 3:
+        raise ValueError(f"key: the streams 0..2 are seed_streams', got {key}")
+    return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(key,)))
+
+
 def seed_streams(seed: int, n_robots: int) -> tuple[np.random.Generator, np.random.Generator,
                                                      list[np.random.Generator]]:
     """``(placement, targets, [robot_0, ...])`` generators of a run (see module docstring)."""
