@@ -46,7 +46,7 @@ def _speed_limited(v: np.ndarray, u: np.ndarray, dt: float, v_max: float,
 
 
 def work_area_margin(p: np.ndarray, v: np.ndarray, a_max: float, dt: float,
-                     radius: float) -> np.ndarray:
+                     radius: float | np.ndarray) -> np.ndarray:
     """``R - (|p| + |v|^2/(2a) + a dt^2/8)`` per row: >= 0 inside the invariant set.
 
     A robot state with a non-negative margin can always stop inside the work area; the
@@ -57,7 +57,7 @@ def work_area_margin(p: np.ndarray, v: np.ndarray, a_max: float, dt: float,
 
 
 def admissible_accelerations(states: np.ndarray, u_cmd: np.ndarray, dt: float, v_max: float,
-                             a_max: float, radius: float) -> np.ndarray:
+                             a_max: float, radius: float | np.ndarray) -> np.ndarray:
     """The accelerations the simulator applies for commands ``u_cmd`` at ``states``.
 
     Parameters
@@ -67,16 +67,19 @@ def admissible_accelerations(states: np.ndarray, u_cmd: np.ndarray, dt: float, v
     u_cmd : (n, 2) array
         Requested accelerations; NaN or infinite entries count as 0 (a broken command
         must not crash a run or send a robot away).
+    radius : float or (n,) array
+        The work area's radius R_work [units], or one per row (a batch of scenarios).
     """
     u = np.where(np.isfinite(u_cmd), u_cmd, 0.0)
     u = np.clip(u, -a_max, a_max)
     p, v = states[:, 0:2], states[:, 2:4]
+    rad = np.broadcast_to(np.asarray(radius, dtype=float), (states.shape[0],))
     u = _speed_limited(v, u, dt, v_max, a_max)
 
     def margin_of(uu: np.ndarray, rows: np.ndarray) -> np.ndarray:
         pn = p[rows] + v[rows] * dt + 0.5 * dt * dt * uu
         vn = v[rows] + uu * dt
-        return work_area_margin(pn, vn, a_max, dt, radius)
+        return work_area_margin(pn, vn, a_max, dt, rad[rows])
 
     rows = np.arange(states.shape[0])
     bad = margin_of(u, rows) < 0.0
