@@ -34,8 +34,8 @@ import hashlib
 import json
 import math
 import zipfile
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field, fields
 from functools import lru_cache
 from importlib import resources
 from pathlib import Path
@@ -45,8 +45,9 @@ import numpy as np
 
 from cmommt.config import Scenario
 from cmommt.controllers.base import DecentralizedController, RobotController, register_controller
-from cmommt.errors import ConfigError
+from cmommt.errors import ConfigError, UsageError
 from cmommt.fileio import atomic_write
+from cmommt.sim.batch import BatchViews
 from cmommt.sim.interface import Command, Decision, Observation, RobotCommand
 from cmommt.sim.network import Message
 from cmommt.sim.views import LocalView
@@ -313,6 +314,10 @@ class EncodedViews:
     teammate_frame: np.ndarray      # (n, K_r, 2, 2)
     teammate_mask: np.ndarray       # (n, K_r)
 
+    def rows(self, index: slice) -> EncodedViews:
+        """The observation of the robots ``index`` (a slice of the rows)."""
+        return EncodedViews(*(getattr(self, f.name)[index] for f in fields(self)))
+
 
 def encode_views(views: Sequence[LocalView], scenario: Scenario, spec: PolicySpec) -> EncodedViews:
     """Features of every robot's view, vectorised over robots and rows (see module docstring).
@@ -323,7 +328,6 @@ def encode_views(views: Sequence[LocalView], scenario: Scenario, spec: PolicySpe
     sc = scenario
     n, kt, kr = len(views), spec.k_targets, spec.k_teammates
     k = kt + kr
-    L, V, R = sc.observation_range, sc.robot_max_speed, sc.work_radius
     state = np.empty((n, 4))
     rel = np.zeros((n, k, 4))       # targets in [:kt], teammates in [kt:]
     mask = np.zeros((n, k))
@@ -343,6 +347,17 @@ def encode_views(views: Sequence[LocalView], scenario: Scenario, spec: PolicySpe
         flags[i, kt:kt + c, 0] = v.teammate_observed_counts[:c]
         n_known[i] = v.target_ids.shape[0]
         n_seen[i] = np.count_nonzero(v.observed_by_self)
+    return _encode_rows(state, rel, mask, flags, n_known, n_seen, np.full(n, sc.observation_range),
+                        sc.robot_max_speed, np.full(n, sc.work_radius), spec)
+
+
+def _encode_rows(state: np.ndarray, rel: np.ndarray, mask: np.ndarray, flags: np.ndarray,
+                 n_known: np.ndarray, n_seen: np.ndarray, L: np.ndarray, V: float,
+                 R: np.ndarray, spec: PolicySpec) -> EncodedViews:
+    """The features of ``n`` robots' padded rows (``rel`` absolute states, zero where
+    ``mask`` is 0); ``L`` and ``R`` are each robot's R1 and R_work ``(n,)``, ``V`` the
+    robots' maximum speed.  Shared by :func:`encode_views` and :func:`encode_batch`."""
+    n, kt, kr = state.shape[0], spec.k_targets, spec.k_teammates
     rel -= state[:, None, :]
     rel *= mask[..., None]          # padded rows stay zero
     pos, vel = state[:, 0:2], state[:, 2:4]
@@ -365,7 +380,7 @@ def encode_views(views: Sequence[LocalView], scenario: Scenario, spec: PolicySpe
     # Row frames: d^ towards the row's entity and its left perpendicular.
     dist = np.hypot(rel[..., 0], rel[..., 1])
     d_hat = rel[..., 0:2] / np.where(dist > 0.0, dist, 1.0)[..., None]
-    frame = np.empty((n, k, 2, 2))
+    frame = np.empty((n, kt + kr, 2, 2))
     frame[..., 0, :] = d_hat
     frame[..., 1, 0] = -d_hat[..., 1]
     frame[..., 1, 1] = d_hat[..., 0]
@@ -373,7 +388,7 @@ def encode_views(views: Sequence[LocalView], scenario: Scenario, spec: PolicySpe
     lateral = (rel[..., 3] * d_hat[..., 0] - rel[..., 2] * d_hat[..., 1]) / V
 
     tf = np.empty((n, kt, len(TARGET_FEATURES)))
-    tf[..., 0] = dist[:, :kt] / L
+    tf[..., 0] = dist[:, :kt] / L[:, None]
     tf[..., 1] = closing[:, :kt]
     tf[..., 2] = lateral[:, :kt]
     tf[..., 3:5] = flags[:, :kt]
@@ -385,7 +400,7 @@ def encode_views(views: Sequence[LocalView], scenario: Scenario, spec: PolicySpe
 
     rf = np.empty((n, kr, len(TEAMMATE_FEATURES)))
     count = flags[:, kt:, 0]
-    rf[..., 0] = dist[:, kt:] / L
+    rf[..., 0] = dist[:, kt:] / L[:, None]
     rf[..., 1] = closing[:, kt:]
     rf[..., 2] = lateral[:, kt:]
     rf[..., 3] = count / (1.0 + count)
@@ -394,6 +409,87 @@ def encode_views(views: Sequence[LocalView], scenario: Scenario, spec: PolicySpe
     rf *= mask[:, kt:, None]
     return EncodedViews(vel, self_feats, self_frame, tf, frame[:, :kt], mask[:, :kt],
                         rf, frame[:, kt:], mask[:, kt:])
+
+
+def encode_batch(views: BatchViews, spec: PolicySpec) -> EncodedViews:
+    """:func:`encode_views` of every robot of a batch at once (``n = B n_R`` rows, scenario
+    major): row ``b n_R + i`` is what :func:`encode_views` gives robot ``i``'s view in
+    scenario ``b``, to the bit (the same row features from the same numbers, gathered
+    from the :class:`~cmommt.sim.batch.BatchViews` arrays instead of a loop over views).
+    """
+    batch = views.batch
+    n_b, n_r, n_t = views.robots.shape[0], views.robots.shape[1], views.targets.shape[1]
+    kt, kr = spec.k_targets, spec.k_teammates
+    n = n_b * n_r
+    b_idx = np.arange(n_b)[:, None, None]
+    # Target rows: the kt nearest known targets (the fill beyond n_targets is masked).
+    mt = min(kt, n_t)
+    t_ids = views.target_ids[..., :mt]
+    t_mask = np.arange(mt) < views.n_targets[..., None]                    # (B, nR, mt)
+    mr = min(kr, n_r)
+    m_ids = views.teammate_ids[..., :mr]
+    m_mask = np.arange(mr) < views.n_teammates[..., None]
+    rel = np.zeros((n_b, n_r, kt + kr, 4))
+    mask = np.zeros((n_b, n_r, kt + kr))
+    flags = np.zeros((n_b, n_r, kt + kr, 2))
+    rel[:, :, :mt] = np.where(t_mask[..., None], views.targets[b_idx, t_ids], 0.0)
+    mask[:, :, :mt] = t_mask
+    flags[:, :, :mt, 0] = views.observed_by_self[..., :mt] & t_mask
+    flags[:, :, :mt, 1] = views.observed_by_teammate[..., :mt] & t_mask
+    rel[:, :, kt:kt + mr] = np.where(m_mask[..., None], views.robots[b_idx, m_ids], 0.0)
+    mask[:, :, kt:kt + mr] = m_mask
+    flags[:, :, kt:kt + mr, 0] = np.where(m_mask, views.teammate_observed_counts[..., :mr], 0)
+    return _encode_rows(views.robots.reshape(n, 4).copy(), rel.reshape(n, kt + kr, 4),
+                        mask.reshape(n, kt + kr), flags.reshape(n, kt + kr, 2),
+                        views.n_targets.reshape(n).astype(float),
+                        views.observed_counts.reshape(n).astype(float),
+                        np.repeat(batch.per_scenario("observation_range"), n_r),
+                        batch.first.robot_max_speed,
+                        np.repeat(batch.per_scenario("work_radius"), n_r), spec)
+
+
+def batch_policy(policies: Policy | Sequence[Policy],
+                 groups: Sequence[int] | None = None) -> Callable[[BatchViews], np.ndarray]:
+    """The ``learned`` controller as a batched policy for :func:`~cmommt.sim.batch.simulate_batch`.
+
+    Parameters
+    ----------
+    policies : Policy or sequence of Policy
+        One policy for the whole batch, or one per consecutive group of scenarios (the
+        candidates of an evolution strategy, for example); all share one spec.
+    groups : sequence of int, optional
+        With several policies: how many scenarios each one drives, in batch order.
+
+    Every row's command is what the ``learned`` controller computes for that robot in
+    ``simulate``: the policy's arithmetic is row by row (:meth:`Policy.act`).
+    """
+    pols = [policies] if isinstance(policies, Policy) else list(policies)
+    sizes = list(groups) if groups is not None else None
+    if not pols:
+        raise UsageError("policies: give at least one policy")
+    if any(p.spec != pols[0].spec for p in pols):
+        raise UsageError("policies: every policy of a batch must have the same spec")
+    if len(pols) > 1 and (sizes is None or len(sizes) != len(pols)):
+        raise UsageError("groups: give one group size per policy")
+
+    def act(views: BatchViews) -> np.ndarray:
+        sc = views.batch.first
+        n_b, n_r = views.robots.shape[0], views.robots.shape[1]
+        enc = encode_batch(views, pols[0].spec)
+        if len(pols) == 1:
+            return pols[0].act(enc, sc).reshape(n_b, n_r, 2)
+        assert sizes is not None
+        if sum(sizes) != n_b:
+            raise UsageError(f"groups: sizes add up to {sum(sizes)}, the batch has {n_b} "
+                             f"scenarios")
+        out, at = np.empty((n_b * n_r, 2)), 0
+        for pol, size in zip(pols, sizes, strict=True):
+            rows = slice(at * n_r, (at + size) * n_r)
+            out[rows] = pol.act(enc.rows(rows), sc)
+            at += size
+        return out.reshape(n_b, n_r, 2)
+
+    return act
 
 
 # ---------------------------------------------------------------------- controller
