@@ -4,17 +4,16 @@ A :class:`ScenarioBatch` is ``B`` scenarios with the same team (``n_robots``,
 ``n_targets``), run length, step, robot limits and knowledge rule; their seeds, work
 radii, ranges (R1, R2, R3), start squares and target models may differ.  A
 :class:`BatchRun` holds their worlds as arrays over scenarios x robots (x targets) and
-advances all of them by one step per call, with the definitions that
-:func:`~cmommt.sim.world.step_world` uses, applied to the rows of every scenario at once:
+advances all of them by one step per call through the world step's own motion,
+:func:`~cmommt.sim.world.advance`, on the rows of every scenario at once:
 
 * the initial state and the random streams are each scenario's own
   (:func:`~cmommt.sim.world.seed_streams`, :func:`~cmommt.sim.world.initial_state`);
-* the limits are :func:`~cmommt.sim.bounds.admissible_accelerations`, the motion
-  :func:`~cmommt.sim.dynamics.step` (eq. (2)), the targets' turn
-  :func:`~cmommt.sim.targets.turn_with` on the draws of
-  :func:`~cmommt.sim.targets.turn_draws` (read from each scenario's target stream a
-  chunk of steps at a time, the same numbers ``simulate`` draws one step at a time) and
-  their motion :func:`~cmommt.sim.targets.move_reflecting`;
+* the limits, eq. (2), the targets' turn and their reflected motion are
+  :func:`~cmommt.sim.world.advance`'s, with each row's own work radius and target
+  model; the turn's draws are read from each scenario's target stream a chunk of steps
+  at a time (:func:`~cmommt.sim.targets.turn_draws`: the same numbers ``simulate``
+  draws one step at a time);
 * what every robot knows is the knowledge rule of :mod:`cmommt.sim.views` on the dense
   distance matrices (the seed's channel, single hop within R3), in the views' order
   (nearest first, ties by index), as arrays (:class:`BatchViews`);
@@ -41,11 +40,10 @@ import numpy as np
 
 from cmommt.config import Scenario
 from cmommt.errors import UsageError
-from cmommt.sim import dynamics, targets as target_model
-from cmommt.sim.bounds import admissible_accelerations
+from cmommt.sim import targets as target_model
 from cmommt.sim.network import RangeChannel, channel_of
 from cmommt.sim.views import LocalView
-from cmommt.sim.world import a_metric, initial_state, seed_streams
+from cmommt.sim.world import a_metric, advance, initial_state, seed_streams
 
 #: Fields every scenario of a batch must share (they shape the arrays or enter the
 #: vectorised limits and policy as scalars).
@@ -310,14 +308,13 @@ class BatchRun:
         u_cmd = np.asarray(commanded, dtype=float)
         if u_cmd.shape != shape[:2] + (2,):
             raise UsageError(f"commanded: expected shape {shape[:2] + (2,)}, got {u_cmd.shape}")
-        flat = w.robots.reshape(-1, 4)
-        u = admissible_accelerations(flat, u_cmd.reshape(-1, 2), sc.dt, sc.robot_max_speed,
-                                     sc.robot_max_accel, self._radius_r)
-        robots = dynamics.step(flat, u, sc.dt).reshape(shape)
-        draws = self._turn_draws()
-        tgts = target_model.turn_with(w.targets.reshape(-1, 4), draws, self._turn_p, self._turn_a)
-        tgts = target_model.move_reflecting(tgts, sc.dt, self._radius_t)
-        self.world = BatchSnapshot.of(self.batch, robots, tgts.reshape(w.targets.shape))
+        u, robots, tgts = advance(w.robots.reshape(-1, 4), w.targets.reshape(-1, 4),
+                                  u_cmd.reshape(-1, 2), self._turn_draws(), dt=sc.dt,
+                                  max_speed=sc.robot_max_speed, max_accel=sc.robot_max_accel,
+                                  robot_radius=self._radius_r, target_radius=self._radius_t,
+                                  turn_probability=self._turn_p, max_turn_rad=self._turn_a)
+        self.world = BatchSnapshot.of(self.batch, robots.reshape(shape),
+                                      tgts.reshape(w.targets.shape))
         self.step_count += 1
         self._views = None
         return u.reshape(shape[:2] + (2,))

@@ -2,7 +2,9 @@
 
 :func:`simulate <cmommt.sim.simulator.simulate>` and the PettingZoo environment
 (:class:`cmommt.rl.env.CmommtParallelEnv`) both advance the world only through
-:func:`step_world`, so the two produce the same trajectories bit for bit.
+:func:`step_world`, so the two produce the same trajectories bit for bit; the batched
+core (:mod:`cmommt.sim.batch`) moves many scenarios' rows at once through
+:func:`advance`, the motion part of that step.
 
 Random numbers come from one :class:`numpy.random.SeedSequence` tree rooted at
 ``scenario.seed`` (:func:`seed_streams`)::
@@ -83,14 +85,32 @@ class StepResult:
     world: Snapshot            # the world after the step
 
 
+def advance(robots: np.ndarray, targets: np.ndarray, commanded: np.ndarray,
+            turn_draws: np.ndarray, *, dt: float, max_speed: float, max_accel: float,
+            robot_radius: float | np.ndarray, target_radius: float | np.ndarray,
+            turn_probability: float | np.ndarray, max_turn_rad: float | np.ndarray
+            ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The motion of one step on rows of robots and targets: ``(applied, robots, targets)``.
+
+    In this order: the limits (:func:`~cmommt.sim.bounds.admissible_accelerations`),
+    the robots' motion by eq. (2) (:func:`~cmommt.sim.dynamics.step`), the targets' turn
+    (:func:`~cmommt.sim.targets.turn_with` on this step's ``(2, nT)`` uniforms) and
+    their reflected motion.  Every operation is row by row, so the rows may be the
+    robots and targets of many scenarios at once (:mod:`cmommt.sim.batch`), with the
+    work radius, turn probability and turn angle given per row.
+    """
+    u = admissible_accelerations(robots, commanded, dt, max_speed, max_accel, robot_radius)
+    moved = dynamics.step(robots, u, dt)
+    tgts = target_model.turn_with(targets, turn_draws, turn_probability, max_turn_rad)
+    return u, moved, target_model.move_reflecting(tgts, dt, target_radius)
+
+
 def step_world(scenario: Scenario, world: Snapshot, commanded: np.ndarray,
                rng_targets: np.random.Generator) -> StepResult:
     """Advance the world by one step under the robots' commanded accelerations.
 
-    In this order: the limits (:func:`~cmommt.sim.bounds.admissible_accelerations`),
-    the robots' motion by eq. (2) (:func:`~cmommt.sim.dynamics.step`), the targets' turn
-    (drawing from ``rng_targets``), the targets' reflected motion, then what is observed
-    in the new state.
+    The motion is :func:`advance` (limits, eq. (2), target turn drawing from
+    ``rng_targets``, target motion), then what is observed in the new state.
 
     Parameters
     ----------
@@ -104,10 +124,10 @@ def step_world(scenario: Scenario, world: Snapshot, commanded: np.ndarray,
         The run's target stream (:func:`seed_streams`).
     """
     sc = scenario
-    u = admissible_accelerations(world.robots, commanded, sc.dt, sc.robot_max_speed,
-                                 sc.robot_max_accel, sc.work_radius)
-    robots = dynamics.step(world.robots, u, sc.dt)
-    tgts = target_model.turn(rng_targets, world.targets, sc.turn_probability,
-                             np.deg2rad(sc.max_turn_angle_deg))
-    tgts = target_model.move_reflecting(tgts, sc.dt, sc.work_radius)
+    draws = target_model.turn_draws(rng_targets, world.targets.shape[0])[0]
+    u, robots, tgts = advance(world.robots, world.targets, commanded, draws, dt=sc.dt,
+                              max_speed=sc.robot_max_speed, max_accel=sc.robot_max_accel,
+                              robot_radius=sc.work_radius, target_radius=sc.work_radius,
+                              turn_probability=sc.turn_probability,
+                              max_turn_rad=np.deg2rad(sc.max_turn_angle_deg))
     return StepResult(u, Snapshot.of(sc, robots, tgts))
