@@ -39,7 +39,7 @@ def test_default_config_round_trips_through_toml(tmp_path: Path):
     ({"train": {"radius_max": 4000.0}}, "train.radius_max: must be >= radius_min (5000)"),
     ({"train": {"radius_min": 600.0, "radius_max": 900.0}},
      "train.radius_min: gives an invalid scenario (work_radius: must be > 707.107"),
-    ({"train": {"rollout": "gym"}}, "train.rollout: must be one of 'simulate', 'env'"),
+    ({"train": {"rollout": "gym"}}, "train.rollout: must be one of 'batch', 'simulate', 'env'"),
     ({"train": {"seed": 0}}, "train.seed: must be an integer in [1, 4294967295], got 0"),
     ({"scenario": {}}, "scenario: unknown key; allowed keys: policy, train"),
     ({"train": 3}, "train: must be a table"),

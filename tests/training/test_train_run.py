@@ -16,7 +16,8 @@ from cmommt.controllers.learned import Policy, PolicySpec, load_policy  # noqa: 
 from cmommt.errors import UsageError  # noqa: E402
 from cmommt.sim.simulator import simulate  # noqa: E402
 from cmommt.training.config import TrainConfig  # noqa: E402
-from cmommt.training.trainer import CURVE_COLUMNS, mean_metric, train  # noqa: E402
+from cmommt.training.trainer import (CURVE_COLUMNS, episode_metrics, mean_metric,  # noqa: E402
+                                     train)
 
 TINY = TrainConfig(policy=PolicySpec(k_targets=2, k_teammates=1, hidden_target=3,
                                      hidden_teammate=2, hidden_self=2),
@@ -78,6 +79,30 @@ def test_env_rollout_scores_the_same_as_simulate():
     pol = Policy(TINY.policy, 0.5 * np.random.default_rng(3).standard_normal(TINY.policy.n_params))
     eps = TINY.training_episodes(0) + TINY.selection_episodes()
     assert mean_metric(pol, eps, "env") == mean_metric(pol, eps, "simulate")
+
+
+def test_batch_rollout_scores_every_candidate_as_simulate_does():
+    # Several candidates, two team shapes interleaved, the selection's fixed radius and
+    # the training episodes' log-uniform ones: each run's A-metric to the bit.
+    rng = np.random.default_rng(5)
+    pols = [Policy(TINY.policy, 0.5 * rng.standard_normal(TINY.policy.n_params))
+            for _ in range(3)]
+    eps = TINY.training_episodes(0) + TINY.training_episodes(1) + TINY.selection_episodes()
+    assert len({(sc.n_robots, sc.n_targets) for sc in eps}) == 2
+    batch = episode_metrics(pols, eps, "batch")
+    np.testing.assert_array_equal(batch, episode_metrics(pols, eps, "simulate"))
+    assert mean_metric(pols[1], eps, "batch") == mean_metric(pols[1], eps, "simulate")
+
+
+def test_batch_and_simulate_rollouts_train_the_same_run(tmp_path: Path):
+    cfg = TINY.replace(generations=2)
+    train(cfg.replace(rollout="batch"), tmp_path / "batch")
+    train(cfg.replace(rollout="simulate"), tmp_path / "simulate")
+    drop = lambda rs: [{k: v for k, v in r.items() if k != "wall_time_s"} for r in rs]
+    assert drop(rows(tmp_path / "batch" / "curve.csv")) == \
+        drop(rows(tmp_path / "simulate" / "curve.csv"))
+    assert load_policy(tmp_path / "batch" / "best.npz").digest() == \
+        load_policy(tmp_path / "simulate" / "best.npz").digest()
 
 
 def test_cli_trains_and_plots(tmp_path: Path, monkeypatch, capsys):

@@ -34,9 +34,11 @@ from cmommt.errors import ConfigError
 from cmommt.experiments.seeding import run_seed
 from cmommt.validation import check_choice, check_int, check_real, key_text, unknown_key_message
 
-#: How an episode is rolled out: ``simulate`` (the study's own loop) or the PettingZoo
-#: environment (needs the ``rl`` extra); both give the same A-metric to the bit.
-ROLLOUTS = ("simulate", "env")
+#: How episodes are rolled out: ``batch`` (all episodes of one team shape at once through
+#: the batched simulator core, :mod:`cmommt.sim.batch`), ``simulate`` (the study's own
+#: loop, one episode at a time) or ``env`` (the PettingZoo environment, needs the ``rl``
+#: extra); all three give the same A-metric to the bit.
+ROLLOUTS = ("batch", "simulate", "env")
 
 #: The base seed of the study's runs, which training and selection must not use.
 STUDY_SEED_BASE = 0
@@ -104,9 +106,10 @@ class TrainConfig:
     """Base of the selection episodes' seeds (not 0, not train_seed_base)."""
     seed: int = 1
     """Seed of the evolution strategy's own random numbers (>= 1)."""
-    rollout: str = "simulate"
-    """How episodes run: simulate (the study's loop) or env (the PettingZoo env, needs
-    the rl extra); the A-metric is the same to the bit."""
+    rollout: str = "batch"
+    """How episodes run: batch (every candidate's episodes of one team at once, through
+    the batched simulator core), simulate (the study's loop, one episode at a time) or
+    env (the PettingZoo env, needs the rl extra); the A-metric is the same to the bit."""
 
     def __post_init__(self) -> None:
         if not isinstance(self.policy, PolicySpec):

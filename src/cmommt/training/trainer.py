@@ -2,10 +2,13 @@
 
 Each generation, CMA-ES (the ``cma`` package, the optional extra ``train``) proposes
 ``popsize`` parameter vectors; each is scored by its mean A-metric over the generation's
-training episodes (:meth:`TrainConfig.training_episodes`), run through the study's own
-simulation loop with the ``learned`` controller itself
-(:class:`~cmommt.controllers.learned.LearnedController`), so training and test run the
-same code.  Every ``select_every`` generations the search mean and the generation's best
+training episodes (:meth:`TrainConfig.training_episodes`).  By default
+(``rollout = "batch"``) every candidate's episodes of one team shape run at once through
+the batched simulator core (:func:`~cmommt.sim.batch.simulate_batch` with
+:func:`~cmommt.controllers.learned.batch_policy`); ``rollout = "simulate"`` runs each
+through the study's own loop with the ``learned`` controller itself
+(:class:`~cmommt.controllers.learned.LearnedController`).  Both give every episode the
+same A-metric to the bit (tested), so training and test score the same thing.  Every ``select_every`` generations the search mean and the generation's best
 are scored on held-out selection episodes; the best so scored is written to
 ``best.npz`` (so ``generations`` is best a multiple of ``select_every``).
 
@@ -39,9 +42,10 @@ import numpy as np
 from cmommt._version import source_version
 from cmommt.config import Scenario
 from cmommt.controllers import make_controller
-from cmommt.controllers.learned import LearnedController, Policy
+from cmommt.controllers.learned import LearnedController, Policy, batch_policy
 from cmommt.errors import UsageError
 from cmommt.fileio import atomic_write
+from cmommt.sim.batch import simulate_batch
 from cmommt.sim.simulator import simulate
 from cmommt.training.config import TrainConfig
 
@@ -89,9 +93,34 @@ def episode_metric(policy: Policy, scenario: Scenario, rollout: str = "simulate"
     return result.a_metric
 
 
-def mean_metric(policy: Policy, scenarios: Sequence[Scenario], rollout: str = "simulate") -> float:
+def episode_metrics(policies: Sequence[Policy], scenarios: Sequence[Scenario],
+                    rollout: str = "batch") -> np.ndarray:
+    """``(len(policies), len(scenarios))`` A-metrics: every policy on every scenario.
+
+    With ``rollout="batch"`` all the runs of one team shape (every policy on every
+    scenario of that shape) go through one :func:`~cmommt.sim.batch.simulate_batch`
+    call, each policy driving its own rows (:func:`~cmommt.controllers.learned.batch_policy`);
+    otherwise each run is :func:`episode_metric`.  The numbers are the same either way.
+    """
+    out = np.empty((len(policies), len(scenarios)))
+    if rollout != "batch":
+        for c, pol in enumerate(policies):
+            out[c] = [episode_metric(pol, sc, rollout) for sc in scenarios]
+        return out
+    shapes: dict[tuple[int, int], list[int]] = {}
+    for e, sc in enumerate(scenarios):
+        shapes.setdefault((sc.n_robots, sc.n_targets), []).append(e)
+    for eps in shapes.values():
+        runs = [scenarios[e] for _ in policies for e in eps]   # policy-major
+        metric = simulate_batch(runs, batch_policy(policies, [len(eps)] * len(policies)),
+                                record=False).a_metric
+        out[:, eps] = metric.reshape(len(policies), len(eps))
+    return out
+
+
+def mean_metric(policy: Policy, scenarios: Sequence[Scenario], rollout: str = "batch") -> float:
     """Mean A-metric of ``policy`` over ``scenarios``."""
-    return float(np.mean([episode_metric(policy, sc, rollout) for sc in scenarios]))
+    return float(np.mean(episode_metrics([policy], scenarios, rollout)[0].tolist()))
 
 
 def reference_metric(controller: str, scenarios: Sequence[Scenario]) -> float:
@@ -218,7 +247,8 @@ def train(config: TrainConfig, out: str | Path, *, command: str = "",
         g = state.generation
         episodes = config.training_episodes(g)
         xs = es.ask()
-        fits = [mean_metric(Policy(spec, x), episodes, config.rollout) for x in xs]
+        per_run = episode_metrics([Policy(spec, x) for x in xs], episodes, config.rollout)
+        fits = [float(np.mean(row.tolist())) for row in per_run]
         es.tell(xs, [-f for f in fits])
         state.generation = g + 1
         state.evaluations += len(xs)
