@@ -54,23 +54,38 @@ def load() -> str:
     return f"load average {one:.2f} {five:.2f} {fifteen:.2f} on {os.cpu_count()} CPUs"
 
 
-def batch_rate(sc: Scenario, policy: Policy, n_batch: int) -> tuple[float, float]:
+def batch_rate(sc: Scenario, policy: Policy, n_batch: int) -> tuple[float, float, float]:
     """Robot-steps per second of wall time and of this process's CPU time of one
-    batched run of ``n_batch`` episodes (seeds 0..B-1), set-up included."""
+    batched run of ``n_batch`` episodes (seeds 0..B-1), set-up included, and the share
+    of the wall time spent in the policy (encoding the views and the networks)."""
+    act = batch_policy(policy)
+    in_policy = 0.0
+
+    def timed(views: Any) -> np.ndarray:
+        nonlocal in_policy
+        p0 = time.perf_counter()
+        u = act(views)
+        in_policy += time.perf_counter() - p0
+        return u
+
     t0, c0 = time.perf_counter(), time.process_time()
     scs = [sc.replace(seed=s) for s in range(n_batch)]
-    simulate_batch(scs, batch_policy(policy), record=False)
+    simulate_batch(scs, timed, record=False)
+    wall = time.perf_counter() - t0
     work = n_batch * sc.n_robots * sc.steps
-    return work / (time.perf_counter() - t0), work / (time.process_time() - c0)
+    return work / wall, work / (time.process_time() - c0), in_policy / wall
 
 
-def loop_rate(sc: Scenario, policy: Policy, episodes: int) -> tuple[float, float]:
-    """The same for ``episodes`` runs of ``simulate``, one after another."""
+def loop_rate(sc: Scenario, policy: Policy, episodes: int) -> tuple[float, float, float]:
+    """The same for ``episodes`` runs of ``simulate``, one after another (the policy's
+    share from ``RunResult.controller_time``)."""
     t0, c0 = time.perf_counter(), time.process_time()
+    ctrl = 0.0
     for s in range(episodes):
-        simulate(sc.replace(seed=s), LearnedController(policy=policy))
+        ctrl += simulate(sc.replace(seed=s), LearnedController(policy=policy)).controller_time
+    wall = time.perf_counter() - t0
     work = episodes * sc.n_robots * sc.steps
-    return work / (time.perf_counter() - t0), work / (time.process_time() - c0)
+    return work / wall, work / (time.process_time() - c0), ctrl / wall
 
 
 def bench_batch(args: argparse.Namespace) -> dict[str, Any]:
@@ -80,23 +95,28 @@ def bench_batch(args: argparse.Namespace) -> dict[str, Any]:
     rates: dict[str, list[float]] = {str(b): [] for b in args.batches}
     rates["loop"] = []
     cpu: dict[str, list[float]] = {key: [] for key in rates}
+    share: dict[str, list[float]] = {key: [] for key in rates}
     for _ in range(args.repeats):
         for key, fn in [("loop", lambda: loop_rate(sc, policy, args.loop_episodes))] + [
                 (str(b), lambda b=b: batch_rate(sc, policy, b)) for b in args.batches]:
-            wall_rate, cpu_rate = fn()
+            wall_rate, cpu_rate, policy_share = fn()
             rates[key].append(wall_rate)
             cpu[key].append(cpu_rate)
+            share[key].append(policy_share)
     base = statistics.median(rates["loop"])
     print(f"{n_r}/{n_t}, R_work {args.work_radius:g}, {args.steps} steps, learned policy, "
           f"{args.repeats} rounds; robot-steps/s of wall time (median, min, max, ratio "
-          f"of medians to the loop's) and of CPU time (median)")
-    print(f"{'B':>6} {'median':>10} {'min':>10} {'max':>10} {'x loop':>7} {'CPU':>10}")
+          f"of medians to the loop's), of CPU time (median) and the policy's share of "
+          f"the wall time (median)")
+    print(f"{'B':>6} {'median':>10} {'min':>10} {'max':>10} {'x loop':>7} {'CPU':>10} "
+          f"{'policy':>7}")
     for key, values in rates.items():
         med = statistics.median(values)
         print(f"{key:>6} {med:>10,.0f} {min(values):>10,.0f} {max(values):>10,.0f} "
-              f"{med / base:>7.1f} {statistics.median(cpu[key]):>10,.0f}")
+              f"{med / base:>7.1f} {statistics.median(cpu[key]):>10,.0f} "
+              f"{statistics.median(share[key]):>7.0%}")
     return {"team": args.team, "work_radius": args.work_radius, "steps": args.steps,
-            "rates": rates, "cpu_rates": cpu}
+            "rates": rates, "cpu_rates": cpu, "policy_share": share}
 
 
 def bench_train(args: argparse.Namespace) -> dict[str, Any]:
