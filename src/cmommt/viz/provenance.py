@@ -33,8 +33,23 @@ _NUMBER = re.compile(r"[-+\u2212]?\d+(?:\.(\d+))?(?:[eE][-+]?\d+)?")
 
 
 def run_identity(config: Mapping[str, Any]) -> dict[str, Any]:
-    """A run's configuration without the software version: what makes it that run."""
-    return {k: v for k, v in config.items() if k not in _NOT_THE_RUN}
+    """A run's configuration without the software version: what makes it that run.
+
+    Its scenario fields are written out in full, so a configuration recorded before a
+    scenario setting existed (which reads as that setting's default) is the same run as
+    one that records the default.
+    """
+    from cmommt.config import Scenario
+    from cmommt.errors import ConfigError
+
+    out = {k: v for k, v in config.items() if k not in _NOT_THE_RUN}
+    names = Scenario.field_names()
+    try:
+        scenario = Scenario.from_dict({k: v for k, v in out.items() if k in names})
+    except ConfigError:
+        return out
+    out.update(json.loads(json.dumps(scenario.to_dict())))
+    return out
 
 
 def figure_texts(fig: Any) -> list[str]:
@@ -63,7 +78,8 @@ def read_png_text(path: str | Path) -> tuple[list[dict[str, Any]], list[str]]:
     if RUNS_KEY not in chunks or TEXT_KEY not in chunks:
         raise ValueError(f"{path}: no {RUNS_KEY}/{TEXT_KEY} text chunks (made by an older "
                          "version; regenerate it with the command that documents it)")
-    return json.loads(chunks[RUNS_KEY]), json.loads(chunks[TEXT_KEY])
+    return ([run_identity(c) for c in json.loads(chunks[RUNS_KEY])],
+            json.loads(chunks[TEXT_KEY]))
 
 
 def same_text(printed: str, today: str) -> bool:
