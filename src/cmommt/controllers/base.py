@@ -34,8 +34,8 @@ from cmommt.config import Scenario
 from cmommt.errors import ConfigError
 from cmommt.registry import Registry
 from cmommt.sim.interface import Command, Decision, Observation, RobotCommand, WorldState
-from cmommt.sim.network import Message, Network, channel_of
-from cmommt.sim.team import Team
+from cmommt.sim.network import Message
+from cmommt.sim.team import Team, network_of
 from cmommt.sim.views import LocalView
 from cmommt.validation import key_text, unknown_key_message
 
@@ -141,8 +141,7 @@ class DecentralizedController(Controller):
     def reset(self, scenario: Scenario, rngs: Sequence[np.random.Generator]) -> None:
         super().reset(scenario, rngs)
         self.robots = [self.make_robot(i) for i in range(scenario.n_robots)]
-        self.team = Team(self.robots, Network(channel_of(scenario), scenario.n_robots),
-                         sequential=self.sequential)
+        self.team = Team(self.robots, network_of(scenario), sequential=self.sequential)
 
     def make_robot(self, robot: int) -> RobotController:
         """Robot ``robot``'s controller for this run."""

@@ -33,7 +33,8 @@ from cmommt.errors import UsageError
 from cmommt.sim.interface import ControllerProtocol, Observation, WorldState
 from cmommt.sim.result import RunResult
 from cmommt.sim.views import build_views
-from cmommt.sim.world import Snapshot, a_metric, initial_state, seed_streams, step_world
+from cmommt.sim.world import (Snapshot, a_metric, initial_state, seed_streams, sharing_of,
+                              step_world)
 
 ProgressFn = Callable[[int, int], None]
 
@@ -90,6 +91,7 @@ def simulate(config: RunConfig | Scenario, controller: ControllerProtocol,
 
     rng_place, rng_targets, rng_robots = seed_streams(sc.seed, sc.n_robots)
     world = Snapshot.of(sc, *initial_state(sc, rng_place))
+    sharing = sharing_of(sc)
     controller_time = 0.0
     try:
         ctrl.reset(sc, rng_robots)
@@ -97,7 +99,7 @@ def simulate(config: RunConfig | Scenario, controller: ControllerProtocol,
         for t in range(T):
             rec_r[t], rec_t[t], observed[t] = world.robots, world.targets, world.observed
             views = build_views(sc, world.robots, world.targets, step=t,
-                                geometry=world.geometry)
+                                geometry=world.geometry, sharing=sharing)
             truth = (WorldState(world.robots.copy(), world.targets.copy())
                      if ctrl.centralized else None)
             c0 = time.perf_counter()
@@ -137,7 +139,5 @@ def _check_supported(sc: Scenario) -> None:
     """Refuse, in one line, the settings beyond the seed's world this loop cannot run."""
     if not sc.sensing.is_seed:
         raise UsageError("sensing: only the seed's sensor (the defaults) is simulated so far")
-    if not sc.channel.is_seed:
-        raise UsageError("channel: only the seed's channel (the defaults) is simulated so far")
-    if sc.faults:
-        raise UsageError("faults: faults are not simulated so far")
+    if sc.faults_of("breakdown"):
+        raise UsageError("faults: the breakdown fault is not simulated so far")

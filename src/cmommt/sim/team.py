@@ -23,11 +23,20 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from cmommt.config import Scenario
 from cmommt.sim.interface import Command, Decision, Observation, RobotControllerProtocol
-from cmommt.sim.network import Message, Network
+from cmommt.sim.network import Message, Network, channel_of
 from cmommt.sim.views import LocalView
+from cmommt.sim.world import CHANNEL_STREAM, extra_stream
 
-__all__ = ["Team"]
+__all__ = ["Team", "network_of"]
+
+
+def network_of(scenario: Scenario) -> Network:
+    """The network of a run: the scenario's channel (:func:`channel_of`), its losses
+    drawn from the run's ``CHANNEL_STREAM`` (the same links up as the views' reports)."""
+    return Network(channel_of(scenario), scenario.n_robots,
+                   rng=extra_stream(scenario.seed, CHANNEL_STREAM))
 
 
 class Team:

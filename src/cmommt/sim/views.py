@@ -21,24 +21,42 @@ seed's follow rule of section 4 needs).  Distances are Euclidean; "within" means
 Who hears whom ("within R3") is the network layer's answer
 (:meth:`cmommt.sim.network.RangeChannel.links` of :func:`~cmommt.sim.network.channel_of`),
 the same that delivers the controllers' messages.
+
+What a robot learns from teammates travels over the scenario's channel
+(:class:`Sharing`): at every step each robot sends a report (its state, its observed
+count, and the targets it holds under the rule: those it observes under ``seed-4.2`` and
+``global``, those it senses under ``sensing``, closest first, at most
+``channel.max_items`` of them), and a view holds, per teammate, the newest report that
+arrives at the view's step, with its age (``teammate_ages``).  A target known only from
+a report carries the reported state and the report's age (``target_ages``); a target
+the robot senses itself carries its own, current state (age 0).  Remembering older
+reports is the controller's business.  With the seed's channel every report arrives at
+the step it was sent, so every age is 0 and the views are those of the rules above, bit
+for bit (that channel takes the direct path of :func:`build_views`).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 from functools import cached_property
+from typing import TypeGuard
 
 import numpy as np
 
 from cmommt.config import Scenario
-from cmommt.sim.neighbours import Pairs, distances, pairs_within
-from cmommt.sim.network import RangeChannel, channel_of
+from cmommt.sim.neighbours import Pairs, _expand, distances, pairs_within
+from cmommt.sim.network import (ChannelModel, LinkDraws, MeshChannel, RangeChannel,
+                                channel_of, link_draws, silent_from)
 
 #: Above this many robot-target pairs a :class:`Geometry` finds neighbours through the
 #: grid of :mod:`cmommt.sim.neighbours` instead of all-pairs distance matrices (below it
 #: the matrices are faster; ``benchmarks/bench_sim.py`` measured the crossing).  Both give
 #: the same pairs and distances bit for bit.
 INDEX_MIN_PAIRS = 4096
+
+
+_NO_AGES = np.zeros(0, dtype=np.int64)
+_NO_AGES.flags.writeable = False
 
 
 @dataclass(frozen=True, eq=False)
@@ -67,6 +85,10 @@ class LocalView:
         Known target is within R1 of at least one teammate within R3.
     step : int
         Simulation step of the view.
+    teammate_ages : (k,) int array
+        [steps] How old each teammate's state and count are (0: sent at ``step``).
+    target_ages : (m,) int array
+        [steps] How old each known target's state is (0: current).
     """
 
     robot: int
@@ -79,6 +101,19 @@ class LocalView:
     observed_by_self: np.ndarray
     observed_by_teammate: np.ndarray
     step: int = 0
+    teammate_ages: np.ndarray = field(default_factory=lambda: _NO_AGES)
+    target_ages: np.ndarray = field(default_factory=lambda: _NO_AGES)
+
+    def __post_init__(self) -> None:
+        # Views built before ages existed (and by hand) know everything as current.
+        if self.teammate_ages.shape[0] != self.teammate_ids.shape[0] and \
+                self.teammate_ages is _NO_AGES:
+            object.__setattr__(self, "teammate_ages",
+                               np.zeros(self.teammate_ids.shape[0], dtype=np.int64))
+        if self.target_ages.shape[0] != self.target_ids.shape[0] and \
+                self.target_ages is _NO_AGES:
+            object.__setattr__(self, "target_ages",
+                               np.zeros(self.target_ids.shape[0], dtype=np.int64))
 
     @property
     def n_teammates(self) -> int:
@@ -183,11 +218,14 @@ def knowledge_matrix(scenario: Scenario, geometry: Geometry,
                      channel: RangeChannel | None = None) -> tuple[np.ndarray, np.ndarray]:
     """``(known, comm)``: ``known[i, j]`` robot i knows target j; ``comm[i, k]`` i and k talk.
 
-    ``comm`` is ``channel.links`` (the scenario's channel by default; no diagonal).
+    ``comm`` is ``channel.links`` (by default single hop within R3, the seed's channel,
+    whatever the scenario's: these are the rules without reports in transit; no
+    diagonal).
     Vectorised over all robots at once, on the dense matrices (the reference the indexed
     path of :func:`build_views` is tested against).
     """
-    comm = (channel_of(scenario) if channel is None else channel).links(geometry.rr)
+    ch = RangeChannel(scenario.communication_range) if channel is None else channel
+    comm = ch.links(geometry.rr)
     senses = geometry.rt <= scenario.sensing_range
     observes = observed_matrix(geometry, scenario.observation_range)
     comm_i = comm.astype(np.int32)
@@ -209,6 +247,13 @@ class _Knowledge:
     by_teammate: np.ndarray     # per known pair: a teammate within R3 observes the target
     comm: Pairs                 # (robot, teammate within R3), view order
     obs_counts: np.ndarray      # (nR,) targets each robot observes
+    # Through a channel (Sharing): per pair, what arrived; None: the current truth.
+    target_states: np.ndarray | None = None   # per known pair (m, 4)
+    target_ages: np.ndarray | None = None     # per known pair
+    own: np.ndarray | None = None             # per known pair: within the robot's R1
+    mate_states: np.ndarray | None = None     # per comm pair (k, 4)
+    mate_counts: np.ndarray | None = None     # per comm pair
+    mate_ages: np.ndarray | None = None       # per comm pair
 
 
 def _dense_knowledge(scenario: Scenario, geo: Geometry, channel: RangeChannel) -> _Knowledge:
@@ -286,22 +331,36 @@ def _indexed_knowledge(scenario: Scenario, geo: Geometry, channel: RangeChannel)
 
 def build_views(scenario: Scenario, robots: np.ndarray, targets: np.ndarray, step: int = 0,
                 geometry: Geometry | None = None,
-                channel: RangeChannel | None = None) -> list[LocalView]:
-    """The local view of every robot for one global state (``channel``: who hears whom,
-    the scenario's by default, as :func:`knowledge_matrix`)."""
+                channel: ChannelModel | None = None,
+                sharing: Sharing | None = None) -> list[LocalView]:
+    """The local view of every robot for one global state.
+
+    ``channel``: who hears whom, the scenario's by default (as :func:`knowledge_matrix`).
+    ``sharing``: the run's reports in transit (:class:`Sharing`), needed by every channel
+    but the seed's instant one; without it a view is that of a run's first step (nothing
+    sent earlier is in transit).
+    """
     geo = geometry if geometry is not None else Geometry.of(robots, targets)
     ch = channel_of(scenario) if channel is None else channel
-    if geo.indexed and scenario.knowledge != "global":
+    if sharing is None and not instant(ch):
+        sharing = Sharing(scenario, ch)
+    if sharing is not None or not instant(ch):
+        kn = (sharing or Sharing(scenario, ch)).exchange(scenario, geo, step)
+    elif geo.indexed and scenario.knowledge != "global":
         kn = _indexed_knowledge(scenario, geo, ch)
     else:
         kn = _dense_knowledge(scenario, geo, ch)
     n_r = robots.shape[0]
     ks, cs = kn.known.start(n_r), kn.comm.start(n_r)
     # One gather for all robots; each view holds its own slices of these fresh arrays.
-    all_targets = targets[kn.known.j]
-    all_mates = robots[kn.comm.j]
-    own = kn.known.d <= scenario.observation_range
-    mate_counts = kn.obs_counts[kn.comm.j]
+    all_targets = targets[kn.known.j] if kn.target_states is None else kn.target_states
+    all_mates = robots[kn.comm.j] if kn.mate_states is None else kn.mate_states
+    own = kn.known.d <= scenario.observation_range if kn.own is None else kn.own
+    mate_counts = kn.obs_counts[kn.comm.j] if kn.mate_counts is None else kn.mate_counts
+    t_ages = (np.zeros(len(kn.known), dtype=np.int64) if kn.target_ages is None
+              else kn.target_ages)
+    m_ages = (np.zeros(len(kn.comm), dtype=np.int64) if kn.mate_ages is None
+              else kn.mate_ages)
     views = []
     for i in range(n_r):
         k0, k1, c0, c1 = ks[i], ks[i + 1], cs[i], cs[i + 1]
@@ -316,5 +375,186 @@ def build_views(scenario: Scenario, robots: np.ndarray, targets: np.ndarray, ste
             observed_by_self=own[k0:k1],
             observed_by_teammate=kn.by_teammate[k0:k1],
             step=step,
+            teammate_ages=m_ages[c0:c1],
+            target_ages=t_ages[k0:k1],
         ))
     return views
+
+
+def instant(channel: ChannelModel) -> TypeGuard[RangeChannel]:
+    """The seed's channel: single hop, no delay, no loss, no bound, nobody silent (what
+    the direct knowledge rules compute without reports in transit)."""
+    return (isinstance(channel, RangeChannel) and channel.delay == 0
+            and channel.loss.lossless and channel.max_items is None and not channel.silent)
+
+
+# --------------------------------------------------------------------------- sharing
+@dataclass(frozen=True, eq=False)
+class _Reports:
+    """What every robot sends at one step (its report; the module docstring)."""
+
+    states: np.ndarray    # (nR, 4) each sender's own state
+    counts: np.ndarray    # (nR,) targets each sender observes
+    entries: Pairs        # (sender, target, distance), by sender then distance
+    start: np.ndarray     # (nR + 1,) the entries of sender k: start[k]:start[k + 1]
+    tstates: np.ndarray   # per entry (4,): the target's state as the sender has it
+    tobs: np.ndarray      # per entry: the sender observes it (within R1)
+
+
+class Sharing:
+    """The reports of one run in transit over its channel (the module docstring).
+
+    Call :meth:`exchange` once per step, in order of steps: it sends every robot's report
+    of this step and returns the knowledge of the reports due now.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The run's scenario.
+    channel : ChannelModel, optional
+        The channel (default: the scenario's, :func:`~cmommt.sim.network.channel_of`).
+    rng : numpy.random.Generator, optional
+        The run's channel stream (:func:`cmommt.sim.world.extra_stream` with
+        ``CHANNEL_STREAM``); needed only by a lossy channel, and drawn from only then.
+    """
+
+    def __init__(self, scenario: Scenario, channel: ChannelModel | None = None,
+                 rng: np.random.Generator | None = None) -> None:
+        self.channel = channel_of(scenario) if channel is None else channel
+        n = scenario.n_robots
+        self._draws: LinkDraws | None = link_draws(self.channel, n, rng)
+        self._silent = silent_from(self.channel, n)
+        self._reports: dict[int, _Reports] = {}
+        e = np.zeros(0, dtype=np.int64)
+        # In transit: receiver, sender, step sent, step due.
+        self._pending = (e, e, e, e)
+        self._step = -1
+
+    def _report(self, scenario: Scenario, geo: Geometry,
+                sensed: Pairs, observes: Pairs) -> _Reports:
+        n = geo.robots.shape[0]
+        entries = sensed if scenario.knowledge == "sensing" else observes
+        m = self.channel.max_items
+        if m is not None:
+            rank = np.arange(len(entries)) - entries.start(n)[entries.i]
+            entries = entries.select(rank < m)
+        return _Reports(geo.robots.copy(), np.bincount(observes.i, minlength=n),
+                        entries, entries.start(n), geo.targets[entries.j],
+                        entries.d <= scenario.observation_range)
+
+    def exchange(self, scenario: Scenario, geo: Geometry, step: int) -> _Knowledge:
+        """Send this step's reports; the knowledge of the views at ``step``."""
+        if step <= self._step:
+            raise ValueError(f"step: reports are exchanged once per step, in order; got "
+                             f"step {step} after {self._step}")
+        self._step = step
+        n, n_t = geo.robots.shape[0], geo.targets.shape[0]
+        r1, r2 = scenario.observation_range, scenario.sensing_range
+        own_reach = r2 if scenario.knowledge != "global" else max(r2, view_reach(scenario))
+        sensed = geo.target_pairs(own_reach).within(r2)
+        observes = sensed.within(r1)
+        rep = self._report(scenario, geo, sensed, observes)
+        self._reports[step] = rep
+        # Send: who receives this step's reports, and when.
+        ch = self.channel
+        senders = np.flatnonzero(self._silent > step).astype(np.int64)
+        if isinstance(ch, RangeChannel | MeshChannel):
+            near = geo.robot_pairs(ch.range)
+            pairs = (near.i.astype(np.int64), near.j.astype(np.int64))
+        else:
+            pairs = (np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64))
+        up = self._draws.up if self._draws is not None else None
+        snd, rcv, due = ch.deliveries(senders, pairs, n, step, up)
+        pr, ps, pt, pd = self._pending
+        pr, ps = np.concatenate([pr, rcv]), np.concatenate([ps, snd])
+        pt = np.concatenate([pt, np.full(rcv.shape[0], step, dtype=np.int64)])
+        pd = np.concatenate([pd, due])
+        now = pd <= step
+        self._pending = (pr[~now], ps[~now], pt[~now], pd[~now])
+        ar, asn, at = pr[now], ps[now], pt[now]
+        # The newest report of each teammate.
+        order = np.lexsort((-at, asn, ar))
+        ar, asn, at = ar[order], asn[order], at[order]
+        first = np.ones(ar.shape[0], dtype=bool)
+        first[1:] = (ar[1:] != ar[:-1]) | (asn[1:] != asn[:-1])
+        ar, asn, at = ar[first], asn[first], at[first]
+        arrived = {int(s): self._reports[int(s)] for s in np.unique(at)}
+        # Only reports still in transit are kept.
+        keep = set(self._pending[2].tolist())
+        for s in [s for s in self._reports if s not in keep]:
+            del self._reports[s]
+        return self._knowledge(scenario, geo, step, sensed, observes, rep,
+                               (ar, asn, at), arrived, n_t)
+
+    def _knowledge(self, scenario: Scenario, geo: Geometry, step: int, sensed: Pairs,
+                   observes: Pairs, rep: _Reports,
+                   arrivals: tuple[np.ndarray, np.ndarray, np.ndarray],
+                   reports: dict[int, _Reports], n_t: int) -> _Knowledge:
+        n = geo.robots.shape[0]
+        ar, asn, at = arrivals
+        # Teammates: the reported state, count and age, ordered as Pairs (i, d, j).
+        mstates = np.zeros((ar.shape[0], geo.robots.shape[1]))
+        mcounts = np.zeros(ar.shape[0], dtype=np.int64)
+        # Reported targets: receiver, target, sender, age, state, observed.
+        e_i, e_j, e_k, e_age, e_st, e_obs = [], [], [], [], [], []
+        for s, r in reports.items():
+            q = np.flatnonzero(at == s)
+            mstates[q] = r.states[asn[q]]
+            mcounts[q] = r.counts[asn[q]]
+            lo, cnt = r.start[asn[q]], r.start[asn[q] + 1] - r.start[asn[q]]
+            idx = _expand(lo, cnt)
+            e_i.append(np.repeat(ar[q], cnt))
+            e_k.append(np.repeat(asn[q], cnt))
+            e_age.append(np.full(idx.shape[0], step - s, dtype=np.int64))
+            e_j.append(r.entries.j[idx])
+            e_st.append(r.tstates[idx])
+            e_obs.append(r.tobs[idx])
+        md = distances(geo.robots, mstates, ar, np.arange(ar.shape[0]))
+        mo = np.lexsort((asn, md, ar))
+        comm = Pairs(ar[mo], asn[mo], md[mo])
+        mates = (mstates[mo], mcounts[mo], (step - at)[mo])
+        ei = np.concatenate(e_i) if e_i else np.zeros(0, dtype=np.int64)
+        ej = np.concatenate(e_j) if e_j else np.zeros(0, dtype=np.int64)
+        ek = np.concatenate(e_k) if e_k else np.zeros(0, dtype=np.int64)
+        eage = np.concatenate(e_age) if e_age else np.zeros(0, dtype=np.int64)
+        est = (np.concatenate(e_st) if e_st else np.zeros((0, geo.targets.shape[1])))
+        eobs = np.concatenate(e_obs) if e_obs else np.zeros(0, dtype=bool)
+        ekey = ei * n_t + ej
+        reported_obs = np.unique(ekey[eobs])
+        if scenario.knowledge == "sensing":
+            own_key = sensed.i * n_t + sensed.j
+            # A target reported but not sensed: the newest report's state (ties: the
+            # lowest sender).
+            extra = ~np.isin(ekey, own_key)
+            xo = np.flatnonzero(extra)
+            xo = xo[np.lexsort((ek[xo], eage[xo], ekey[xo]))]
+            firsts = np.ones(xo.shape[0], dtype=bool)
+            firsts[1:] = ekey[xo][1:] != ekey[xo][:-1]
+            xo = xo[firsts]
+            xd = distances(geo.robots, est, ei[xo], xo)
+            ki = np.concatenate([sensed.i, ei[xo]])
+            kj = np.concatenate([sensed.j, ej[xo]])
+            kd = np.concatenate([sensed.d, xd])
+            kst = np.concatenate([geo.targets[sensed.j], est[xo]])
+            kage = np.concatenate([np.zeros(len(sensed), dtype=np.int64), eage[xo]])
+            kown = np.concatenate([sensed.d <= scenario.observation_range,
+                                   np.zeros(xo.shape[0], dtype=bool)])
+        else:
+            if scenario.knowledge == "global":
+                ki, kj = np.divmod(np.arange(n * n_t, dtype=np.int64), n_t)
+                kd = distances(geo.robots, geo.targets, ki, kj)
+                mask = np.ones(ki.shape[0], dtype=bool)
+            else:  # seed-4.2: observed, or sensed and reported observed
+                ki, kj, kd = sensed.i, sensed.j, sensed.d
+                mask = (kd <= scenario.observation_range) | np.isin(ki * n_t + kj,
+                                                                    reported_obs)
+            ki, kj, kd = ki[mask], kj[mask], kd[mask]
+            kst = geo.targets[kj]
+            kage = np.zeros(ki.shape[0], dtype=np.int64)
+            kown = kd <= scenario.observation_range
+        ko = np.lexsort((kj, kd, ki))
+        known = Pairs(ki[ko], kj[ko], kd[ko])
+        by_mate = np.isin(known.i * n_t + known.j, reported_obs)
+        return _Knowledge(known, by_mate, comm, rep.counts, target_states=kst[ko],
+                          target_ages=kage[ko], own=kown[ko], mate_states=mates[0],
+                          mate_counts=mates[1], mate_ages=mates[2])

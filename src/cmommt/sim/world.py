@@ -26,7 +26,8 @@ import numpy as np
 from cmommt.config import Scenario
 from cmommt.sim import dynamics, targets as target_model
 from cmommt.sim.bounds import admissible_accelerations
-from cmommt.sim.views import Geometry, observed_any, view_reach
+from cmommt.sim.network import channel_of
+from cmommt.sim.views import Geometry, Sharing, instant, observed_any, view_reach
 
 
 #: Spawn keys of the streams that only the settings beyond the seed's world draw from
@@ -42,6 +43,15 @@ def extra_stream(seed: int, key: int) -> np.random.Generator:
     if key < 3:
         raise ValueError(f"key: the streams 0..2 are seed_streams', got {key}")
     return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(key,)))
+
+
+def sharing_of(scenario: Scenario) -> Sharing | None:
+    """The run's reports in transit (:class:`~cmommt.sim.views.Sharing`, drawing losses
+    from ``CHANNEL_STREAM``), or ``None`` for the seed's instant channel."""
+    channel = channel_of(scenario)
+    if instant(channel):
+        return None
+    return Sharing(scenario, channel, extra_stream(scenario.seed, CHANNEL_STREAM))
 
 
 def seed_streams(seed: int, n_robots: int) -> tuple[np.random.Generator, np.random.Generator,
