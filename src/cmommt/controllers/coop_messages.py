@@ -8,6 +8,7 @@ A receiver reads a message at its own step: :meth:`PlanMessage.positions_at` and
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -51,6 +52,26 @@ class PlanMessage(Message):
     target_states: np.ndarray
     target_seen: np.ndarray
     group_ids: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+
+    @property
+    def size(self) -> int:
+        """Entries counted by ``channel.max_items``: plan points, claimed targets and
+        reported targets (the group's ids are a header)."""
+        return int(self.positions.shape[0] + self.claim_ids.size + self.target_ids.size)
+
+    def truncated(self, max_items: int) -> PlanMessage | None:
+        """The whole plan, then as many claims, then reported targets (in the sender's
+        order, closest first) as fit; ``None`` if the plan alone does not fit."""
+        room = max_items - self.positions.shape[0]
+        if room < 0:
+            return None
+        n_claims = min(self.claim_ids.size, room)
+        n_targets = min(self.target_ids.size, room - n_claims)
+        return dataclasses.replace(
+            self, claim_ids=self.claim_ids[:n_claims], claims=self.claims[:, :n_claims],
+            target_ids=self.target_ids[:n_targets],
+            target_states=self.target_states[:n_targets],
+            target_seen=self.target_seen[:n_targets])
 
     def positions_at(self, step: int, horizon: int) -> np.ndarray:
         """``(N+1, 2)`` planned positions at ``step + k``; beyond the plan, its last one."""

@@ -129,14 +129,22 @@ class TargetMemory:
         # remembered ones (a remembered target is refreshed whenever it is known).
         new = ~found if self.record_rule == "known" else ~found & view.observed_by_self
         states = np.asarray(view.targets, dtype=float)
+        # A target known from a teammate's report was seen when the report was sent
+        # (view.target_ages; 0 in the seed's world): it is remembered as that old, and
+        # dead-reckoned and forgotten from then.
+        seen = view.step - np.asarray(view.target_ages, dtype=int)
+        if view.target_ages.any():
+            # An older report does not overwrite a newer sighting.
+            newer = seen[rows] >= book.steps[slot]
+            rows[rows] = newer
+            slot = slot[newer]
         book.states[slot] = states[rows]
-        book.steps[slot] = view.step
+        book.steps[slot] = seen[rows]
         book.shared[slot] = view.observed_by_teammate[rows]
         if np.any(new):
             book.ids = np.concatenate([book.ids, ids[new]])
             book.states = np.concatenate([book.states, states[new]])
-            book.steps = np.concatenate([book.steps,
-                                         np.full(int(new.sum()), view.step, dtype=int)])
+            book.steps = np.concatenate([book.steps, seen[new]])
             book.shared = np.concatenate([book.shared,
                                           np.asarray(view.observed_by_teammate[new], bool)])
 
