@@ -425,3 +425,11 @@ def test_lossy_runs_are_the_same_on_one_and_two_local_workers():
         assert got.keys() == want.keys()
         for seed, robots in got.items():
             np.testing.assert_array_equal(robots, want[seed])
+
+
+def test_channel_benchmark_runs(capsys):
+    from benchmark_scripts import load_benchmark
+    bench = load_benchmark("bench_channel")
+    bench.main(["--robots", "6", "--steps", "2"])
+    out = capsys.readouterr().out
+    assert "load average" in out and out.count("\n    6  ") == len(bench.CHANNELS)
