@@ -433,3 +433,16 @@ def test_channel_benchmark_runs(capsys):
     bench.main(["--robots", "6", "--steps", "2"])
     out = capsys.readouterr().out
     assert "load average" in out and out.count("\n    6  ") == len(bench.CHANNELS)
+
+
+def test_env_carries_reports_over_the_channel_as_simulate_does():
+    pytest.importorskip("pettingzoo")
+    from cmommt.controllers import make_controller
+    from cmommt.rl.env import CmommtParallelEnv
+    from cmommt.rl.policy import ControllerPolicy, run_episode
+    from cmommt.sim.simulator import simulate
+    sc = Scenario(n_robots=4, n_targets=6, work_radius=9000.0, steps=15, seed=6,
+                  channel=Channel(topology="mesh", loss=0.3, delay=1),
+                  faults=(Fault(3, 4, "silent"),))
+    res, _ = run_episode(CmommtParallelEnv(sc), ControllerPolicy("acmommt", {}), seed=sc.seed)
+    np.testing.assert_array_equal(res.robots, simulate(sc, make_controller("acmommt")).robots)
