@@ -247,6 +247,16 @@ def test_silent_robot_sends_nothing_from_its_step_on():
         assert {k for k, _ in got[1]} == {0, 2}       # it still hears
 
 
+def test_silent_robot_relays_nothing_over_a_mesh():
+    xy = [(0, 0), (4000, 0), (8000, 0)]       # 0 - 1 - 2: robot 1 is the only relay
+    net = Network(MeshChannel(5000.0, hop_delay=0, silent=((1, 2),)), 3)
+    for t in range(4):
+        net.send([Message(0, t)], _distances(xy))
+        got = _delivered(net, 3, t)
+        assert [k for k, _ in got[1]] == [0]                 # it still hears
+        assert [k for k, _ in got[2]] == ([0] if t < 2 else [])
+
+
 # --------------------------------------------------------------------------- views
 _ROBOTS = np.array([[0.0, 0, 10, 0], [4000.0, 0, 0, 5], [8000.0, 0, 0, 0]])
 _TARGETS = np.array([[0.0, 100, 0, 0], [4000.0, 2000, 0, 0], [8000.0, 2500, 0, 0]])

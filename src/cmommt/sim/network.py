@@ -37,7 +37,7 @@ step.  A relayed (``mesh``) delivery needs every link of its path up; the hop co
 those of the graph of links up at the step of sending.
 
 A silent robot (fault ``silent``) sends nothing from its fault's step on: neither its
-messages nor its reports arrive (it still hears).  ``max_items`` bounds one message's
+messages nor its reports arrive, nor does it relay others' (it still hears).  ``max_items`` bounds one message's
 entries (:attr:`Message.size`): the network asks a larger message for
 :meth:`Message.truncated` and drops it if that is still too large.
 
@@ -202,7 +202,8 @@ class RangeChannel:
         return hears
 
     def deliveries(self, senders: np.ndarray, pairs: tuple[np.ndarray, np.ndarray],
-                   n_robots: int, step: int, up: LinkUp | None
+                   n_robots: int, step: int, up: LinkUp | None,
+                   relays: np.ndarray | None = None
                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(sender, receiver, due)`` of what ``senders`` send at ``step``.
 
@@ -218,6 +219,9 @@ class RangeChannel:
             The step of sending.
         up : callable or None
             The links up (``None``: all).
+        relays : (n,) bool array, optional
+            ``mesh``: the robots whose transmitters work (a silent robot relays
+            nothing); ``None``: all.
         """
         a, b = pairs
         sel = np.isin(a, senders)
@@ -249,11 +253,15 @@ class MeshChannel:
         _check_common(self)
 
     def deliveries(self, senders: np.ndarray, pairs: tuple[np.ndarray, np.ndarray],
-                   n_robots: int, step: int, up: LinkUp | None
+                   n_robots: int, step: int, up: LinkUp | None,
+                   relays: np.ndarray | None = None
                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """As :meth:`RangeChannel.deliveries`, relayed by breadth-first search over the
-        links up at ``step`` (a relay may be silent: only its own sending fails)."""
+        links up at ``step`` from robots that can transmit (``relays``)."""
         a, b = pairs
+        if relays is not None:
+            keep = relays[a]
+            a, b = a[keep], b[keep]
         if up is not None:
             ok = up(step, a, b)
             a, b = a[ok], b[ok]
@@ -284,7 +292,8 @@ class BroadcastChannel:
         _check_common(self)
 
     def deliveries(self, senders: np.ndarray, pairs: tuple[np.ndarray, np.ndarray],
-                   n_robots: int, step: int, up: LinkUp | None
+                   n_robots: int, step: int, up: LinkUp | None,
+                   relays: np.ndarray | None = None
                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """As :meth:`RangeChannel.deliveries`, to every other robot (``pairs`` unused)."""
         a = np.repeat(senders.astype(np.int64), n_robots)
@@ -483,7 +492,7 @@ class Network:
             if pairs is None:
                 pairs = range_pairs(ch, distances)
             _, to, due = ch.deliveries(np.array([msg.sender], dtype=np.int64), pairs,
-                                       self.n_robots, msg.step, up)
+                                       self.n_robots, msg.step, up, self._silent > msg.step)
             if msg.reach is not None:
                 keep = distances[msg.sender, to] <= msg.reach
                 to, due = to[keep], due[keep]

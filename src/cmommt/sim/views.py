@@ -464,7 +464,7 @@ class Sharing:
         else:
             pairs = (np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64))
         up = self._draws.up if self._draws is not None else None
-        snd, rcv, due = ch.deliveries(senders, pairs, n, step, up)
+        snd, rcv, due = ch.deliveries(senders, pairs, n, step, up, self._silent > step)
         pr, ps, pt, pd = self._pending
         pr, ps = np.concatenate([pr, rcv]), np.concatenate([ps, snd])
         pt = np.concatenate([pt, np.full(rcv.shape[0], step, dtype=np.int64)])
