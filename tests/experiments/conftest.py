@@ -14,7 +14,8 @@ from cmommt.controllers import available_controllers
 CONTROLLERS = ",".join(c for c in ("random", "acmommt") if c in available_controllers())
 
 #: Columns that legitimately differ between two executions of the same run.
-VOLATILE = {"id", "wall_time", "finished_at", "solve_time_median", "solve_time_max"}
+VOLATILE = {"id", "wall_time", "cpu_time", "finished_at", "solve_time_median",
+            "solve_time_max"}
 
 
 def tiny_args(out: Path, *extra: str, runs: int = 3) -> list[str]:

@@ -94,6 +94,7 @@ examples:
   cmommt experiment fig3 --controllers acmommt --robots 1 --runs 5 --steps 50
   cmommt experiment fig2 --backends highs --robots 1,2 --runs 5
   cmommt experiment study --controllers mpc --robots 3 --dry-run
+  cmommt experiment scale --controllers acmommt,learned --robots 1,2 --dry-run
 
 """ + prose("Lengths are in the seed's length unit.  The full seed sweeps take hours to "
             "days (fig3: 37 500 runs, two thirds of them MPC); try a --dry-run first, and "
@@ -134,7 +135,8 @@ def add_parser(sub: Any) -> None:
     # Defaults of None are resolved in build_request, so that the command quoted in
     # report.md holds exactly the flags the user gave.
     p.add_argument("--steps", type=_positive_int, help="run length T (default 200)")
-    p.add_argument("--seed", type=_seed, help="base seed (default 0); run i uses run_seed(seed, i)")
+    p.add_argument("--seed", type=_seed, help="base seed (default 0; scale: 320032); run i uses "
+                        "run_seed(seed, i)")
     p.add_argument("--knowledge", choices=KNOWLEDGE_RULES, help="knowledge rule (default seed-4.2)")
     p.add_argument("--param", action="append", metavar="CONTROLLER.KEY=VALUE",
                    help="controller parameter (repeatable; see `cmommt controllers -v`), "
@@ -206,11 +208,23 @@ def build_request(args: argparse.Namespace) -> Any:
         controllers, note = api.resolve_controllers(info, args.controllers)
         if note:
             notes.append(note)  # printed once the input is known to be good
-        defn = Definition(args.name, steps=args.steps or 200, seed=args.seed or 0,
+        defn = Definition(args.name, steps=args.steps or 200,
+                          seed=info.seed if args.seed is None else args.seed,
                           knowledge=args.knowledge or "seed-4.2",
                           controller_params=_controller_params(args.param))
-        grid = Grid(controllers=controllers, teams=api.teams_for(info, args.robots),
-                    radii=args.work_radius or info.radii, runs=args.runs or info.runs)
+        if info.points:
+            if args.work_radius is not None:
+                raise UsageError(f"work-radius: {info.name}'s points set their own work "
+                                 "radii; pick points with --robots")
+            capped = [f"{c} at n_R <= {n}" for c, n in info.max_robots if c in controllers]
+            if capped:
+                notes.append(f"note: {info.name} runs {', '.join(capped)} only "
+                             "(larger teams do not fit; docs/scale.md)")
+            grid = Grid(controllers=controllers, points=api.points_for(info, args.robots),
+                        runs=args.runs or info.runs, max_robots=info.max_robots)
+        else:
+            grid = Grid(controllers=controllers, teams=api.teams_for(info, args.robots),
+                        radii=args.work_radius or info.radii, runs=args.runs or info.runs)
     command = command_line(args)
     from cmommt.experiments.engines import usable_cpus
 

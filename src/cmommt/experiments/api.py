@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import os
 import sys
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -28,7 +28,8 @@ from cmommt.experiments import bounds as bounds_mod
 from cmommt.experiments import estimate, report
 from cmommt.experiments import fig2 as fig2_mod
 from cmommt.experiments.definitions import (Definition, ExperimentInfo, Grid, RunSpec,
-                                            get_experiment, plan_runs, plan_solves)
+                                            Point, get_experiment, plan_runs,
+                                            plan_solves, point_scenario)
 from cmommt.experiments.engines import ENGINES, make_engine, usable_cpus
 from cmommt.experiments.execute import execute_runs
 from cmommt.experiments.runner import Progress, auto_batch, chunks, execute, ramped_chunks
@@ -79,6 +80,18 @@ def teams_for(info: ExperimentInfo, robots: tuple[int, ...] | None) -> tuple[tup
         raise UsageError("robots: empty list")
     assert info.targets_per_robot is not None
     return tuple((r, info.targets_per_robot * r) for r in robots)
+
+
+def points_for(info: ExperimentInfo, robots: tuple[int, ...] | None) -> tuple[Point, ...]:
+    """The points of an experiment that lists them, those of ``--robots`` teams only."""
+    if robots is None:
+        return info.points
+    sizes = sorted({p.n_robots for p in info.points})
+    unknown = [r for r in robots if r not in sizes]
+    if unknown or not robots:
+        raise UsageError(f"robots: {info.name} has points at n_R = "
+                         f"{', '.join(map(str, sizes))}; --robots may only pick among them")
+    return tuple(p for p in info.points if p.n_robots in robots)
 
 
 @dataclass(frozen=True)
@@ -138,16 +151,11 @@ def validate_sweep(defn: Definition, grid: Grid) -> None:
     """Build every point's Scenario and every controller once, so bad values fail now."""
     from cmommt.controllers import get_controller, parse_params
 
-    if not grid.radii:
+    if not grid.points and not grid.radii:
         raise ConfigError("work_radius", "empty list")
-    for n_r, n_t in grid.teams:
-        for radius in grid.radii:
-            try:
-                Scenario(n_robots=n_r, n_targets=n_t, work_radius=radius, steps=defn.steps,
-                         knowledge=defn.knowledge)
-            except ConfigError as exc:
-                flag = {"n_robots": "robots", "n_targets": "robots"}.get(exc.field, exc.field)
-                raise ConfigError(flag, exc.message) from None
+    for p in grid.sweep_points():
+        point_scenario(p.n_robots, p.n_targets, p.work_radius, p.overrides_json,
+                       defn.steps, defn.knowledge, 0)
     for name in defn.controller_params:
         if name not in grid.controllers:
             raise ConfigError(f"param.{name}", f"controller {name!r} is not in --controllers")
@@ -252,13 +260,13 @@ def run_experiment(req: ExperimentRequest) -> ExperimentOutcome:
                                row_of=lambda item: item[0], on_item=save if keep else None,
                                eta=estimate.Eta(plan), key_of=_run_key)
             bound_progress = _fill_bounds(req, store, engine, [bounds_mod.run_scenario(
-                {"n_robots": s.n_robots, "n_targets": s.n_targets, "seed": s.seed,
-                 "work_radius": s.work_radius, "steps": s.steps}) for s in specs])
+                vars(s)) for s in specs])
             wanted = {s.key() for s in specs}
             rows = [r for r in store.rows("runs") if row_key("runs", r) in wanted]
-            bounds = bounds_mod.bounds_by_key(store.rows("bounds"))
+            bound_rows = store.rows("bounds")
+            bounds = bounds_mod.bounds_by_key(bound_rows)
     stats = report.point_stats(rows, bounds)
-    files = _sweep_outputs(req, info, stats, specs, rows, bounds)
+    files = _sweep_outputs(req, info, stats, specs, rows, bounds, bound_rows)
     return ExperimentOutcome(progress, stats, files, plan, bound_progress)
 
 
@@ -273,7 +281,11 @@ def _check_sweep_memory(req: ExperimentRequest, specs: Sequence[RunSpec]) -> Non
                                                         s.controller))
     run = memory.run_bytes(biggest.n_robots, biggest.n_targets, biggest.steps,
                            biggest.controller)
-    bound = max(memory.bound_bytes(s.n_targets, s.steps) for s in specs)
+    # The estimator covers the exact bound (the proven one's memory follows the close
+    # target pairs, not n_T^2; it is not estimated).
+    info = get_experiment(req.definition.experiment)
+    bound = max((memory.bound_bytes(s.n_targets, s.steps) for s in specs
+                 if "exact" in bound_methods(info, s.n_targets)), default=0)
     memory.check_fits(memory.sweep_bytes(req.workers, run, bound),
                       f"{req.workers} worker(s) of runs up to {biggest.n_robots} robots, "
                       f"{biggest.n_targets} targets and {biggest.steps} steps", "workers")
@@ -295,11 +307,26 @@ def _dry_run(req: ExperimentRequest, plan: estimate.Plan, what: str) -> Experime
     return ExperimentOutcome(progress, [], [], plan)
 
 
+def bound_methods(info: ExperimentInfo, n_targets: int) -> tuple[str, ...]:
+    """The bound methods an experiment computes at a point of ``n_targets`` targets
+    (:attr:`~cmommt.experiments.definitions.ExperimentInfo.exact_bound_max_targets`,
+    :attr:`~cmommt.experiments.definitions.ExperimentInfo.proven_bound_min_targets`)."""
+    exact = info.exact_bound_max_targets is None or n_targets <= info.exact_bound_max_targets
+    proven = (info.proven_bound_min_targets is not None
+              and n_targets >= info.proven_bound_min_targets)
+    return ("exact",) * exact + ("proven",) * proven
+
+
 def _fill_bounds(req: ExperimentRequest, store: ResultStore, engine: Any,
                  scenarios: list[Scenario]) -> Progress:
     """Compute and commit the bounds of ``scenarios`` that ``store`` lacks."""
-    todo = bounds_mod.missing_specs(scenarios, store.keys("bounds"))
-    total = len({bounds_mod.scenario_key(sc) for sc in scenarios})
+    info = get_experiment(req.definition.experiment)
+
+    def methods(sc: Scenario) -> tuple[str, ...]:
+        return bound_methods(info, sc.n_targets)
+
+    todo = bounds_mod.missing_specs(scenarios, store.keys("bounds"), methods)
+    total = len({(bounds_mod.scenario_key(sc), m) for sc in scenarios for m in methods(sc)})
     batches = chunks(todo, req.batch or auto_batch(len(todo), req.workers, cap=64))
     return execute(store, "bounds", req.definition.hash, engine, bounds_mod.execute_bounds,
                    batches, total=total, stored_before=total - len(todo), label="bounds",
@@ -328,10 +355,13 @@ def _header(req: ExperimentRequest, info: ExperimentInfo) -> list[str]:
              req.command or f"cmommt experiment {info.name}", "```", "",
              f"- package version {source_version()}; definition hash `{d.hash}`",
              f"- definition: `{d.to_json()}`",
-             f"- grid: controllers/backends {', '.join(req.grid.controllers)}; teams "
-             + ", ".join(f"{r}/{t}" for r, t in req.grid.teams)
-             + (f"; R_work {', '.join(f'{r:g}' for r in req.grid.radii)}" if req.grid.radii
-                else "")
+             f"- grid: controllers/backends {', '.join(req.grid.controllers)}; "
+             + ("points " + ", ".join(p.name for p in req.grid.points) if req.grid.points
+                else "teams " + ", ".join(f"{r}/{t}" for r, t in req.grid.teams))
+             + (f"; R_work {', '.join(f'{r:g}' for r in req.grid.radii)}"
+                if req.grid.radii and not req.grid.points else "")
+             + "".join(f"; {c} at n_R <= {n} only" for c, n in req.grid.max_robots
+                       if c in req.grid.controllers)
              + (f"; N {', '.join(map(str, req.grid.horizons))}" if req.grid.horizons else "")
              + f"; {req.grid.runs} run(s) per point",
              "- run i of every point uses seed `run_seed(base, i)` (paired across "
@@ -356,7 +386,8 @@ _BOUND_TEXT = (
 def _sweep_outputs(req: ExperimentRequest, info: ExperimentInfo,
                    stats: list[dict[str, Any]], specs: list[RunSpec],
                    rows: list[dict[str, Any]],
-                   bounds: dict[tuple[Any, ...], float] | None = None) -> list[Path]:
+                   bounds: dict[tuple[Any, ...], float] | None = None,
+                   bound_rows: Sequence[Mapping[str, Any]] = ()) -> list[Path]:
     files: list[Path] = []
     head, body = report.point_table_rows(stats)
     report.print_table(f"{info.name}: mean A-metric ± standard error per point", head, body,

@@ -6,10 +6,25 @@ Two things describe a sweep:
   single run -- experiment name, run length, base seed, knowledge rule, controller
   parameters (and, for ``fig2``, the solver options).  Its canonical JSON is hashed and
   pinned in the store; a store made by another definition is refused.
-* its **grid** (:class:`Grid`): *which* runs to do -- controllers (or backends), team
-  sizes, work radii (or horizons) and the number of runs per point.  The grid is not
-  hashed: the same store can be extended with more radii or more runs and stays
-  consistent, because run ``i`` of any point has the same seed (:mod:`.seeding`).
+* its **grid** (:class:`Grid`): *which* runs to do -- controllers (or backends), the
+  points (every team with every work radius, or a list of :class:`Point` scenarios: a
+  team, an area and scenario overrides), horizons (``fig2``) and the number of runs per
+  point.  The grid is not hashed: the same store can be extended with more points or
+  more runs and stays consistent, because run ``i`` of any point has the same seed
+  (:mod:`.seeding`), and a point's overrides are part of its runs' key in the store.
+
+An experiment whose points are scenarios is a few lines of :data:`EXPERIMENTS`, for
+example three communication ranges of a 5/20 team::
+
+    ExperimentInfo("r3", "sweep", "A vs R3", controllers=("acmommt",), runs=32,
+                   points=tuple(Point(5, 20, 20000.0, {"communication_range": r})
+                                for r in (3500.0, 5000.0, 10000.0)))
+
+(``scale`` below is one.)  Overrides may name any :class:`~cmommt.config.Scenario`
+field but those the point and the run set (:data:`POINT_FIELDS`), with nested mappings
+for nested settings; the scenario of a run is ``Scenario.from_dict({base fields,
+**overrides})`` (:func:`point_scenario`), built once per point when the sweep is
+checked, so a bad override is one line before anything runs.
 """
 
 from __future__ import annotations
@@ -18,11 +33,11 @@ import dataclasses
 import hashlib
 import json
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-from cmommt.config import KNOWLEDGE_RULES
+from cmommt.config import KNOWLEDGE_RULES, Scenario
 from cmommt.errors import ConfigError
 from cmommt.experiments.seeding import run_seed
 from cmommt.experiments.store import row_key
@@ -32,6 +47,122 @@ from cmommt.validation import check_int, check_real
 #: The work-radius grid of the seed's Fig. 3 [units].
 SEED_RADII = (1000.0, 2000.0, 5000.0, 8000.0, 11000.0, 15000.0, 22000.0, 30000.0,
               40000.0, 50000.0)
+
+
+#: Scenario fields a point (team, area) or its run (steps, seed) sets; an override may
+#: not name them.
+POINT_FIELDS = ("n_robots", "n_targets", "work_radius", "steps", "seed")
+
+
+def _canonical(obj: Any) -> str:
+    return json.dumps(obj, sort_keys=True, separators=(",", ":"))
+
+
+def _plain(field_name: str, value: Any) -> Any:
+    """``value`` as plain JSON data (mappings with string keys, lists, scalars), or a
+    :class:`ConfigError` on ``field_name``."""
+    if isinstance(value, Mapping):
+        out = {}
+        for k, v in value.items():
+            if not isinstance(k, str) or not k:
+                raise ConfigError(field_name, f"keys must be non-empty strings, got {k!r}")
+            out[k] = _plain(f"{field_name}.{k}", v)
+        return out
+    if isinstance(value, (list, tuple)):
+        return [_plain(field_name, v) for v in value]
+    if value is None or isinstance(value, (bool, int, str)):
+        return value
+    if isinstance(value, float) and math.isfinite(value):
+        return value
+    raise ConfigError(field_name, f"must be a string, number, boolean, list or table, "
+                      f"got {value!r}")
+
+
+def override_label(overrides: Mapping[str, Any]) -> str:
+    """The overrides written for a person: ``channel.topology=mesh, communication_range=
+    8000`` (nested keys dotted, sorted); ``""`` for none."""
+    def flat(prefix: str, value: Any) -> list[str]:
+        if isinstance(value, Mapping):
+            return [x for k in sorted(value) for x in flat(f"{prefix}{k}.", value[k])]
+        text = (f"{value:g}" if isinstance(value, float) else
+                str(value).lower() if isinstance(value, bool) else
+                json.dumps(value) if isinstance(value, list) else str(value))
+        return [f"{prefix[:-1]}={text}"]
+
+    return ", ".join(flat("", dict(overrides)))
+
+
+def overrides_label(overrides_json: str) -> str:
+    """:func:`override_label` of a stored ``overrides`` column."""
+    return override_label(json.loads(overrides_json or "{}"))
+
+
+@dataclass(frozen=True)
+class Point:
+    """One point of a sweep given as a scenario: a team, an area and scenario overrides.
+
+    Examples
+    --------
+    >>> Point(5, 20, 20000.0, {"communication_range": 8000.0}).name
+    '5x20@20000 communication_range=8000'
+    """
+
+    n_robots: int
+    """Team size n_R (>= 1)."""
+    n_targets: int
+    """Number of targets n_T (>= 1)."""
+    work_radius: float
+    """R_work [units] (> 0)."""
+    overrides: Mapping[str, Any] = field(default_factory=dict)
+    """Scenario fields other than :data:`POINT_FIELDS`, as ``Scenario.from_dict`` takes
+    them (nested mappings for nested settings)."""
+
+    def __post_init__(self) -> None:
+        check_int("points.n_robots", self.n_robots, 1)
+        check_int("points.n_targets", self.n_targets, 1)
+        check_real("points.work_radius", self.work_radius, 0.0)
+        object.__setattr__(self, "work_radius", float(self.work_radius))
+        if not isinstance(self.overrides, Mapping):
+            raise ConfigError("points.overrides", f"must be a table of scenario fields, "
+                              f"got {self.overrides!r}")
+        owned = sorted(set(self.overrides) & set(POINT_FIELDS))
+        if owned:
+            raise ConfigError(f"points.overrides.{owned[0]}", "is set by the point or the "
+                              f"run, not an override (they set {', '.join(POINT_FIELDS)})")
+        object.__setattr__(self, "overrides", _plain("points.overrides", self.overrides))
+
+    @property
+    def overrides_json(self) -> str:
+        """Canonical JSON of the overrides (``{}`` for none): the store's key column."""
+        return _canonical(self.overrides)
+
+    @property
+    def name(self) -> str:
+        """``NRxNT@RWORK`` and the overrides (:func:`override_label`), if any."""
+        label = override_label(self.overrides)
+        return point_name(self.n_robots, self.n_targets, self.work_radius) + \
+            (f" {label}" if label else "")
+
+
+def point_scenario(n_robots: int, n_targets: int, work_radius: float, overrides_json: str,
+                   steps: int, knowledge: str, seed: int) -> Scenario:
+    """The scenario of a run at a point: ``Scenario.from_dict({base fields, **overrides})``
+    (an override of ``knowledge`` wins over the definition's rule).
+
+    Raises :class:`~cmommt.errors.ConfigError` naming the field (``points.overrides.X``
+    for an override; ``robots``/``work_radius`` for the point's own fields)."""
+    overrides = json.loads(overrides_json or "{}")
+    base = {"n_robots": n_robots, "n_targets": n_targets, "work_radius": float(work_radius),
+            "steps": steps, "knowledge": knowledge, "seed": seed}
+    try:
+        return Scenario.from_dict({**base, **overrides}, prefix="points.overrides")
+    except ConfigError as exc:
+        name = exc.field.removeprefix("points.overrides.")
+        top = name.split(".")[0].split("[")[0]
+        if top in overrides:
+            raise
+        flag = {"n_robots": "robots", "n_targets": "robots"}.get(top, name)
+        raise ConfigError(flag, exc.message) from None
 
 
 @dataclass(frozen=True)
@@ -58,6 +189,18 @@ class ExperimentInfo:
     """Default runs (or solved states) per point."""
     horizons: tuple[int, ...] = ()
     """Prediction horizons N (``fig2``)."""
+    points: tuple[Point, ...] = ()
+    """Explicit points (scenarios) instead of ``robots``/``teams`` x ``radii``."""
+    max_robots: tuple[tuple[str, int], ...] = ()
+    """(controller, n_R): the controller runs only at points of at most n_R robots (it
+    does not fit beyond; the experiment's docs say why)."""
+    exact_bound_max_targets: int | None = None
+    """The exact static bound only up to this n_T (``None``: at every point)."""
+    proven_bound_min_targets: int | None = None
+    """The proven bound from this n_T on (``None``: never); where both are computed the
+    report gives their gap."""
+    seed: int = 0
+    """Default base seed (``--seed``)."""
 
 
 EXPERIMENTS: Registry[ExperimentInfo] = Registry("experiment")
@@ -134,12 +277,52 @@ def point_name(n_robots: int, n_targets: int, work_radius: float) -> str:
     return f"{n_robots}x{n_targets}@{work_radius:g}"
 
 
+#: The scale study's team sizes n_R (issue 32); n_T = 4 n_R.
+SCALE_ROBOTS = (1, 2, 5, 10, 20, 50, 100, 128)
+#: The scale study's fixed area: R_work = 20000, the Scenario default and Fig. 4's, which
+#: is the seed's density at 2/8 (so the two series meet there).
+SCALE_FIXED_RADIUS = 20000.0
+#: The scale study's base seed: fresh, apart from the held-out study's 0, the learned
+#: policy's training and selection bases 101 and 202 (docs/rl.md), benchmarks' 1, 3,
+#: 32, 1000 and 5000.
+SCALE_SEED = 320032
+
+
+def scale_points(robots: Sequence[int] = SCALE_ROBOTS) -> tuple[Point, ...]:
+    """The scale study's points: every team n_R/4n_R at the seed's density
+    (:func:`seed_density_radius`) and in the fixed area :data:`SCALE_FIXED_RADIUS`, once
+    where the two are one point."""
+    out: dict[str, Point] = {}
+    for n_r in robots:
+        for radius in (seed_density_radius(4 * n_r), SCALE_FIXED_RADIUS):
+            p = Point(n_r, 4 * n_r, radius)
+            out.setdefault(p.name, p)
+    return tuple(out.values())
+
+
+def scale_area(point: Point | Mapping[str, Any]) -> tuple[str, ...]:
+    """The scale study's series a point belongs to: ``"density"``, ``"fixed"`` or both."""
+    n_t, radius = ((point.n_targets, point.work_radius) if isinstance(point, Point)
+                   else (int(point["n_targets"]), float(point["work_radius"])))
+    return (("density",) * (radius == seed_density_radius(n_t))
+            + ("fixed",) * (radius == SCALE_FIXED_RADIUS))
+
+
+EXPERIMENTS.add("scale", ExperimentInfo(
+    "scale", "sweep", "A, the bound and cost per robot-step vs team size, n_R = 1..128, "
+    "n_T = 4 n_R, at the seed's density and at R_work 20000",
+    controllers=("acmommt", "learned", "local", "random", "mpc-coop", "mpc-seed", "mpc",
+                 "mpc-central"),
+    robots=SCALE_ROBOTS, radii=(), runs=16, points=scale_points(), seed=SCALE_SEED,
+    # Measured (docs/scale.md): one 200-step run costs minutes beyond these teams.
+    max_robots=(("mpc-coop", 10), ("mpc-seed", 5), ("mpc", 5), ("mpc-central", 2)),
+    # The exact bound costs about 7 s at 20/80 and grows as n_T^2 candidate discs;
+    # the proven one about 1 s at every size (docs/scale.md), so both up to 80 targets.
+    exact_bound_max_targets=80, proven_bound_min_targets=1))
+
+
 def get_experiment(name: str) -> ExperimentInfo:
     return EXPERIMENTS.get(name)
-
-
-def _canonical(obj: Any) -> str:
-    return json.dumps(obj, sort_keys=True, separators=(",", ":"))
 
 
 @dataclass(frozen=True)
@@ -184,21 +367,41 @@ class Grid:
 
     controllers: tuple[str, ...]
     """Controller names (sweeps) or backend names (``fig2``)."""
-    teams: tuple[tuple[int, int], ...]
-    """(n_R, n_T) pairs."""
+    teams: tuple[tuple[int, int], ...] = ()
+    """(n_R, n_T) pairs (each with every radius); unused with ``points``."""
     radii: tuple[float, ...] = ()
-    """Work radii R_work [units] (sweeps)."""
+    """Work radii R_work [units] (sweeps); unused with ``points``."""
     runs: int = 1
     """Runs (or random states) per point, indices 0..runs-1."""
     horizons: tuple[int, ...] = ()
     """Prediction horizons N (``fig2``)."""
+    points: tuple[Point, ...] = ()
+    """Explicit points (sweeps), instead of ``teams`` x ``radii``."""
+    max_robots: tuple[tuple[str, int], ...] = ()
+    """(controller, n_R): the controller runs only at points of at most n_R robots."""
 
     def __post_init__(self) -> None:
         if not self.controllers:
             raise ConfigError("controllers", "empty list")
-        if not self.teams:
+        if not self.teams and not self.points:
             raise ConfigError("robots", "empty list")
         check_int("runs", self.runs, 1, 10_000_000)
+        names = [p.name for p in self.points]
+        dup = next((n for n in names if names.count(n) > 1), None)
+        if dup is not None:
+            raise ConfigError("points", f"point {dup} is listed twice")
+
+    def sweep_points(self) -> tuple[Point, ...]:
+        """The points of a sweep: ``points``, or every team with every radius."""
+        if self.points:
+            return self.points
+        return tuple(Point(n_r, n_t, float(r)) for n_r, n_t in self.teams
+                     for r in self.radii)
+
+    def runs_at(self, controller: str, point: Point) -> bool:
+        """Whether ``controller`` runs at ``point`` (:attr:`max_robots`)."""
+        cap = dict(self.max_robots).get(controller)
+        return cap is None or point.n_robots <= cap
 
 
 @dataclass(frozen=True)
@@ -218,10 +421,17 @@ class RunSpec:
     seed: int
     keep_result: bool = False
     """Return the whole :class:`~cmommt.sim.result.RunResult` (``fig4`` plots it)."""
+    overrides: str = "{}"
+    """Canonical JSON of the point's scenario overrides (:attr:`Point.overrides_json`)."""
 
     def key(self) -> tuple[Any, ...]:
         """The store's unique key of this run (:func:`~cmommt.experiments.store.row_key`)."""
         return row_key("runs", vars(self))
+
+    def scenario(self) -> Scenario:
+        """The run's scenario (:func:`point_scenario`)."""
+        return point_scenario(self.n_robots, self.n_targets, self.work_radius,
+                              self.overrides, self.steps, self.knowledge, self.seed)
 
 
 @dataclass(frozen=True)
@@ -241,15 +451,17 @@ class SolveSpec:
 def plan_runs(defn: Definition, grid: Grid, keep_result: bool = False) -> list[RunSpec]:
     """Every run of a sweep, ordered run index first so early results cover all points."""
     specs = []
+    points = grid.sweep_points()
     for i in range(grid.runs):
         seed = run_seed(defn.seed, i)
         for ctrl in grid.controllers:
             params = _canonical(dict(defn.controller_params.get(ctrl, {})))
-            for n_r, n_t in grid.teams:
-                for radius in grid.radii:
-                    specs.append(RunSpec(defn.experiment, ctrl, params, n_r, n_t,
-                                         float(radius), defn.steps, defn.knowledge, i, seed,
-                                         keep_result))
+            for p in points:
+                if grid.runs_at(ctrl, p):
+                    specs.append(RunSpec(defn.experiment, ctrl, params, p.n_robots,
+                                         p.n_targets, p.work_radius, defn.steps,
+                                         defn.knowledge, i, seed, keep_result,
+                                         p.overrides_json))
     return specs
 
 

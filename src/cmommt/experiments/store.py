@@ -19,9 +19,11 @@ Tables
     ``schema``, ``experiment``, ``definition_hash``, ``definition``, ``created_version``.
 ``runs``
     one simulation run: experiment, controller, controller_params (JSON of the effective
-    parameters), n_robots, n_targets, work_radius, steps, run_index, seed, a_metric,
-    wall_time [s], solver_calls, solve_time_median [s], solve_time_max [s],
-    time_limit_hits, package_version, definition_hash, finished_at (UTC ISO time).
+    parameters), n_robots, n_targets, work_radius, overrides (canonical JSON of the
+    point's scenario overrides, ``{}`` for none), steps, run_index, seed, a_metric,
+    wall_time [s], cpu_time [s] (the worker's process time of the run), solver_calls,
+    solve_time_median [s], solve_time_max [s], time_limit_hits, package_version,
+    definition_hash, finished_at (UTC ISO time).
 ``solves``
     one MILP solve of the ``fig2`` study: backend, horizon, n_robots, n_targets,
     sample_index, seed, status, objective, solve_time [s], package_version,
@@ -30,10 +32,22 @@ Tables
     the static A-metric bound of one scenario (:mod:`cmommt.analysis.bound`), keyed by
     the scenario fields that determine its target trajectory (seed, n_robots, n_targets,
     work_radius, steps, dt, start_square, target_max_speed, turn_probability,
-    max_turn_angle_deg, observation_range): a_bound, compute_time [s], milp_calls,
-    package_version, definition_hash (of the sweep that computed it), finished_at.  Every
-    controller and rerun of a scenario shares its row.  Stores made before this table
-    existed get it, empty, the next time they are opened for writing.
+    max_turn_angle_deg, observation_range) and the method (``exact``, the static bound,
+    or ``proven``, an upper bound on it; :data:`~cmommt.analysis.bound.BOUND_METHODS`):
+    a_bound, compute_time [s], milp_calls, package_version, definition_hash (of the sweep
+    that computed it), finished_at.  Every controller, rerun and scenario override that
+    leaves the targets alone shares its row.
+
+Migrations
+----------
+A store is brought to the current schema (:data:`SCHEMA_VERSION`) the next time it is
+opened for writing, in one transaction: tables it lacks are created empty (``bounds``
+came after the first stores), and a table whose key gained a column (schema 2: the runs'
+``overrides``, the bounds' ``method``) is rebuilt with every row copied and the new
+columns at their :data:`DEFAULTS` (``{}``: no overrides; ``exact``: the only bound there
+was).  Reading never migrates: :meth:`ResultStore.rows` and :meth:`ResultStore.keys` of
+an older store fill the missing columns with the same defaults, so a committed store
+reads, resumes and verifies as it did.
 """
 
 from __future__ import annotations
@@ -47,7 +61,7 @@ from typing import Any
 from cmommt.analysis.bound import TRAJECTORY_FIELDS
 from cmommt.errors import UsageError
 
-SCHEMA_VERSION = "1"
+SCHEMA_VERSION = "2"
 _INTEGER_FIELDS = ("seed", "n_robots", "n_targets", "steps")
 
 #: Columns of each data table, in order, and the subset forming its unique key.
@@ -56,9 +70,10 @@ TABLES: dict[str, tuple[tuple[str, str], ...]] = {
         ("experiment", "TEXT NOT NULL"), ("controller", "TEXT NOT NULL"),
         ("controller_params", "TEXT NOT NULL"), ("n_robots", "INTEGER NOT NULL"),
         ("n_targets", "INTEGER NOT NULL"), ("work_radius", "REAL NOT NULL"),
+        ("overrides", "TEXT NOT NULL DEFAULT '{}'"),
         ("steps", "INTEGER NOT NULL"), ("run_index", "INTEGER NOT NULL"),
         ("seed", "INTEGER NOT NULL"), ("a_metric", "REAL NOT NULL"),
-        ("wall_time", "REAL"), ("solver_calls", "INTEGER"), ("solve_time_median", "REAL"),
+        ("wall_time", "REAL"), ("cpu_time", "REAL"), ("solver_calls", "INTEGER"), ("solve_time_median", "REAL"),
         ("solve_time_max", "REAL"), ("time_limit_hits", "INTEGER"),
         ("package_version", "TEXT NOT NULL"), ("definition_hash", "TEXT NOT NULL"),
         ("finished_at", "TEXT NOT NULL"),
@@ -74,16 +89,23 @@ TABLES: dict[str, tuple[tuple[str, str], ...]] = {
     # Keyed by the scenario fields that determine a bound, defined once in the bound module.
     "bounds": tuple((f, "INTEGER NOT NULL" if f in _INTEGER_FIELDS else "REAL NOT NULL")
                     for f in TRAJECTORY_FIELDS) + (
-        ("a_bound", "REAL NOT NULL"), ("compute_time", "REAL"), ("milp_calls", "INTEGER"),
+        ("method", "TEXT NOT NULL DEFAULT 'exact'"), ("a_bound", "REAL NOT NULL"), ("compute_time", "REAL"), ("milp_calls", "INTEGER"),
         ("package_version", "TEXT NOT NULL"), ("definition_hash", "TEXT NOT NULL"),
         ("finished_at", "TEXT NOT NULL"),
     ),
 }
 KEYS: dict[str, tuple[str, ...]] = {
-    "runs": ("experiment", "controller", "n_robots", "n_targets", "work_radius", "steps",
-             "run_index"),
+    "runs": ("experiment", "controller", "n_robots", "n_targets", "work_radius",
+             "overrides", "steps", "run_index"),
     "solves": ("experiment", "backend", "horizon", "n_robots", "n_targets", "sample_index"),
-    "bounds": TRAJECTORY_FIELDS,
+    "bounds": TRAJECTORY_FIELDS + ("method",),
+}
+
+#: Values of the columns schema 2 added, in the rows of stores made before them (see
+#: Migrations in the module docstring).
+DEFAULTS: dict[str, dict[str, Any]] = {
+    "runs": {"overrides": "{}", "cpu_time": None},
+    "bounds": {"method": "exact"},
 }
 
 
@@ -95,7 +117,8 @@ def row_key(table: str, row: Mapping[str, Any]) -> tuple[Any, ...]:
     sweep's bookkeeping all use it.  ``row`` is any mapping with those names (a store row,
     the fields of a spec).
     """
-    return tuple(row[c] for c in KEYS[table])
+    defaults = DEFAULTS.get(table, {})
+    return tuple(row[c] if c in row else defaults[c] for c in KEYS[table])
 
 
 _SQLITE_MAGIC = b"SQLite format 3\x00"
@@ -230,6 +253,40 @@ def _create_tables(conn: sqlite3.Connection) -> None:
                      f"{body}, UNIQUE ({', '.join(KEYS[table])}))")
 
 
+def _columns(conn: sqlite3.Connection, table: str) -> list[str]:
+    """The columns ``table`` has in this file (none if it is missing)."""
+    return [r[1] for r in conn.execute(f"PRAGMA table_info({table})")]
+
+
+def _migrate(conn: sqlite3.Connection) -> None:
+    """Bring an open store to :data:`SCHEMA_VERSION`, inside the caller's transaction.
+
+    A table lacking a column of :data:`TABLES` is rebuilt (SQLite cannot change a
+    ``UNIQUE`` constraint in place): renamed, created anew, its rows copied with their
+    ids, the new columns at their defaults, the old one dropped.
+    """
+    for table, cols in TABLES.items():
+        have = _columns(conn, table)
+        if not have or all(n in have for n, _ in cols):
+            continue
+        old = f"{table}_schema1"
+        conn.execute(f"ALTER TABLE {table} RENAME TO {old}")
+        _create_tables(conn)
+        kept = ", ".join(["id"] + [n for n, _ in cols if n in have])
+        conn.execute(f"INSERT INTO {table} ({kept}) SELECT {kept} FROM {old}")
+        conn.execute(f"DROP TABLE {old}")
+    conn.execute("INSERT OR REPLACE INTO meta VALUES ('schema', ?)", (SCHEMA_VERSION,))
+
+
+def _literal(value: Any) -> str:
+    """``value`` (None, a number or a string) as an SQL literal."""
+    if value is None:
+        return "NULL"
+    if isinstance(value, str):
+        return "'" + value.replace("'", "''") + "'"
+    return repr(value)
+
+
 class ResultStore:
     """An open results store; see the module docstring.
 
@@ -254,6 +311,9 @@ class ResultStore:
             conn.execute("CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT)")
             _create_tables(conn)
             meta = _read_meta(conn, path)
+            if meta and meta.get("definition_hash") == definition_hash:
+                _migrate(conn)
+                meta = _read_meta(conn, path)
             if not meta:
                 meta = {"schema": SCHEMA_VERSION, "experiment": experiment,
                         "definition_hash": definition_hash, "definition": definition_json,
@@ -283,7 +343,9 @@ class ResultStore:
             conn = _connect_rw(path)
             conn.execute("BEGIN IMMEDIATE")
             _create_tables(conn)
+            _migrate(conn)
             conn.execute("COMMIT")
+            meta = _read_meta(conn, path)
         except sqlite3.Error as exc:
             raise UsageError(f"db: cannot write to {path}: {exc}") from None
         return cls(conn, path, meta)
@@ -324,12 +386,23 @@ class ResultStore:
         """Unique keys of all stored rows of ``table`` (empty if the table is missing)."""
         if not self.has_table(table):
             return set()
-        cols = ", ".join(KEYS[table])
+        cols = ", ".join(self._select(table, KEYS[table]))
         return {tuple(r) for r in self.conn.execute(f"SELECT {cols} FROM {table}")}
 
+    def _select(self, table: str, names: Iterable[str]) -> list[str]:
+        """Select expressions of ``names``: the column, or (a store older than it) its
+        :data:`DEFAULTS` value under its name."""
+        have = set(_columns(self.conn, table))
+        defaults = DEFAULTS.get(table, {})
+        return [n if n in have else f"{_literal(defaults[n])} AS {n}" for n in names]
+
     def add(self, table: str, row: Mapping[str, Any]) -> bool:
-        """Commit one row at once; ``False`` if a row with its key was stored already."""
+        """Commit one row at once; ``False`` if a row with its key was stored already.
+
+        Columns of :data:`DEFAULTS` the row lacks take their defaults (a row made as
+        before schema 2 is the row it was)."""
         cols = [n for n, _ in TABLES[table]]
+        row = {**DEFAULTS.get(table, {}), **row}
         missing = [c for c in cols if c not in row]
         if missing:
             raise ValueError(f"row for {table} lacks {', '.join(missing)}")
@@ -342,7 +415,9 @@ class ResultStore:
         """All rows of ``table`` as dicts, in insertion order (none if the table is missing)."""
         if not self.has_table(table):
             return []
-        cur = self.conn.execute(f"SELECT * FROM {table} {where} ORDER BY id", tuple(params))
+        cols = ", ".join(["id"] + self._select(table, [n for n, _ in TABLES[table]]))
+        cur = self.conn.execute(f"SELECT {cols} FROM {table} {where} ORDER BY id",
+                                tuple(params))
         names = [d[0] for d in cur.description]
         return [dict(zip(names, r)) for r in cur.fetchall()]
 

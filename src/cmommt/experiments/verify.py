@@ -26,7 +26,8 @@ def pick(runs: Sequence[Mapping[str, Any]], per_controller: int) -> list[Mapping
     chosen: list[Mapping[str, Any]] = []
     for ctrl in sorted(by):
         rows = sorted(by[ctrl], key=lambda r: (r["n_robots"], r["n_targets"],
-                                               r["work_radius"], r["run_index"]))
+                                               r["work_radius"], r.get("overrides") or "{}",
+                                               r["run_index"]))
         k = min(per_controller, len(rows))
         idx = sorted({round(i * (len(rows) - 1) / max(k - 1, 1)) for i in range(k)})
         chosen += [rows[i] for i in idx]
@@ -47,10 +48,12 @@ def verify(runs: Sequence[Mapping[str, Any]], knowledge: str, per_controller: in
         params = stored_params(get_controller(ctrl), json.loads(str(r["controller_params"])))
         spec = RunSpec(str(r["experiment"]), ctrl, json.dumps(params, default=str),
                        int(r["n_robots"]), int(r["n_targets"]), float(r["work_radius"]),
-                       int(r["steps"]), knowledge, int(r["run_index"]), int(r["seed"]))
+                       int(r["steps"]), knowledge, int(r["run_index"]), int(r["seed"]),
+                       overrides=str(r.get("overrides") or "{}"))
         row, _ = execute_run(spec)
         out.append({"controller": ctrl, "n_robots": spec.n_robots,
                     "n_targets": spec.n_targets, "work_radius": spec.work_radius,
+                    "overrides": spec.overrides,
                     "run_index": spec.run_index, "stored": float(r["a_metric"]),
                     "rerun": row["a_metric"], "equal": row["a_metric"] == r["a_metric"],
                     "hits": row["time_limit_hits"], "version": r.get("package_version"),

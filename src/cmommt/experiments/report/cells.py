@@ -16,6 +16,21 @@ def _pct(x: Any, spec: str = "+.1f") -> str:
     return format(100 * x, spec) + "%"
 
 
+def _with_overrides(stats: Sequence[Mapping[str, Any]], head: list[str],
+                    body: list[list[str]], after: str = "R_work") -> tuple[list[str],
+                                                                           list[list[str]]]:
+    """``head`` and ``body`` with an ``overrides`` column after ``after`` (the points'
+    scenario overrides, readably) where some point has overrides."""
+    from cmommt.experiments.definitions import overrides_label
+
+    if not any("overrides" in s for s in stats):
+        return head, body
+    at = head.index(after) + 1
+    labels = [overrides_label(str(s.get("overrides", "{}"))) or "none" for s in stats]
+    return (head[:at] + ["overrides"] + head[at:],
+            [row[:at] + [lab] + row[at:] for row, lab in zip(body, labels)])
+
+
 def paired_table_rows(stats: Sequence[Mapping[str, Any]]) -> tuple[list[str], list[list[str]]]:
     head = ["controller", "vs", "n_R", "n_T", "R_work", "paired runs", "mean A", "baseline A",
             "difference", "± s.e.", "gain", "bound", "gap closed", "± s.e."]
@@ -24,7 +39,7 @@ def paired_table_rows(stats: Sequence[Mapping[str, Any]]) -> tuple[list[str], li
              _fmt(s["diff_mean"], "+.4f"), _fmt(s["diff_se"]), _fmt(100 * s["gain"], "+.1f") + "%",
              _bound_cell(s), _pct(s.get("gap_closed")), _pct(s.get("gap_closed_se"), ".1f")]
             for s in stats]
-    return head, body
+    return _with_overrides(stats, head, body)
 
 
 def _bound_cell(s: Mapping[str, Any]) -> str:
@@ -63,7 +78,7 @@ def point_table_rows(stats: Sequence[Mapping[str, Any]]) -> tuple[list[str], lis
              _pct(s.get("gap_closed_se"), ".1f"), _fmt(s["wall_time_mean"], ".3f"),
              _fmt(1e3 * s["solve_time_median"], ".1f"), _fmt(1e3 * s["solve_time_max"], ".1f"),
              str(s["time_limit_hits"])] for s in stats]
-    return head, body
+    return _with_overrides(stats, head, body)
 
 
 def solve_table_rows(stats: Sequence[Mapping[str, Any]]) -> tuple[list[str], list[list[str]]]:

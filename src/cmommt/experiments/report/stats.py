@@ -9,11 +9,29 @@ from typing import Any
 
 import numpy as np
 
-from cmommt.experiments.store import KEYS
+from cmommt.experiments.store import DEFAULTS, KEYS
 
 #: A point of a sweep (or a model size of ``fig2``): the store's key without the index
 #: of the run (or sample) within the point.
 POINT_KEY = tuple(c for c in KEYS["runs"] if c != "run_index")
+
+
+def _get(r: Mapping[str, Any], k: str) -> Any:
+    """Column ``k`` of a run row; a row without a column schema 2 added has its default."""
+    return r[k] if k in r else DEFAULTS["runs"][k]
+
+
+def _point_of(r: Mapping[str, Any], keys: Sequence[str] = POINT_KEY) -> tuple[Any, ...]:
+    return tuple(_get(r, k) for k in keys)
+
+
+def _without_empty_overrides(stats: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Drop the ``overrides`` column from stats where no point has any, so that tables and
+    CSVs of sweeps without overrides stay as they were."""
+    if all(s.get("overrides", "{}") == "{}" for s in stats):
+        for s in stats:
+            s.pop("overrides", None)
+    return stats
 
 
 SOLVE_KEY = tuple(c for c in KEYS["solves"] if c != "sample_index")
@@ -75,7 +93,7 @@ def point_stats(rows: Iterable[Mapping[str, Any]],
     bound_of = _bound_lookup(bounds)
     groups: dict[tuple[Any, ...], list[Mapping[str, Any]]] = defaultdict(list)
     for r in rows:
-        groups[tuple(r[k] for k in POINT_KEY)].append(r)
+        groups[_point_of(r)].append(r)
     base_runs: dict[tuple[Any, ...], dict[int, float]] = defaultdict(dict)
     for r in rows:
         if r["controller"] == baseline:
@@ -107,11 +125,11 @@ def point_stats(rows: Iterable[Mapping[str, Any]],
             "gap_closed": share, "gap_closed_se": share_se,
             "gap_n": len(pairs) if g[0]["controller"] != baseline else 0,
         })
-    return out
+    return _without_empty_overrides(out)
 
 
 def _point_no_ctrl(r: Mapping[str, Any]) -> tuple[Any, ...]:
-    return tuple(r[k] for k in POINT_KEY if k != "controller")
+    return _point_of(r, tuple(k for k in POINT_KEY if k != "controller"))
 
 
 def paired_stats(rows: Iterable[Mapping[str, Any]], baseline: str,
@@ -129,7 +147,7 @@ def paired_stats(rows: Iterable[Mapping[str, Any]], baseline: str,
     seed_bound: dict[tuple[Any, ...], dict[int, float]] = defaultdict(dict)
     key_no_ctrl = tuple(k for k in POINT_KEY if k != "controller")
     for r in rows:
-        point = tuple(r[k] for k in key_no_ctrl)
+        point = _point_of(r, key_no_ctrl)
         by_point[point].setdefault(r["controller"], {})[int(r["run_index"])] = float(r["a_metric"])
         v = bound_of(r)
         if v is not None:
@@ -160,7 +178,7 @@ def paired_stats(rows: Iterable[Mapping[str, Any]], baseline: str,
                         "bound_mean": float(np.mean(bnd)) if bnd else math.nan,
                         "gap_closed": share, "gap_closed_se": share_se,
                         "gap_n": len(with_bound)})
-    return out
+    return _without_empty_overrides(out)
 
 
 #: Statuses whose solve time is a real solve time (a time-limit hit is capped, but real).
