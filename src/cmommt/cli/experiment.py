@@ -84,6 +84,8 @@ def command_line(args: argparse.Namespace) -> str:
         words += [flag, str(value)]
     for item in args.param or []:
         words += ["--param", item]
+    if getattr(args, "report_only", False):
+        words.append("--report-only")
     return shlex.join(words)
 
 
@@ -155,6 +157,9 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--dry-run", action="store_true",
                    help="check everything, print the runs to do and their estimated cost, "
                         "and stop")
+    p.add_argument("--report-only", action="store_true",
+                   help="write the report of the runs the store holds for this grid, "
+                        "compute nothing (a sweep still growing)")
     p.set_defaults(func=run)
 
 
@@ -232,7 +237,8 @@ def build_request(args: argparse.Namespace) -> Any:
     return api.ExperimentRequest(definition=defn, grid=grid, out=out, db=db,
                                  engine=args.engine or "local", workers=workers, batch=args.batch,
                                  show_progress=not args.no_progress, command=command,
-                                 notes=tuple(notes), dry_run=args.dry_run)
+                                 notes=tuple(notes), dry_run=args.dry_run,
+                                 report_only=args.report_only)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -248,6 +254,10 @@ def run(args: argparse.Namespace) -> int:
                      f"and kept; to resume, run the same command again:\n  {req.command}")
         raise
     p = outcome.progress
+    if req.report_only:
+        print(f"{args.name}: report of {p.stored_before} stored run(s) of the {p.total} in "
+              f"the grid, nothing computed; report {req.out / 'report.md'}", file=sys.stderr)
+        return 0
     if req.dry_run:
         print(f"{args.name}: dry run, nothing computed; the command without --dry-run "
               "runs it", file=sys.stderr)

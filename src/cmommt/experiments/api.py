@@ -121,6 +121,9 @@ class ExperimentRequest:
     """Lines to put into the report (e.g. skipped controllers)."""
     dry_run: bool = False
     """Validate and print the size and cost of what is missing, compute nothing."""
+    report_only: bool = False
+    """Write the report of what the store holds for the grid, compute nothing (a sweep
+    still growing, or one whose controllers have different numbers of runs)."""
 
     def __post_init__(self) -> None:
         if self.batch is not None and (isinstance(self.batch, bool) or self.batch < 1):
@@ -232,6 +235,8 @@ def run_experiment(req: ExperimentRequest) -> ExperimentOutcome:
                                {s.key() for s in specs} - todo_keys, stored_rows, req.workers)
     if req.dry_run:
         return _dry_run(req, plan, "controller")
+    if req.report_only:
+        return _report_only(req, info, specs, exists, plan)
     _check_sweep_memory(req, specs)
     with make_engine(req.engine, req.workers) as engine:
         # Notes only now, so that a bad input is still reported as exactly one line.
@@ -268,6 +273,23 @@ def run_experiment(req: ExperimentRequest) -> ExperimentOutcome:
     stats = report.point_stats(rows, bounds)
     files = _sweep_outputs(req, info, stats, specs, rows, bounds, bound_rows)
     return ExperimentOutcome(progress, stats, files, plan, bound_progress)
+
+
+def _report_only(req: ExperimentRequest, info: ExperimentInfo, specs: list[RunSpec],
+                 exists: bool, plan: estimate.Plan) -> ExperimentOutcome:
+    """The report of the grid's runs the store holds (read-only), nothing computed."""
+    if not exists:
+        raise UsageError(f"db: no such store: {req.db} (--report-only computes nothing)")
+    wanted = {s.key() for s in specs}
+    with ResultStore.read(req.db) as store:
+        rows = [r for r in store.rows("runs") if row_key("runs", r) in wanted]
+        bound_rows = store.rows("bounds")
+    _make_out(req)
+    bounds = bounds_mod.bounds_by_key(bound_rows)
+    stats = report.point_stats(rows, bounds)
+    files = _sweep_outputs(req, info, stats, specs, rows, bounds, bound_rows)
+    progress = Progress(len(specs), len(rows), 0, 0, 0.0)
+    return ExperimentOutcome(progress, stats, files, plan)
 
 
 def _check_sweep_memory(req: ExperimentRequest, specs: Sequence[RunSpec]) -> None:
@@ -367,6 +389,9 @@ def _header(req: ExperimentRequest, info: ExperimentInfo) -> list[str]:
              "- run i of every point uses seed `run_seed(base, i)` (paired across "
              "controllers and radii); engine and worker count do not change results",
              f"- store: `{_beside(req.db, req.out)}`"]
+    if req.report_only:
+        lines.append("- `--report-only`: the runs the store held when this was written; "
+                     "the `runs` columns say how many per point")
     lines += [f"- {n}" for n in req.notes]
     return lines + [""]
 
@@ -403,7 +428,9 @@ def _sweep_outputs(req: ExperimentRequest, info: ExperimentInfo,
                "of every controller uses the same seed); the standard error is that of the "
                "paired sample.", "",
                report.markdown_table(*report.paired_table_rows(paired)), ""]
-    if stats and info.name != "fig4":
+    if stats and info.points:
+        files += _scale_outputs(req, stats, rows, bound_rows, md)
+    elif stats and info.name != "fig4":
         files += report.plot_sweep(stats, req.out, info.name)
         md += ["## Plots", ""] + [f"![{p.stem}]({p.name})" for p in files[1:]] + [""]
         cmp = report.seed_comparison(info.name, stats)
@@ -417,6 +444,47 @@ def _sweep_outputs(req: ExperimentRequest, info: ExperimentInfo,
         md += ["## Example runs", ""] + [f"![{p.stem}]({p.name})" for p in files[1:]] + [""]
     files.append(report.write_text(req.out / "report.md", "\n".join(md) + "\n", ".md"))
     return files
+
+
+_SCALE_TEXT = (
+    "Each table is one series of points (n_T = 4 n_R): the seed's density, R_work = 20000 "
+    "sqrt(n_T / 8), and the fixed area R_work = 20000 (the same point at 2/8).  `gap "
+    "closed` is the share of the {base} -> bound gap closed (± s.e., paired seeds), held "
+    "to the exact bound where it is stored and to the proven upper bound elsewhere (so "
+    "understated there, if at all); `ms/step` is the median CPU time of a run per "
+    "robot-step [ms], the worker's process time, so other jobs on the machine count less "
+    "than in wall time.")
+
+_SCALE_BOUND_TEXT = (
+    "`exact` is the mean static bound, `proven` the mean of the proven upper bound on it "
+    "(docs/bound.md), over the point's seeds (a count in brackets: over that many only); "
+    "`max gap` is the largest per-seed proven - exact where both are stored.")
+
+
+def _scale_outputs(req: ExperimentRequest, stats: list[dict[str, Any]],
+                   rows: list[dict[str, Any]], bound_rows: Sequence[Mapping[str, Any]],
+                   md: list[str]) -> list[Path]:
+    """The scale study's tables, CSVs and figures (:mod:`.report.scale`); appends its
+    sections to ``md``."""
+    from cmommt.experiments.report import scale
+
+    sstats = scale.scale_stats(stats, rows)
+    gaps = scale.bound_gaps(rows, bound_rows)
+    files = [report.write_csv(req.out / "scale_points.csv",
+                              [{k: v for k, v in s.items() if k != "areas"} | {
+                                  "areas": "+".join(s["areas"])} for s in sstats]),
+             report.write_csv(req.out / "scale_bounds.csv",
+                              [{k: v for k, v in g.items() if k != "areas"} | {
+                                  "areas": "+".join(g["areas"])} for g in gaps])]
+    figures = scale.plot_scale(sstats, gaps, req.out, req.definition.to_json())
+    md += ["## Against the team size", "", _SCALE_TEXT.format(base=PAIRED_BASELINE), ""]
+    for area in scale.AREAS:
+        md += [f"### {scale.AREA_TEXT[area]}", "",
+               report.markdown_table(*scale.scale_table_rows(sstats, area)), ""]
+    md += ["### The bound: exact and proven", "", _SCALE_BOUND_TEXT, "",
+           report.markdown_table(*scale.bound_table_rows(gaps)), "",
+           "## Plots", ""] + [f"![{p.stem}]({p.name})" for p in figures] + [""]
+    return files + figures
 
 
 def _plot_fig4(req: ExperimentRequest, specs: list[RunSpec]) -> list[Path]:

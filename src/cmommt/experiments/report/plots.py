@@ -18,8 +18,10 @@ from cmommt.viz.view import LENGTH_UNIT
 FIGURE_DPI = 120
 
 
-def save_figure(fig: Any, path: str | Path, dpi: float | None = None) -> Path:
-    """``fig.savefig`` through a temporary name, then rename (see :data:`FIGURE_DPI`)."""
+def save_figure(fig: Any, path: str | Path, dpi: float | None = None,
+                metadata: Mapping[str, str] | None = None) -> Path:
+    """``fig.savefig`` through a temporary name, then rename (see :data:`FIGURE_DPI`);
+    ``metadata``: PNG text chunks (:func:`cmommt.viz.provenance.png_text`)."""
     import matplotlib
 
     if dpi is None:
@@ -27,7 +29,8 @@ def save_figure(fig: Any, path: str | Path, dpi: float | None = None) -> Path:
         dpi = FIGURE_DPI if rc == "figure" else float(rc)
 
     def write(tmp: str) -> None:
-        fig.savefig(tmp, format="png", dpi=dpi, bbox_inches="tight")
+        fig.savefig(tmp, format="png", dpi=dpi, bbox_inches="tight",
+                    metadata=dict(metadata or {}))
 
     return atomic_write(path, write, suffix=".png")
 
