@@ -24,6 +24,7 @@ import os
 import sqlite3
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -54,7 +55,7 @@ def step_numbers(robots_xy: np.ndarray, targets_xy: np.ndarray, r1: float,
     return float(1 - busy.mean()), crowd, shared, float((np.asarray(sensed) == 0).mean())
 
 
-def run_numbers(point: Point, controller: str, index: int) -> dict[str, float | str | int]:
+def run_numbers(point: Point, controller: str, index: int) -> dict[str, Any]:
     from cmommt.experiments.definitions import point_scenario
 
     seed = run_seed(SCALE_SEED, index)
@@ -80,7 +81,7 @@ def run_numbers(point: Point, controller: str, index: int) -> dict[str, float | 
                                                            axis=1)))}
 
 
-def stored_a(db: Path, row: dict[str, float | str | int]) -> float | None:
+def stored_a(db: Path, row: dict[str, Any]) -> float | None:
     """The study store's A-metric of the same run, if it holds it."""
     if not db.is_file():
         return None
@@ -107,7 +108,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--json", metavar="FILE", type=Path)
     args = ap.parse_args(argv)
     load = os.getloadavg()
-    rows = []
+    rows: list[dict[str, Any]] = []
     for n_r in (int(x) for x in args.robots.split(",")):
         for area in args.areas.split(","):
             radius = seed_density_radius(4 * n_r) if area == "density" else SCALE_FIXED_RADIUS
