@@ -241,14 +241,19 @@ def test_a_committed_store_reads_and_migrates_unchanged(tmp_path):
         assert store.count("runs") == len(before_runs) + 1
 
 
-def test_a_migrated_committed_store_verifies(tmp_path, capsys):
+def test_a_migrated_committed_store_verifies(tmp_path):
+    from cmommt.experiments.verify import verify
+
     db = _copy(ROOT / "benchmarks" / "results" / "study" / "results.sqlite", tmp_path)
     with ResultStore.read(db) as old:
         meta = old.meta
     ResultStore.open(db, meta["experiment"], meta["definition"], meta["definition_hash"],
                      "test").close()
-    code, err = cli(capsys, "results", str(db), "--verify", "1")
-    assert code == 0, err
+    with ResultStore.read(db) as store:
+        runs = [r for r in store.rows("runs") if r["controller"] == "acmommt"]
+    knowledge = json.loads(meta["definition"])["knowledge"]
+    checked = verify(runs, knowledge, 3)
+    assert len(checked) == 3 and all(c["equal"] for c in checked), checked
 
 
 def test_bound_methods_live_side_by_side_and_runs_use_the_exact_one(tmp_path):
@@ -274,3 +279,61 @@ def test_bound_methods_live_side_by_side_and_runs_use_the_exact_one(tmp_path):
     todo = bounds_mod.missing_specs([sc, sc], {(*key, "exact")},
                                     lambda s: ("exact", "proven"))
     assert [s.method for s in todo] == ["proven"]
+
+
+def test_the_scale_report_tables_figures_and_bounds(tmp_path, capsys):
+    from cmommt.experiments.report import read_csv
+    from cmommt.viz.provenance import read_png_text
+
+    out = tmp_path / "scale"
+    code, err = cli(capsys, "experiment", "scale", "--controllers", "acmommt,random",
+                    "--robots", "1,5", "--runs", "2", "--steps", "30", "--out", str(out),
+                    "--no-progress")
+    assert code == 0, err
+    text = (out / "report.md").read_text()
+    assert "## Against the team size" in text and "### The bound: exact and proven" in text
+    section = text[text.index("## Against the team size"):]
+    assert all(len(line) <= 80 for line in section.splitlines() if line.startswith("|"))
+    gaps = read_csv(out / "scale_bounds.csv")
+    # Four points (1/4 and 5/20, each at the density radius and R_work 20000), every one
+    # with both bounds (n_T <= 80), the proven one never below the exact one.
+    assert len(gaps) == 4 and all(g["exact_n"] == g["proven_n"] == 2 for g in gaps)
+    assert all(g["proven_mean"] >= g["exact_mean"] and g["gap_max"] >= 0 for g in gaps)
+    points = read_csv(out / "scale_points.csv")
+    assert {p["areas"] for p in points} == {"density", "fixed"}
+    assert all(p["cost_ms"] > 0 for p in points)
+    for name, label in (("scale_a.png", "mean A-metric [fraction observed]"),
+                        ("scale_cost.png", "CPU time per robot-step [ms], log scale")):
+        configs, texts = read_png_text(out / name)
+        assert label in texts and any("robots $n_R$" in t for t in texts)
+        assert {c["point"] for c in configs} == {"1x4@14142.1", "1x4@20000",
+                                                 "5x20@31622.8", "5x20@20000"}
+    # --report-only rewrites the same report from the store without computing anything.
+    (out / "report.md").unlink()
+    code, err = cli(capsys, "experiment", "scale", "--controllers", "acmommt,random",
+                    "--robots", "1,5", "--runs", "3", "--steps", "30", "--out", str(out),
+                    "--no-progress", "--report-only")
+    assert code == 0 and "report of 16 stored run(s) of the 24" in err, err
+    assert "--report-only" in (out / "report.md").read_text()
+
+
+def test_scale_refuses_a_sweep_that_does_not_fit_before_it_starts(tmp_path, capsys,
+                                                                  monkeypatch):
+    from cmommt.experiments import memory
+
+    need = memory.sweep_bytes(1, memory.run_bytes(128, 512, 200, "acmommt"),
+                              memory.bound_bytes(80, 200))
+    monkeypatch.setattr(memory, "available_bytes", lambda: need - 1)
+    out = tmp_path / "o"
+    code, err = cli(capsys, "experiment", "scale", "--controllers", "acmommt", "--robots",
+                    "20,128", "--workers", "1", "--out", str(out), "--no-progress")
+    assert code == 2 and err.count("\n") == 1 and "needs about" in err, err
+    assert not out.exists()
+    # The proven bound of the 512-target points is not held to the exact bound's n_T^2
+    # estimate: the largest exact bound of the grid is that of 80 targets.
+    grid = Grid(controllers=("acmommt",), points=scale_points((20, 128)))
+    req = _request(tmp_path, grid, name="scale", steps=200, seed=SCALE_SEED)
+    specs = plan_runs(req.definition, grid)
+    monkeypatch.setattr(memory, "available_bytes", lambda: need)
+    api._check_sweep_memory(req, specs)  # fits exactly
+    assert memory.bound_bytes(512, 200) > need  # the exact bound at 128/512 would not
