@@ -303,7 +303,8 @@ def test_the_scale_report_tables_figures_and_bounds(tmp_path, capsys):
     assert {p["areas"] for p in points} == {"density", "fixed"}
     assert all(p["cost_ms"] > 0 for p in points)
     for name, label in (("scale_a.png", "mean A-metric [fraction observed]"),
-                        ("scale_cost.png", "CPU time per robot-step [ms], log scale")):
+                        ("scale_cost.png", "CPU time of a run per robot-step [ms]\n"
+                                           "(controller + simulator), log scale")):
         configs, texts = read_png_text(out / name)
         assert label in texts and any("robots $n_R$" in t for t in texts)
         assert {c["point"] for c in configs} == {"1x4@14142.1", "1x4@20000",

@@ -30,6 +30,8 @@ from cmommt.experiments.report.stats import BASELINE, _point_of
 AREAS = ("density", "fixed")
 AREA_TITLES = {"density": "seed's density: $R_{work} = 20000\\sqrt{n_T/8}$",
                "fixed": "fixed area: $R_{work}$ = 20000"}
+#: Lowest share of the gap drawn [%]; lower ones (a random walk's) sit at the edge.
+GAP_FLOOR = -100.0
 AREA_TEXT = {"density": "At the seed's density: R_work = 20000 sqrt(n_T / 8)",
              "fixed": "In a fixed area: R_work = 20000"}
 
@@ -133,11 +135,12 @@ def _provenance(fig: Any, definition_json: str, points: Sequence[str]) -> dict[s
 
 def _bound_series(gaps: Sequence[Mapping[str, Any]], area: str
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """n_R, the bound a run is held to (exact where stored, else proven) and whether it
-    is the exact one, of one series."""
-    mine = sorted((g for g in gaps if area in g["areas"]), key=lambda g: g["n_robots"])
+    """n_R, the mean bound the runs are held to (exact over the seeds where it is
+    stored, else proven) and whether it is the exact one, of one series."""
+    mine = sorted((g for g in gaps if area in g["areas"] and g["exact_n"] + g["proven_n"]),
+                  key=lambda g: g["n_robots"])
     n = np.array([g["n_robots"] for g in mine], dtype=float)
-    exact = np.array([g["exact_n"] == g["seeds"] for g in mine])
+    exact = np.array([g["exact_n"] > 0 for g in mine], dtype=bool)
     value = np.array([g["exact_mean"] if e else g["proven_mean"]
                       for g, e in zip(mine, exact)], dtype=float)
     return n, value, exact
@@ -149,7 +152,7 @@ def _log2_axis(ax: Any, sizes: Sequence[int]) -> None:
     ax.set_xscale("log")
     ax.xaxis.set_major_locator(FixedLocator(sorted(sizes)))
     ax.xaxis.set_minor_locator(NullLocator())
-    ax.set_xticklabels([str(n) for n in sorted(sizes)])
+    ax.set_xticklabels([str(n) for n in sorted(sizes)], rotation=45, fontsize=8)
 
 
 def plot_scale(stats: Sequence[Mapping[str, Any]], gaps: Sequence[Mapping[str, Any]],
@@ -181,17 +184,22 @@ def plot_scale(stats: Sequence[Mapping[str, Any]], gaps: Sequence[Mapping[str, A
             top.errorbar(n, a, yerr=se, color=colour[c], marker=marker[c], ms=4, lw=1.2,
                          capsize=2, label=c)
             if c != BASELINE:
-                g = np.array([s.get("gap_closed", math.nan) for s in mine], dtype=float)
-                gse = np.nan_to_num(np.array([s.get("gap_closed_se", math.nan)
-                                              for s in mine], dtype=float))
-                bottom.errorbar(n, 100 * g, yerr=100 * gse, color=colour[c],
-                                marker=marker[c], ms=4, lw=1.2, capsize=2)
+                g = 100 * np.array([s.get("gap_closed", math.nan) for s in mine],
+                                   dtype=float)
+                gse = 100 * np.nan_to_num(np.array([s.get("gap_closed_se", math.nan)
+                                                    for s in mine], dtype=float))
+                low = g < GAP_FLOOR
+                bottom.errorbar(n, np.where(low, GAP_FLOOR, g), yerr=np.where(low, 0, gse),
+                                color=colour[c], marker=marker[c], ms=4, lw=1.2, capsize=2)
+                bottom.plot(n[low], np.full(low.sum(), GAP_FLOOR), ls="", marker="v",
+                            ms=7, color=colour[c])
         bn, bv, be = _bound_series(gaps, area)
         if bn.size:
             top.plot(bn, bv, ls="--", lw=1, color="black")
             top.plot(bn[be], bv[be], ls="", marker="*", ms=7, color="black")
             top.plot(bn[~be], bv[~be], ls="", marker="*", ms=7, mfc="none", color="black")
         bottom.axhline(0, color="0.5", lw=0.8)
+        bottom.set_ylim(GAP_FLOOR - 8, 110)
         bottom.axhline(100, color="black", lw=0.8, ls="--")
         top.set_title(AREA_TITLES[area], fontsize=9)
         top.set_ylim(0, 1.02)
@@ -210,6 +218,9 @@ def plot_scale(stats: Sequence[Mapping[str, Any]], gaps: Sequence[Mapping[str, A
     labels += ["static bound, exact (filled star; dashed)",
                "proven upper bound where the exact one is not computed (hollow star)",
                "bottom: 100 % = at the bound, 0 = no better than " + BASELINE]
+    handles.append(Line2D([], [], color="0.3", ls="", marker="v", ms=7))
+    labels.append(f"share below {GAP_FLOOR:.0f} %, drawn at the edge (its value: report "
+                  "table)")
     fig.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, 0.0),
                fontsize=8, ncol=2, frameon=False)
     fig.tight_layout()
@@ -235,7 +246,8 @@ def plot_scale(stats: Sequence[Mapping[str, Any]], gaps: Sequence[Mapping[str, A
         ax.grid(alpha=0.3, which="both")
         ax.set_title(AREA_TITLES[area], fontsize=9)
         ax.set_xlabel("robots $n_R$ (targets $n_T = 4 n_R$), log scale")
-    axes[0][0].set_ylabel("CPU time per robot-step [ms], log scale")
+    axes[0][0].set_ylabel("CPU time of a run per robot-step [ms]\n"
+                          "(controller + simulator), log scale")
     handles = [Line2D([], [], color=colour[c], marker=marker[c], ms=4, lw=1.2)
                for c in controllers]
     labels = [f"{c}: median over the runs, bar up to the 90th percentile"
