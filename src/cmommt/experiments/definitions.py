@@ -314,8 +314,9 @@ EXPERIMENTS.add("scale", ExperimentInfo(
     controllers=("acmommt", "learned", "local", "random", "mpc-coop", "mpc-seed", "mpc",
                  "mpc-central"),
     robots=SCALE_ROBOTS, radii=(), runs=16, points=scale_points(), seed=SCALE_SEED,
-    # Measured (docs/scale.md): one 200-step run costs minutes beyond these teams.
-    max_robots=(("mpc-coop", 10), ("mpc-seed", 5), ("mpc", 5), ("mpc-central", 2)),
+    # benchmarks/scale_fit.py (docs/scale.md): beyond these teams one 200-step run
+    # costs more than 120 s of CPU.
+    max_robots=(("mpc-coop", 20), ("mpc-seed", 20), ("mpc", 5), ("mpc-central", 5)),
     # The exact bound costs about 7 s at 20/80 and grows as n_T^2 candidate discs;
     # the proven one about 1 s at every size (docs/scale.md), so both up to 80 targets.
     exact_bound_max_targets=80, proven_bound_min_targets=1))
