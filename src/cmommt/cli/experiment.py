@@ -84,6 +84,8 @@ def command_line(args: argparse.Namespace) -> str:
         words += [flag, str(value)]
     for item in args.param or []:
         words += ["--param", item]
+    if getattr(args, "report_only", False):
+        words.append("--report-only")
     return shlex.join(words)
 
 
@@ -94,6 +96,7 @@ examples:
   cmommt experiment fig3 --controllers acmommt --robots 1 --runs 5 --steps 50
   cmommt experiment fig2 --backends highs --robots 1,2 --runs 5
   cmommt experiment study --controllers mpc --robots 3 --dry-run
+  cmommt experiment scale --controllers acmommt,learned --robots 1,2 --dry-run
 
 """ + prose("Lengths are in the seed's length unit.  The full seed sweeps take hours to "
             "days (fig3: 37 500 runs, two thirds of them MPC); try a --dry-run first, and "
@@ -134,7 +137,8 @@ def add_parser(sub: Any) -> None:
     # Defaults of None are resolved in build_request, so that the command quoted in
     # report.md holds exactly the flags the user gave.
     p.add_argument("--steps", type=_positive_int, help="run length T (default 200)")
-    p.add_argument("--seed", type=_seed, help="base seed (default 0); run i uses run_seed(seed, i)")
+    p.add_argument("--seed", type=_seed, help="base seed (default 0; scale: 320032); run i uses "
+                        "run_seed(seed, i)")
     p.add_argument("--knowledge", choices=KNOWLEDGE_RULES, help="knowledge rule (default seed-4.2)")
     p.add_argument("--param", action="append", metavar="CONTROLLER.KEY=VALUE",
                    help="controller parameter (repeatable; see `cmommt controllers -v`), "
@@ -153,6 +157,9 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--dry-run", action="store_true",
                    help="check everything, print the runs to do and their estimated cost, "
                         "and stop")
+    p.add_argument("--report-only", action="store_true",
+                   help="write the report of the runs the store holds for this grid, "
+                        "compute nothing (a sweep still growing)")
     p.set_defaults(func=run)
 
 
@@ -206,11 +213,23 @@ def build_request(args: argparse.Namespace) -> Any:
         controllers, note = api.resolve_controllers(info, args.controllers)
         if note:
             notes.append(note)  # printed once the input is known to be good
-        defn = Definition(args.name, steps=args.steps or 200, seed=args.seed or 0,
+        defn = Definition(args.name, steps=args.steps or 200,
+                          seed=info.seed if args.seed is None else args.seed,
                           knowledge=args.knowledge or "seed-4.2",
                           controller_params=_controller_params(args.param))
-        grid = Grid(controllers=controllers, teams=api.teams_for(info, args.robots),
-                    radii=args.work_radius or info.radii, runs=args.runs or info.runs)
+        if info.points:
+            if args.work_radius is not None:
+                raise UsageError(f"work-radius: {info.name}'s points set their own work "
+                                 "radii; pick points with --robots")
+            capped = [f"{c} at n_R <= {n}" for c, n in info.max_robots if c in controllers]
+            if capped:
+                notes.append(f"note: {info.name} runs {', '.join(capped)} only "
+                             "(larger teams do not fit; docs/scale.md)")
+            grid = Grid(controllers=controllers, points=api.points_for(info, args.robots),
+                        runs=args.runs or info.runs, max_robots=info.max_robots)
+        else:
+            grid = Grid(controllers=controllers, teams=api.teams_for(info, args.robots),
+                        radii=args.work_radius or info.radii, runs=args.runs or info.runs)
     command = command_line(args)
     from cmommt.experiments.engines import usable_cpus
 
@@ -218,7 +237,8 @@ def build_request(args: argparse.Namespace) -> Any:
     return api.ExperimentRequest(definition=defn, grid=grid, out=out, db=db,
                                  engine=args.engine or "local", workers=workers, batch=args.batch,
                                  show_progress=not args.no_progress, command=command,
-                                 notes=tuple(notes), dry_run=args.dry_run)
+                                 notes=tuple(notes), dry_run=args.dry_run,
+                                 report_only=args.report_only)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -234,6 +254,10 @@ def run(args: argparse.Namespace) -> int:
                      f"and kept; to resume, run the same command again:\n  {req.command}")
         raise
     p = outcome.progress
+    if req.report_only:
+        print(f"{args.name}: report of {p.stored_before} stored run(s) of the {p.total} in "
+              f"the grid, nothing computed; report {req.out / 'report.md'}", file=sys.stderr)
+        return 0
     if req.dry_run:
         print(f"{args.name}: dry run, nothing computed; the command without --dry-run "
               "runs it", file=sys.stderr)

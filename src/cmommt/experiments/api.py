@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import os
 import sys
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -28,7 +28,8 @@ from cmommt.experiments import bounds as bounds_mod
 from cmommt.experiments import estimate, report
 from cmommt.experiments import fig2 as fig2_mod
 from cmommt.experiments.definitions import (Definition, ExperimentInfo, Grid, RunSpec,
-                                            get_experiment, plan_runs, plan_solves)
+                                            Point, get_experiment, plan_runs,
+                                            plan_solves, point_scenario)
 from cmommt.experiments.engines import ENGINES, make_engine, usable_cpus
 from cmommt.experiments.execute import execute_runs
 from cmommt.experiments.runner import Progress, auto_batch, chunks, execute, ramped_chunks
@@ -81,6 +82,18 @@ def teams_for(info: ExperimentInfo, robots: tuple[int, ...] | None) -> tuple[tup
     return tuple((r, info.targets_per_robot * r) for r in robots)
 
 
+def points_for(info: ExperimentInfo, robots: tuple[int, ...] | None) -> tuple[Point, ...]:
+    """The points of an experiment that lists them, those of ``--robots`` teams only."""
+    if robots is None:
+        return info.points
+    sizes = sorted({p.n_robots for p in info.points})
+    unknown = [r for r in robots if r not in sizes]
+    if unknown or not robots:
+        raise UsageError(f"robots: {info.name} has points at n_R = "
+                         f"{', '.join(map(str, sizes))}; --robots may only pick among them")
+    return tuple(p for p in info.points if p.n_robots in robots)
+
+
 @dataclass(frozen=True)
 class ExperimentRequest:
     """Everything ``cmommt experiment`` decided from its flags."""
@@ -108,6 +121,9 @@ class ExperimentRequest:
     """Lines to put into the report (e.g. skipped controllers)."""
     dry_run: bool = False
     """Validate and print the size and cost of what is missing, compute nothing."""
+    report_only: bool = False
+    """Write the report of what the store holds for the grid, compute nothing (a sweep
+    still growing, or one whose controllers have different numbers of runs)."""
 
     def __post_init__(self) -> None:
         if self.batch is not None and (isinstance(self.batch, bool) or self.batch < 1):
@@ -138,16 +154,11 @@ def validate_sweep(defn: Definition, grid: Grid) -> None:
     """Build every point's Scenario and every controller once, so bad values fail now."""
     from cmommt.controllers import get_controller, parse_params
 
-    if not grid.radii:
+    if not grid.points and not grid.radii:
         raise ConfigError("work_radius", "empty list")
-    for n_r, n_t in grid.teams:
-        for radius in grid.radii:
-            try:
-                Scenario(n_robots=n_r, n_targets=n_t, work_radius=radius, steps=defn.steps,
-                         knowledge=defn.knowledge)
-            except ConfigError as exc:
-                flag = {"n_robots": "robots", "n_targets": "robots"}.get(exc.field, exc.field)
-                raise ConfigError(flag, exc.message) from None
+    for p in grid.sweep_points():
+        point_scenario(p.n_robots, p.n_targets, p.work_radius, p.overrides_json,
+                       defn.steps, defn.knowledge, 0)
     for name in defn.controller_params:
         if name not in grid.controllers:
             raise ConfigError(f"param.{name}", f"controller {name!r} is not in --controllers")
@@ -224,6 +235,8 @@ def run_experiment(req: ExperimentRequest) -> ExperimentOutcome:
                                {s.key() for s in specs} - todo_keys, stored_rows, req.workers)
     if req.dry_run:
         return _dry_run(req, plan, "controller")
+    if req.report_only:
+        return _report_only(req, info, specs, exists, plan)
     _check_sweep_memory(req, specs)
     with make_engine(req.engine, req.workers) as engine:
         # Notes only now, so that a bad input is still reported as exactly one line.
@@ -252,14 +265,31 @@ def run_experiment(req: ExperimentRequest) -> ExperimentOutcome:
                                row_of=lambda item: item[0], on_item=save if keep else None,
                                eta=estimate.Eta(plan), key_of=_run_key)
             bound_progress = _fill_bounds(req, store, engine, [bounds_mod.run_scenario(
-                {"n_robots": s.n_robots, "n_targets": s.n_targets, "seed": s.seed,
-                 "work_radius": s.work_radius, "steps": s.steps}) for s in specs])
+                vars(s)) for s in specs])
             wanted = {s.key() for s in specs}
             rows = [r for r in store.rows("runs") if row_key("runs", r) in wanted]
-            bounds = bounds_mod.bounds_by_key(store.rows("bounds"))
+            bound_rows = store.rows("bounds")
+            bounds = bounds_mod.bounds_by_key(bound_rows)
     stats = report.point_stats(rows, bounds)
-    files = _sweep_outputs(req, info, stats, specs, rows, bounds)
+    files = _sweep_outputs(req, info, stats, specs, rows, bounds, bound_rows)
     return ExperimentOutcome(progress, stats, files, plan, bound_progress)
+
+
+def _report_only(req: ExperimentRequest, info: ExperimentInfo, specs: list[RunSpec],
+                 exists: bool, plan: estimate.Plan) -> ExperimentOutcome:
+    """The report of the grid's runs the store holds (read-only), nothing computed."""
+    if not exists:
+        raise UsageError(f"db: no such store: {req.db} (--report-only computes nothing)")
+    wanted = {s.key() for s in specs}
+    with ResultStore.read(req.db) as store:
+        rows = [r for r in store.rows("runs") if row_key("runs", r) in wanted]
+        bound_rows = store.rows("bounds")
+    _make_out(req)
+    bounds = bounds_mod.bounds_by_key(bound_rows)
+    stats = report.point_stats(rows, bounds)
+    files = _sweep_outputs(req, info, stats, specs, rows, bounds, bound_rows)
+    progress = Progress(len(specs), len(rows), 0, 0, 0.0)
+    return ExperimentOutcome(progress, stats, files, plan)
 
 
 def _check_sweep_memory(req: ExperimentRequest, specs: Sequence[RunSpec]) -> None:
@@ -273,7 +303,11 @@ def _check_sweep_memory(req: ExperimentRequest, specs: Sequence[RunSpec]) -> Non
                                                         s.controller))
     run = memory.run_bytes(biggest.n_robots, biggest.n_targets, biggest.steps,
                            biggest.controller)
-    bound = max(memory.bound_bytes(s.n_targets, s.steps) for s in specs)
+    # The estimator covers the exact bound (the proven one's memory follows the close
+    # target pairs, not n_T^2; it is not estimated).
+    info = get_experiment(req.definition.experiment)
+    bound = max((memory.bound_bytes(s.n_targets, s.steps) for s in specs
+                 if "exact" in bound_methods(info, s.n_targets)), default=0)
     memory.check_fits(memory.sweep_bytes(req.workers, run, bound),
                       f"{req.workers} worker(s) of runs up to {biggest.n_robots} robots, "
                       f"{biggest.n_targets} targets and {biggest.steps} steps", "workers")
@@ -295,11 +329,26 @@ def _dry_run(req: ExperimentRequest, plan: estimate.Plan, what: str) -> Experime
     return ExperimentOutcome(progress, [], [], plan)
 
 
+def bound_methods(info: ExperimentInfo, n_targets: int) -> tuple[str, ...]:
+    """The bound methods an experiment computes at a point of ``n_targets`` targets
+    (:attr:`~cmommt.experiments.definitions.ExperimentInfo.exact_bound_max_targets`,
+    :attr:`~cmommt.experiments.definitions.ExperimentInfo.proven_bound_min_targets`)."""
+    exact = info.exact_bound_max_targets is None or n_targets <= info.exact_bound_max_targets
+    proven = (info.proven_bound_min_targets is not None
+              and n_targets >= info.proven_bound_min_targets)
+    return ("exact",) * exact + ("proven",) * proven
+
+
 def _fill_bounds(req: ExperimentRequest, store: ResultStore, engine: Any,
                  scenarios: list[Scenario]) -> Progress:
     """Compute and commit the bounds of ``scenarios`` that ``store`` lacks."""
-    todo = bounds_mod.missing_specs(scenarios, store.keys("bounds"))
-    total = len({bounds_mod.scenario_key(sc) for sc in scenarios})
+    info = get_experiment(req.definition.experiment)
+
+    def methods(sc: Scenario) -> tuple[str, ...]:
+        return bound_methods(info, sc.n_targets)
+
+    todo = bounds_mod.missing_specs(scenarios, store.keys("bounds"), methods)
+    total = len({(bounds_mod.scenario_key(sc), m) for sc in scenarios for m in methods(sc)})
     batches = chunks(todo, req.batch or auto_batch(len(todo), req.workers, cap=64))
     return execute(store, "bounds", req.definition.hash, engine, bounds_mod.execute_bounds,
                    batches, total=total, stored_before=total - len(todo), label="bounds",
@@ -328,15 +377,21 @@ def _header(req: ExperimentRequest, info: ExperimentInfo) -> list[str]:
              req.command or f"cmommt experiment {info.name}", "```", "",
              f"- package version {source_version()}; definition hash `{d.hash}`",
              f"- definition: `{d.to_json()}`",
-             f"- grid: controllers/backends {', '.join(req.grid.controllers)}; teams "
-             + ", ".join(f"{r}/{t}" for r, t in req.grid.teams)
-             + (f"; R_work {', '.join(f'{r:g}' for r in req.grid.radii)}" if req.grid.radii
-                else "")
+             f"- grid: controllers/backends {', '.join(req.grid.controllers)}; "
+             + ("points " + ", ".join(p.name for p in req.grid.points) if req.grid.points
+                else "teams " + ", ".join(f"{r}/{t}" for r, t in req.grid.teams))
+             + (f"; R_work {', '.join(f'{r:g}' for r in req.grid.radii)}"
+                if req.grid.radii and not req.grid.points else "")
+             + "".join(f"; {c} at n_R <= {n} only" for c, n in req.grid.max_robots
+                       if c in req.grid.controllers)
              + (f"; N {', '.join(map(str, req.grid.horizons))}" if req.grid.horizons else "")
              + f"; {req.grid.runs} run(s) per point",
              "- run i of every point uses seed `run_seed(base, i)` (paired across "
              "controllers and radii); engine and worker count do not change results",
              f"- store: `{_beside(req.db, req.out)}`"]
+    if req.report_only:
+        lines.append("- `--report-only`: the runs the store held when this was written; "
+                     "the `runs` columns say how many per point")
     lines += [f"- {n}" for n in req.notes]
     return lines + [""]
 
@@ -356,7 +411,8 @@ _BOUND_TEXT = (
 def _sweep_outputs(req: ExperimentRequest, info: ExperimentInfo,
                    stats: list[dict[str, Any]], specs: list[RunSpec],
                    rows: list[dict[str, Any]],
-                   bounds: dict[tuple[Any, ...], float] | None = None) -> list[Path]:
+                   bounds: dict[tuple[Any, ...], float] | None = None,
+                   bound_rows: Sequence[Mapping[str, Any]] = ()) -> list[Path]:
     files: list[Path] = []
     head, body = report.point_table_rows(stats)
     report.print_table(f"{info.name}: mean A-metric ± standard error per point", head, body,
@@ -372,7 +428,9 @@ def _sweep_outputs(req: ExperimentRequest, info: ExperimentInfo,
                "of every controller uses the same seed); the standard error is that of the "
                "paired sample.", "",
                report.markdown_table(*report.paired_table_rows(paired)), ""]
-    if stats and info.name != "fig4":
+    if stats and info.points:
+        files += _scale_outputs(req, stats, rows, bound_rows, md)
+    elif stats and info.name != "fig4":
         files += report.plot_sweep(stats, req.out, info.name)
         md += ["## Plots", ""] + [f"![{p.stem}]({p.name})" for p in files[1:]] + [""]
         cmp = report.seed_comparison(info.name, stats)
@@ -386,6 +444,47 @@ def _sweep_outputs(req: ExperimentRequest, info: ExperimentInfo,
         md += ["## Example runs", ""] + [f"![{p.stem}]({p.name})" for p in files[1:]] + [""]
     files.append(report.write_text(req.out / "report.md", "\n".join(md) + "\n", ".md"))
     return files
+
+
+_SCALE_TEXT = (
+    "Each table is one series of points (n_T = 4 n_R): the seed's density, R_work = 20000 "
+    "sqrt(n_T / 8), and the fixed area R_work = 20000 (the same point at 2/8).  `gap "
+    "closed` is the share of the {base} -> bound gap closed (± s.e., paired seeds), held "
+    "to the exact bound where it is stored and to the proven upper bound elsewhere (so "
+    "understated there, if at all); `ms/step` is the median CPU time of a run per "
+    "robot-step [ms], the worker's process time, so other jobs on the machine count less "
+    "than in wall time.")
+
+_SCALE_BOUND_TEXT = (
+    "`exact` is the mean static bound, `proven` the mean of the proven upper bound on it "
+    "(docs/bound.md), over the point's seeds (a count in brackets: over that many only); "
+    "`max gap` is the largest per-seed proven - exact where both are stored.")
+
+
+def _scale_outputs(req: ExperimentRequest, stats: list[dict[str, Any]],
+                   rows: list[dict[str, Any]], bound_rows: Sequence[Mapping[str, Any]],
+                   md: list[str]) -> list[Path]:
+    """The scale study's tables, CSVs and figures (:mod:`.report.scale`); appends its
+    sections to ``md``."""
+    from cmommt.experiments.report import scale
+
+    sstats = scale.scale_stats(stats, rows)
+    gaps = scale.bound_gaps(rows, bound_rows)
+    files = [report.write_csv(req.out / "scale_points.csv",
+                              [{k: v for k, v in s.items() if k != "areas"} | {
+                                  "areas": "+".join(s["areas"])} for s in sstats]),
+             report.write_csv(req.out / "scale_bounds.csv",
+                              [{k: v for k, v in g.items() if k != "areas"} | {
+                                  "areas": "+".join(g["areas"])} for g in gaps])]
+    figures = scale.plot_scale(sstats, gaps, req.out, req.definition.to_json())
+    md += ["## Against the team size", "", _SCALE_TEXT.format(base=PAIRED_BASELINE), ""]
+    for area in scale.AREAS:
+        md += [f"### {scale.AREA_TEXT[area]}", "",
+               report.markdown_table(*scale.scale_table_rows(sstats, area)), ""]
+    md += ["### The bound: exact and proven", "", _SCALE_BOUND_TEXT, "",
+           report.markdown_table(*scale.bound_table_rows(gaps)), "",
+           "## Plots", ""] + [f"![{p.stem}]({p.name})" for p in figures] + [""]
+    return files + figures
 
 
 def _plot_fig4(req: ExperimentRequest, specs: list[RunSpec]) -> list[Path]:
