@@ -428,7 +428,9 @@ def _sweep_outputs(req: ExperimentRequest, info: ExperimentInfo,
                "of every controller uses the same seed); the standard error is that of the "
                "paired sample.", "",
                report.markdown_table(*report.paired_table_rows(paired)), ""]
-    if stats and info.points:
+    if stats and info.name == "knowledge":
+        files += _knowledge_outputs(req, stats, md)
+    elif stats and info.points:
         files += _scale_outputs(req, stats, rows, bound_rows, md)
     elif stats and info.name != "fig4":
         files += report.plot_sweep(stats, req.out, info.name)
@@ -484,6 +486,31 @@ def _scale_outputs(req: ExperimentRequest, stats: list[dict[str, Any]],
     md += ["### The bound: exact and proven", "", _SCALE_BOUND_TEXT, "",
            report.markdown_table(*scale.bound_table_rows(gaps)), "",
            "## Plots", ""] + [f"![{p.stem}]({p.name})" for p in figures] + [""]
+    return files + figures
+
+
+_KNOWLEDGE_TEXT = (
+    "Each axis varies one setting of what robots sense or hear from the seed's world "
+    "(marked *, the first value of every axis; `combined` varies several); "
+    "docs/knowledge.md says what each setting means.  `gap closed` is the share of the "
+    "{base} -> bound gap closed at that setting, on the same seeds (± s.e.); the bound "
+    "is the same at every setting of a team (it depends only on the targets).")
+
+
+def _knowledge_outputs(req: ExperimentRequest, stats: list[dict[str, Any]],
+                       md: list[str]) -> list[Path]:
+    """The knowledge frontier's tables, CSV and figures (:mod:`.report.knowledge`);
+    appends its sections to ``md``."""
+    from cmommt.experiments.report import knowledge
+
+    rows = knowledge.axis_table(stats)
+    files = [report.write_csv(req.out / "knowledge_axes.csv", rows)]
+    figures = knowledge.plot_knowledge(rows, req.out, req.definition.to_json())
+    md += ["## Against each axis", "", _KNOWLEDGE_TEXT.format(base=PAIRED_BASELINE), ""]
+    for n_r, n_t in sorted({(r["n_robots"], r["n_targets"]) for r in rows}):
+        md += [f"### {n_r} robots, {n_t} targets", "",
+               report.markdown_table(*knowledge.axis_table_rows(rows, n_r)), ""]
+    md += ["## Plots", ""] + [f"![{p.stem}]({p.name})" for p in figures] + [""]
     return files + figures
 
 

@@ -322,6 +322,91 @@ EXPERIMENTS.add("scale", ExperimentInfo(
     exact_bound_max_targets=80, proven_bound_min_targets=1))
 
 
+#: The knowledge frontier's teams (issue 31): the study's 1/4 teams on its large area.
+KNOWLEDGE_TEAMS = ((2, 8), (5, 20))
+KNOWLEDGE_RADIUS = 20000.0
+_D = "sensing.detection_range"
+
+
+def _ov(**kw: Any) -> dict[str, Any]:
+    """Overrides from ``section__field=value`` keywords (nested settings as tables)."""
+    out: dict[str, Any] = {}
+    for key, value in kw.items():
+        head, _, rest = key.partition("__")
+        if rest:
+            out.setdefault(head, {})[rest] = value
+        else:
+            out[head] = value
+    return out
+
+
+_DOWN = [{"robot": 0, "step": 100, "kind": "breakdown"}]
+_SILENT = [{"robot": 0, "step": 100, "kind": "silent"}]
+#: The knowledge frontier's axes: each varies what robots sense or hear from the seed's
+#: world (the first value of every axis, no override) along one setting; the last axis
+#: combines settings.  ``(label, overrides)`` per value; a label names the value in the
+#: axis's unit (docs/knowledge.md).
+KNOWLEDGE_AXES: dict[str, tuple[tuple[str, dict[str, Any]], ...]] = {
+    "detection range [units]": (
+        ("2600 = R1", {}), ("3000", _ov(sensing__detection_range=3000.0)),
+        ("5000", _ov(sensing__detection_range=5000.0)),
+        ("8000", _ov(sensing__detection_range=8000.0))),
+    "topology": (
+        ("range", {}), ("mesh", _ov(channel__topology="mesh")),
+        ("broadcast", _ov(channel__topology="broadcast"))),
+    "R3 [units]": (
+        ("5000", {}), ("8000", _ov(communication_range=8000.0)),
+        ("12000", _ov(communication_range=12000.0))),
+    "loss per link": (
+        ("0", {}), ("0.1", _ov(channel__loss=0.1)), ("0.3", _ov(channel__loss=0.3)),
+        ("0.5", _ov(channel__loss=0.5)),
+        ("bursts 0.25", _ov(channel__burst_enter=0.1, channel__burst_exit=0.3))),
+    "delay [steps]": (
+        ("0", {}), ("1", _ov(channel__delay=1)), ("2", _ov(channel__delay=2)),
+        ("5", _ov(channel__delay=5))),
+    "noise sd [units, units/s]": (
+        ("0", {}), ("100, 10", _ov(sensing__position_noise=100.0,
+                                   sensing__velocity_noise=10.0)),
+        ("500, 50", _ov(sensing__position_noise=500.0, sensing__velocity_noise=50.0))),
+    "detection probability": (
+        ("1", {}), ("0.7", _ov(sensing__detection_probability=0.7)),
+        ("1 to 0.3 at 5000", _ov(sensing__detection_range=5000.0,
+                                 sensing__detection_probability_edge=0.3))),
+    "fault of robot 0 at step 100": (
+        ("none", {}), ("breakdown", {"faults": _DOWN}), ("silent", {"faults": _SILENT})),
+    "combined": (
+        ("seed's world", {}),
+        ("D 5000, mesh", _ov(sensing__detection_range=5000.0, channel__topology="mesh")),
+        ("D 5000, broadcast", _ov(sensing__detection_range=5000.0,
+                                  channel__topology="broadcast")),
+        ("loss 0.3, delay 2", _ov(channel__loss=0.3, channel__delay=2)),
+        ("D 5000, mesh, loss 0.3, delay 2", _ov(
+            sensing__detection_range=5000.0, channel__topology="mesh", channel__loss=0.3,
+            channel__delay=2))),
+}
+
+
+def knowledge_points() -> tuple[Point, ...]:
+    """Every value of every axis of :data:`KNOWLEDGE_AXES` at each team of
+    :data:`KNOWLEDGE_TEAMS` on R_work :data:`KNOWLEDGE_RADIUS`, each scenario once."""
+    out: dict[str, Point] = {}
+    for n_r, n_t in KNOWLEDGE_TEAMS:
+        for values in KNOWLEDGE_AXES.values():
+            for _, overrides in values:
+                p = Point(n_r, n_t, KNOWLEDGE_RADIUS, overrides)
+                out.setdefault(p.name, p)
+    return tuple(out.values())
+
+
+EXPERIMENTS.add("knowledge", ExperimentInfo(
+    "knowledge", "sweep", "the knowledge frontier: A and the share of the gap vs what "
+    "robots sense and hear (detection range, topology, R3, loss, delay, noise, faults), "
+    "2/8 and 5/20 on R_work 20000",
+    controllers=("acmommt", "learned", "local", "mpc-coop", "lattice"),
+    robots=(2, 5), radii=(), runs=32, points=knowledge_points(),
+    exact_bound_max_targets=None))
+
+
 def get_experiment(name: str) -> ExperimentInfo:
     return EXPERIMENTS.get(name)
 
