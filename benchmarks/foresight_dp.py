@@ -2,7 +2,7 @@
 
 An oracle for analysis, not a controller: every robot knows every target (``global``
 knowledge).  Every ``--every`` steps each robot in turn plans its best lattice path for
-the next ``--horizon`` steps (``cmommt.analysis.clairvoyant.plan_robot``, from its
+the next ``--horizon`` steps (``cmommt.lattice.plan_robot``, from its
 current state), counting only the (target, step) pairs the other robots' current plans
 do not observe, and follows it until the next replan.  The targets' positions over the
 horizon are either their true future (``--predict true``: foresight of H steps) or their
@@ -28,12 +28,11 @@ from typing import Any
 import numpy as np
 
 from cmommt.analysis.bound import scenario_target_trajectory
-from cmommt.analysis.clairvoyant import plan_robot
 from cmommt.config import Scenario
 from cmommt.experiments.definitions import parse_point, point_name
 from cmommt.experiments.report import gap_share
 from cmommt.experiments.store import ResultStore
-from cmommt.sim import targets as target_model
+from cmommt.lattice import plan_robot, straight
 from cmommt.sim.world import initial_state, seed_streams
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -45,17 +44,6 @@ from clairvoyant import (  # noqa: E402
     first_below_one,
     runs_of,
 )
-
-
-def straight(now: np.ndarray, steps: int, dt: float, radius: float) -> np.ndarray:
-    """``(steps+1, n_T, 2)`` positions moving straight on from ``now``, reflected at the rim."""
-    out = np.empty((steps + 1, now.shape[0], 2))
-    state = now.copy()
-    out[0] = state[:, :2]
-    for s in range(steps):
-        state = target_model.move_reflecting(state, dt, radius)
-        out[s + 1] = state[:, :2]
-    return out
 
 
 def teammate_positions(plan: tuple[int, np.ndarray], t0: int, steps: int) -> np.ndarray:

@@ -39,7 +39,8 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("cmommt", "cmommt.validation", "cmommt.registry"),
     ("cmommt.fileio", "cmommt.config"),
     ("cmommt.sim", "cmommt.solvers"),   # the simulator and the MILP backends are apart
-    ("cmommt.mld",),                    # uses the solvers' MILP and the shared eq. (2)
+    ("cmommt.mld",                      # uses the solvers' MILP and the shared eq. (2)
+     "cmommt.lattice"),                 # motion lattice + one robot's DP: for analysis and controllers
     ("cmommt.planning",                 # model bank and solve seam, above mld and solvers
      "cmommt.analysis"),                # post-hoc analysis of runs (upper bound)
     ("cmommt.controllers",),
