@@ -41,7 +41,7 @@ import numpy as np
 
 from cmommt.errors import UsageError
 from cmommt.sim import targets as target_model
-from cmommt.sim.bounds import work_area_margin
+from cmommt.sim.bounds import work_area_margin  # noqa: F401  (the rule it inlines)
 
 __all__ = ["MAX_CHOICE_BYTES", "MAX_STATES", "Lattice", "RobotPlan", "coverage",
            "plan_robot", "straight"]
@@ -162,9 +162,15 @@ def plan_robot(targets_xy: np.ndarray, weights: np.ndarray, start: np.ndarray, *
     py = start[1] + h * axis
     cells_xy = np.stack(np.meshgrid(px, py, indexing="ij"), axis=-1).reshape(-1, 2)
     tol = 1e-9 * work_radius   # the simulator's own rounding must not flip a state
-    valid = [work_area_margin(cells_xy, np.broadcast_to(a_max * dt * vel, cells_xy.shape),
-                              a_max, dt, work_radius).reshape(side_max, side_max) >= tol
-             for vel in lat.velocities.astype(float)]
+    # work_area_margin per velocity, with the cells' norms computed once (the same
+    # operations in the same order, so the same bits)
+    norm = np.linalg.norm(cells_xy, axis=1)
+    valid = []
+    for vel in lat.velocities.astype(float):
+        v = (a_max * dt * vel)[None, :]
+        speed2 = np.einsum("ij,ij->i", v, v) / (2.0 * a_max)
+        margin = work_radius - (norm + speed2 + a_max * dt * dt / 8.0)
+        valid.append(margin.reshape(side_max, side_max) >= tol)
 
     def reward(t: int) -> np.ndarray:
         lt = half(t)

@@ -48,7 +48,7 @@ def test_per_robot_controllers_reproduce_f6412a5(reference, key, name, params, s
 
 
 @pytest.mark.parametrize("name", ["acmommt", "local", "random", "learned", "mpc-seed", "mpc",
-                                  "mpc-coop"])
+                                  "mpc-coop", "lattice"])
 def test_robots_share_only_declared_resources(name):
     sc = Scenario(n_robots=3, n_targets=4, steps=3)
     ctrl = make_controller(name)

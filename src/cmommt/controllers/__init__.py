@@ -8,6 +8,7 @@ from cmommt.controllers import acmommt  # noqa: F401  (registers "acmommt", "loc
 from cmommt.controllers import mpc  # noqa: F401  (registers "mpc-seed", "mpc", "mpc-central")
 from cmommt.controllers import mpc_coop  # noqa: F401  (registers "mpc-coop")
 from cmommt.controllers import learned  # noqa: F401  (registers "learned")
+from cmommt.controllers import lattice  # noqa: F401  (registers "lattice")
 from cmommt.controllers.base import (
     Command,
     Controller,
