@@ -83,6 +83,9 @@ PRIORS: dict[str, Prior] = {
     "mpc-central": _CENTRAL,
     # benchmarks/bench_learned.py: 700-1500 steps/s with 2-5 robots, simulator included.
     "learned": Prior("trained policy (numpy)", 3e-4),
+    # docs/lattice.md: 166-175 ms per robot-step at 2/8 and 5/20 with the machine at load
+    # 11 on 2 cores; one plan (one per robot every 5 steps) 0.3 s at load 8.
+    "lattice": Prior("receding-horizon lattice plans", 0.03),
 }
 
 
