@@ -233,7 +233,6 @@ def test_a_state_knocked_off_the_plan_is_replanned():
     ("memory=-1", "controller.memory"),
     ("plan_age=1.5", "controller.plan_age"),
     ("sequential=1", "controller.sequential"),
-    ("seek_steps=-5", "controller.seek_steps"),
     ("message_range=9000", "controller.message_range"),
 ])
 def test_cli_bad_input_is_one_line_exit_2(param, field, capsys, tmp_path):
@@ -251,17 +250,3 @@ def test_speed_limit_the_lattice_cannot_hold():
         ctrl.reset(Scenario(robot_max_speed=50.0), [np.random.default_rng(0)] * 2)
     assert err.value.field == "scenario.robot_max_speed"
 
-
-def test_seek_heads_for_a_free_target_out_of_reach():
-    # A plan worth nothing (the only target is beyond reach within the horizon): with
-    # seek_steps the robot heads for it at full speed; without, it plans anyway.
-    sc = Scenario(n_robots=1, n_targets=1, work_radius=30000.0, knowledge="global", steps=40)
-    robot = np.array([[0.0, 0, 0, 0]])
-    target = np.array([[12000.0, 3000, 0, 0]])
-    moved, out = _drive(_ctrl(sc, seek_steps=60), sc, robot, target, 10)
-    assert [c.roles[0] for c, _ in out] == ["seek"] * 10
-    v = moved[0, 2:4]
-    heading = target[0, 0:2] / np.linalg.norm(target[0, 0:2])
-    assert np.linalg.norm(v) == pytest.approx(200.0) and v @ heading > 0.999 * 200.0
-    _, out = _drive(_ctrl(sc), sc, robot, target, 2)
-    assert [c.roles[0] for c, _ in out] == ["plan", "lattice"]

@@ -31,7 +31,8 @@ A state off the lattice (a start with a velocity that is not ``a dt m`` for an i
 ``m``, or a state the simulator's limits changed) is brought onto it in one step: the
 robot commands the nearest lattice velocity its acceleration bound reaches (that keeps
 the work-area invariant) and plans from the state that command leads to.
-``docs/lattice.md`` has the measurements.
+``docs/lattice.md`` has the measurements; an option ``seek_steps`` (``mpc-coop``'s
+``seek`` for a plan worth nothing) did not pay and was removed (commit a10e0bb has it).
 """
 
 from __future__ import annotations
@@ -76,19 +77,12 @@ class LatticeParams:
     sequential: bool = True
     """Robots plan in turn within a step (module docstring); off: all at once on the
     previous step's messages."""
-    seek_steps: int = 0
-    """[steps] 0: off.  Otherwise a robot whose plan observes nothing (no free target
-    within reach over the horizon) heads instead, until its next replan, at full speed
-    for where the nearest target it knows of (sighted at most this many steps ago) that
-    no teammate's plan holds at its end will be when reached, as ``mpc-coop``'s
-    ``seek``; in [0, 1000000]."""
 
     def __post_init__(self) -> None:
         check_int("horizon", self.horizon, 1, 1000)
         check_int("replan", self.replan, 1, self.horizon)
         check_int("memory", self.memory, 0, 1_000_000)
         check_int("plan_age", self.plan_age, 0, 1_000_000)
-        check_int("seek_steps", self.seek_steps, 0, 1_000_000)
         if self.message_range is not None:
             check_real("message_range", self.message_range, 0.0)
         check_bool_fields(self)
@@ -148,8 +142,6 @@ class LatticeRobot(RobotController):
         self._positions = np.zeros((0, 2))
         self._velocities = np.zeros((0, 2))
         self._accels = np.zeros((0, 2))
-        self._plan_value = 0
-        self._seek_until = -1     # seeking (seek_steps) up to this step
 
     # ------------------------------------------------------------------ knowledge
     def _learn(self, ids: np.ndarray, states: np.ndarray, seen: np.ndarray) -> None:
@@ -172,22 +164,19 @@ class LatticeRobot(RobotController):
             old = self._mates.get(m.sender)
             if old is None or m.step >= old.step:
                 self._mates[m.sender] = m
-        keep = t - self._seen <= max(self.params.memory, self.params.seek_steps)
+        keep = t - self._seen <= self.params.memory
         self._ids, self._states, self._seen = (self._ids[keep], self._states[keep],
                                                self._seen[keep])
 
-    def predictions(self, step: int, steps: int, max_age: int | None = None
-                    ) -> tuple[np.ndarray, np.ndarray]:
-        """``(ids, (steps+1, n, 2))``: the targets sighted at most ``max_age`` steps ago
-        (default ``memory``) and their straight-line positions at ``step + k`` from
-        their last sighting."""
+    def predictions(self, step: int, steps: int) -> tuple[np.ndarray, np.ndarray]:
+        """``(ids, (steps+1, n, 2))``: known targets and their straight-line positions at
+        ``step + k`` from their last sighting."""
         sc = self.scenario
-        use = step - self._seen <= (self.params.memory if max_age is None else max_age)
-        age = step - self._seen[use]
+        age = step - self._seen
         far = int(age.max(initial=0))
-        track = straight(self._states[use], far + steps, sc.dt, sc.work_radius)
+        track = straight(self._states, far + steps, sc.dt, sc.work_radius)
         k = age[None, :] + np.arange(steps + 1)[:, None]
-        return self._ids[use], track[k, np.arange(age.size)[None, :]]
+        return self._ids, track[k, np.arange(self._ids.size)[None, :]]
 
     def free_weights(self, step: int, pred: np.ndarray) -> np.ndarray:
         """``(steps+1, n)`` int: 1 where no teammate's usable plan observes the target."""
@@ -242,23 +231,6 @@ class LatticeRobot(RobotController):
         best = int(np.argmin(dist))
         return u[best], np.concatenate([p_next[best], cand[best]])
 
-    def _seek(self, view: LocalView, steps: int) -> np.ndarray | None:
-        """The ``seek_steps`` command (:class:`LatticeParams`), or ``None`` to plan."""
-        sc, p = self.scenario, self.params
-        t, state = view.step, np.asarray(view.state, dtype=float)
-        _, far = self.predictions(t, steps, p.seek_steps)
-        free = self.free_weights(t, far)[-1] > 0
-        if not free.any():
-            return None
-        d = np.linalg.norm(far[0] - state[0:2], axis=1)
-        j = int(np.argmin(np.where(free, d, np.inf)))
-        # Aim at where the target will be when reached (one intercept iteration).
-        v_j = (far[-1, j] - far[0, j]) / (steps * sc.dt)
-        gap = far[0, j] + v_j * (d[j] / sc.robot_max_speed) - state[0:2]
-        norm = float(np.linalg.norm(gap))
-        v_des = gap * (sc.robot_max_speed / norm) if norm > 0 else np.zeros(2)
-        return velocity_tracking(state, v_des, sc.dt, sc.robot_max_accel)
-
     def _plan(self, view: LocalView) -> bool:
         """A new plan from the robot's state (``False``: no lattice path found)."""
         sc, p = self.scenario, self.params
@@ -300,7 +272,6 @@ class LatticeRobot(RobotController):
             velocities = np.vstack([head_v, start[None, 2:4]])
         self._plan_step = t
         self._positions, self._velocities, self._accels = positions, velocities, accels
-        self._plan_value = plan.value if steps >= 1 else 0
         return True
 
     # ------------------------------------------------------------------ the step
@@ -310,25 +281,15 @@ class LatticeRobot(RobotController):
         self._record(view, [m for m in inbox if isinstance(m, LatticeMessage)])
         solve_time = float("nan")
         role = "lattice"
-        seek = None
-        steps = min(p.horizon, sc.steps - t)
-        if t < self._seek_until and t % p.replan != 0:
-            seek = self._seek(view, steps)   # the sought target may be gone: then plan
-            self._seek_until = self._seek_until if seek is not None else -1
-        if seek is None and (t % p.replan == 0 or not self._on_plan(view)):
+        if t % p.replan == 0 or not self._on_plan(view):
             t0 = time.perf_counter()
             planned = self._plan(view)
-            if planned and p.seek_steps > 0 and self._plan_value == 0:
-                seek = self._seek(view, steps)
-                self._seek_until = t + p.replan - t % p.replan if seek is not None else -1
             solve_time = time.perf_counter() - t0
             role = "plan"
-            if not planned or seek is not None:
+            if not planned:
                 self._plan_step = -1
         k = t - self._plan_step
-        if seek is not None:
-            accel, role = seek, "seek"
-        elif self._plan_step >= 0 and 0 <= k < self._accels.shape[0]:
+        if self._plan_step >= 0 and 0 <= k < self._accels.shape[0]:
             accel = self._accels[k].copy()
         else:  # no lattice path: brake, and try again at the next step
             accel = velocity_tracking(view.state, np.zeros(2), sc.dt, sc.robot_max_accel)
