@@ -13,11 +13,16 @@ import functools
 
 import numpy as np
 
-__all__ = ["best_group"]
+__all__ = ["CHUNK_ENTRIES", "best_group"]
+
+#: Largest number of (disc, target, step) entries :func:`best_group` scores at once: its
+#: memory stays a few tens of MB whatever the number of targets.
+CHUNK_ENTRIES = 1 << 21
 
 
 def best_group(states: np.ndarray, eligible: np.ndarray, robot: np.ndarray, steps: int,
-               radius: float, dt: float, v_max: float) -> tuple[np.ndarray, float]:
+               radius: float, dt: float, v_max: float, limit: int | None = None
+               ) -> tuple[np.ndarray, float]:
     """The targets one disc can hold longest over ``steps`` steps ahead, and its value.
 
     Candidate discs move at constant velocity: for every pair ``i <= j`` of eligible
@@ -27,7 +32,11 @@ def best_group(states: np.ndarray, eligible: np.ndarray, robot: np.ndarray, step
     target's straight-line prediction within ``radius`` of the centre, where ``k_0`` is
     the robot's time to reach the disc (closing at ``v_max`` minus the disc's speed, at
     least a quarter of ``v_max``).  Members: the targets inside for at least half of the
-    counted steps.
+    counted steps.  Ties go to the first pair in the order ``(i, j)``.
+
+    The discs are scored in chunks of at most ``CHUNK_ENTRIES`` (disc, target, step)
+    entries, and a disc the robot cannot reach within ``steps`` (``k_0 > steps``, value
+    0) is not scored at all: both leave the result unchanged.
 
     Parameters
     ----------
@@ -40,6 +49,10 @@ def best_group(states: np.ndarray, eligible: np.ndarray, robot: np.ndarray, step
     steps, radius, dt, v_max
         Lookahead [steps], disc radius [units], step length [s], robot speed bound
         [units/s].
+    limit : int, optional
+        At most this many eligible targets take part: the ``limit`` nearest to the
+        robot (ties: the lower index); ``None``: all.  The work grows with the cube
+        of the number taking part; with ``limit`` it is bounded whatever the robot knows.
 
     Returns
     -------
@@ -53,6 +66,9 @@ def best_group(states: np.ndarray, eligible: np.ndarray, robot: np.ndarray, step
     idx = np.flatnonzero(eligible)
     if idx.size == 0:
         return members, 0.0
+    if limit is not None and idx.size > limit:
+        d = np.linalg.norm(states[idx, 0:2] - robot, axis=1)
+        idx = idx[np.sort(np.argsort(d, kind="stable")[:limit])]
     kk, k = _group_steps(steps, dt)
     sub = states[idx]
     pos, vel = sub[:, 0:2], sub[:, 2:4]
@@ -61,7 +77,14 @@ def best_group(states: np.ndarray, eligible: np.ndarray, robot: np.ndarray, step
     vc = 0.5 * (vel[ii] + vel[jj])
     r2 = radius * radius
 
-    def evaluate(c0: np.ndarray, vc: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def start(c0: np.ndarray, vc: np.ndarray) -> np.ndarray:
+        # k_0 per disc: the first step counted.
+        closing = np.maximum(v_max - np.linalg.norm(vc, axis=1), 0.25 * v_max)
+        far = np.maximum(np.linalg.norm(c0 - robot, axis=1) - radius, 0.0)
+        return np.ceil(far / (closing * dt) - 1e-9)                     # (c,)
+
+    def evaluate(c0: np.ndarray, vc: np.ndarray, k0: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray]:
         # |dp + dv k|^2 as a quadratic in k, per (disc, target): inside (c, m, K) and the
         # steps counted (c, K).  In place, in the order a0 + k (a1 + k a2).
         dp = pos[None, :, :] - c0[:, None, :]                           # (c, m, 2)
@@ -73,9 +96,6 @@ def best_group(states: np.ndarray, eligible: np.ndarray, robot: np.ndarray, step
         q *= k
         q += a0[:, :, None]
         inside = q <= r2
-        closing = np.maximum(v_max - np.linalg.norm(vc, axis=1), 0.25 * v_max)
-        far = np.maximum(np.linalg.norm(c0 - robot, axis=1) - radius, 0.0)
-        k0 = np.ceil(far / (closing * dt) - 1e-9)                      # (c,)
         counted = kk >= k0[:, None]                                     # (c, K)
         inside &= counted[:, None, :]
         return inside, counted
@@ -84,13 +104,25 @@ def best_group(states: np.ndarray, eligible: np.ndarray, robot: np.ndarray, step
         # Members of one disc: inside for at least half of its counted steps.
         return inside.sum(axis=1) * 2 >= max(int(counted.sum()), 1)
 
-    inside, counted = evaluate(c0, vc)
-    value = inside.sum(axis=(1, 2))
-    best = int(np.argmax(value))
-    v_best, m_best = float(value[best]), held(inside[best], counted[best])
+    k0 = start(c0, vc)
+    live = np.flatnonzero(k0 <= steps)   # the others count no step: value 0
+    best, v_best = 0, 0.0
+    chunk = max(1, CHUNK_ENTRIES // (idx.size * kk.size))
+    for lo in range(0, live.size, chunk):
+        rows = live[lo:lo + chunk]
+        value = evaluate(c0[rows], vc[rows], k0[rows])[0].sum(axis=(1, 2))
+        j = int(np.argmax(value))
+        if value[j] > v_best:
+            best, v_best = int(rows[j]), float(value[j])
+    if v_best == 0.0:  # no disc holds anything: the first pair, (0, 0)
+        members[idx[0]] = True
+        return members, 0.0
+    inside, counted = evaluate(c0[best:best + 1], vc[best:best + 1], k0[best:best + 1])
+    m_best = held(inside[0], counted[0])
     if m_best.any():
-        in2, cnt2 = evaluate(pos[m_best].mean(axis=0, keepdims=True),
-                             vel[m_best].mean(axis=0, keepdims=True))
+        c2 = pos[m_best].mean(axis=0, keepdims=True)
+        v2_ = vel[m_best].mean(axis=0, keepdims=True)
+        in2, cnt2 = evaluate(c2, v2_, start(c2, v2_))
         v2 = float(in2[0].sum())
         if v2 > v_best:
             v_best, m_best = v2, held(in2[0], cnt2[0])

@@ -8,13 +8,14 @@ A receiver reads a message at its own step: :meth:`PlanMessage.positions_at` and
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from cmommt.sim.network import Message
 
-__all__ = ["PlanMessage"]
+__all__ = ["ClaimsHeard", "ColumnIndex", "PlanMessage", "claims_heard"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -76,6 +77,128 @@ class PlanMessage(Message):
         out[:, hit] = claimed
         return out
 
+    def claims_on(self, index: ColumnIndex, step: int, horizon: int, persist: bool
+                  ) -> tuple[np.ndarray, np.ndarray]:
+        """The claims on the receiver's candidates only: ``(cols, claimed)``.
+
+        ``cols`` are the columns of ``index`` this message claims (each once) and
+        ``claimed[:, j]`` is :meth:`claims_at`'s column ``cols[j]``: the same values, at
+        a cost in the claims, not in the receiver's candidates.
+        """
+        keys = self.claim_ids
+        if keys.size == 0 or index.size == 0:
+            return np.zeros(0, dtype=int), np.zeros((horizon + 1, 0), dtype=bool)
+        cols = index.find(keys)
+        hit = cols >= 0
+        if keys.size > 1:  # an id listed twice: its last column, as claims_at reads it
+            _, rev = np.unique(keys[::-1], return_index=True)
+            last = np.zeros(keys.size, dtype=bool)
+            last[keys.size - 1 - rev] = True
+            hit &= last
+        qs = np.flatnonzero(hit)
+        n_own = self.claims.shape[0] - 1
+        k = np.arange(horizon + 1) + (step - self.step)
+        claimed = self.claims[np.minimum(k, n_own)][:, qs]
+        if not persist:
+            claimed &= (k <= n_own)[:, None]
+        return cols[qs], claimed
+
+
+class ColumnIndex:
+    """Where each of a receiver's (distinct) target ids sits, for :meth:`PlanMessage.claims_on`.
+
+    Built once per step from the candidate ids; :meth:`find` looks keys up by binary
+    search.
+    """
+
+    def __init__(self, ids: np.ndarray) -> None:
+        ids = np.asarray(ids)
+        self.size = int(ids.size)
+        self._order = np.argsort(ids, kind="stable")
+        self._sorted = ids[self._order]
+
+    def find(self, keys: np.ndarray) -> np.ndarray:
+        """``(len(keys),)`` column of each key, -1 where it is not among the ids."""
+        if self.size == 0:
+            return np.full(len(keys), -1, dtype=int)
+        pos = np.minimum(np.searchsorted(self._sorted, keys), self.size - 1)
+        return np.where(self._sorted[pos] == keys, self._order[pos], -1)
+
+
+@dataclass(frozen=True, eq=False)
+class ClaimsHeard:
+    """Every claim of an inbox on a receiver's candidates, one column per (message, target).
+
+    Attributes
+    ----------
+    cols : (Q,) int array
+        The candidate column claimed.
+    senders : (Q,) int array
+        The claiming message's sender.
+    claimed : (N+1, Q) bool array
+        :meth:`PlanMessage.claims_at` of that message, at that column.
+    positions : (N+1, Q, 2) array
+        :meth:`PlanMessage.positions_at` of that message.
+    """
+
+    cols: np.ndarray
+    senders: np.ndarray
+    claimed: np.ndarray
+    positions: np.ndarray
+
+
+def claims_heard(inbox: Sequence[PlanMessage], index: ColumnIndex, step: int,
+                 horizon: int, persist: bool) -> ClaimsHeard:
+    """The claims of every message of ``inbox`` on the ids of ``index``, read at ``step``.
+
+    One lookup for all messages (a message's id listed twice counts at its last
+    column, as :meth:`PlanMessage.claims_at` reads it); the per-message work is two
+    slices.
+    """
+    n = horizon + 1
+    sizes = np.array([m.claim_ids.size for m in inbox], dtype=int)
+    if not sizes.sum() or index.size == 0:
+        return ClaimsHeard(np.zeros(0, dtype=int), np.zeros(0, dtype=int),
+                           np.zeros((n, 0), dtype=bool), np.zeros((n, 0, 2)))
+    owner = np.repeat(np.arange(len(inbox)), sizes)
+    keys = np.concatenate([m.claim_ids for m in inbox]).astype(int)
+    cols = index.find(keys)
+    # The last listing of each (message, id): the first in the reversed order.
+    rev = np.lexsort((keys[::-1], owner[::-1]))
+    pairs = np.column_stack([owner[::-1], keys[::-1]])[rev]
+    first = np.ones(rev.size, dtype=bool)
+    first[1:] = (pairs[1:] != pairs[:-1]).any(axis=1)
+    last = np.zeros(keys.size, dtype=bool)
+    last[keys.size - 1 - rev[first]] = True
+    rows = np.flatnonzero((cols >= 0) & last)
+    own_rows = owner[rows]
+    senders = np.array([m.sender for m in inbox], dtype=int)[own_rows]
+    offset = step - np.array([m.step for m in inbox], dtype=int)     # (M,)
+    plans = [m.positions for m in inbox]
+    claims = [m.claims for m in inbox]
+    if len({a.shape[0] for a in plans}) == 1 and len({a.shape[0] for a in claims}) == 1:
+        # One horizon for all (a team of one controller): every message at once.
+        k = np.arange(n)
+        n_pos, n_own = plans[0].shape[0] - 1, claims[0].shape[0] - 1
+        at = np.minimum(k[None, :] + offset[own_rows, None], n_pos)   # (Q, N+1)
+        pos = np.stack(plans)[own_rows[:, None], at].transpose(1, 0, 2)
+        kq = k[:, None] + offset[own_rows][None, :]                     # (N+1, Q)
+        all_claimed = np.concatenate(claims, axis=1)[np.minimum(kq, n_own), rows[None, :]]
+        if not persist:
+            all_claimed &= kq <= n_own
+    else:
+        claimed, positions = [], []
+        for m in inbox:
+            n_own = m.claims.shape[0] - 1
+            km = np.arange(n) + (step - m.step)
+            cm = m.claims[np.minimum(km, n_own)]
+            if not persist:
+                cm = cm & (km <= n_own)[:, None]
+            claimed.append(cm)
+            positions.append(m.positions_at(step, horizon))
+        all_claimed = np.concatenate(claimed, axis=1)[:, rows]
+        pos = np.stack(positions)[own_rows].transpose(1, 0, 2)
+    return ClaimsHeard(cols[rows], senders, all_claimed, pos)
 
 def _columns(keys: np.ndarray, ids: np.ndarray) -> np.ndarray:
     """``(len(ids),)`` position of each id in ``keys`` (its last one), -1 where absent."""

@@ -36,7 +36,7 @@ from cmommt.config import Scenario
 from cmommt.controllers.base import register_controller
 from cmommt.controllers.baselines import velocity_tracking
 from cmommt.controllers.coop_group import best_group
-from cmommt.controllers.coop_messages import PlanMessage
+from cmommt.controllers.coop_messages import ColumnIndex, PlanMessage, claims_heard
 from cmommt.controllers.mpc import (
     DecentralizedMPC,
     ImprovedMPCParams,
@@ -84,8 +84,10 @@ class CoopMPCParams(ImprovedMPCParams):
 
     n_robots_max: ClassVar[int] = 1  # type: ignore[misc]  # as a ClassVar: no field, no option
     retired: ClassVar[Mapping[str, Any]] = RETIRED
-    # Runs stored before the group choice ran without one (benchmarks/results/study_coop).
-    absent_means: ClassVar[Mapping[str, Any]] = {**ImprovedMPCParams.absent_means, "group_steps": 0}
+    # Runs stored before the group choice ran without one (benchmarks/results/study_coop),
+    # and before its limit with every candidate.
+    absent_means: ClassVar[Mapping[str, Any]] = {**ImprovedMPCParams.absent_means, "group_steps": 0,
+                                                 "group_candidates": None}
     lp_first: bool = True
     """As for ``mpc``; on here: the same A on the tuning seeds at about 0.85x the time."""
     drop_bound: bool = True
@@ -153,6 +155,11 @@ class CoopMPCParams(ImprovedMPCParams):
     group_covered: bool = True
     """Targets a teammate's plan observes at the end of its horizon are left out of the
     group choice."""
+    group_candidates: int | None = 20
+    """At most this many targets (the nearest eligible ones) enter the group choice,
+    whose work grows with the cube of their number; ``None``: every eligible target.
+    The default is the seed's largest target count, so every run of up to 20 targets is
+    unchanged; ``docs/scale.md`` measures it against ``None`` on larger teams."""
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -177,6 +184,8 @@ class CoopMPCParams(ImprovedMPCParams):
             object.__setattr__(self, "solver_options", dict(self.solver_options))
         check_real("reuse_tolerance", self.reuse_tolerance, 0.0, lo_open=False)
         check_int("group_steps", self.group_steps, 0, 1000)
+        if self.group_candidates is not None:
+            check_int("group_candidates", self.group_candidates, 1, 1_000_000)
         check_real("group_other_weight", self.group_other_weight, 0.0, 1.0, lo_open=False)
 
     def model_params(self, scenario: Scenario) -> CmommtModelParams:
@@ -272,10 +281,16 @@ class CoopRobot(MPCRobot):
         seen = [np.full(view.n_targets, t), lost.seen if lost.seen is not None
                 else np.full(lost.ids.size, t)]
         if p.share_targets and inbox:  # all messages at once, row by row as one at a time
-            r_step = np.concatenate([np.full(m.target_ids.size, m.step) for m in inbox])
-            r_ids = np.concatenate([m.target_ids for m in inbox])
-            st = np.concatenate([m.target_states for m in inbox]).reshape(-1, 4)
-            r_seen = np.concatenate([m.target_seen for m in inbox])
+            r_step = np.repeat([m.step for m in inbox], [m.target_ids.size for m in inbox])
+            r_ids = np.concatenate([m.target_ids for m in inbox]).astype(int)
+            # A report of a target in view never wins (the view is listed first and seen
+            # now): dropped here, so a crowded inbox costs what the robot cannot see.
+            unseen = np.ones(int(r_ids.max(initial=-1)) + 1, dtype=bool)
+            unseen[view.target_ids[view.target_ids <= r_ids.max(initial=-1)]] = False
+            rows = np.flatnonzero(unseen[r_ids])
+            r_step, r_ids = r_step[rows], r_ids[rows]
+            st = np.concatenate([m.target_states for m in inbox]).reshape(-1, 4)[rows]
+            r_seen = np.concatenate([m.target_seen for m in inbox])[rows]
             st[:, 0:2] += st[:, 2:4] * ((t - r_step) * sc.dt)[:, None]
             keep = (t - r_seen <= max_age) & (np.hypot(st[:, 0], st[:, 1]) <= sc.work_radius)
             ids.append(r_ids[keep])
@@ -296,30 +311,39 @@ class CoopRobot(MPCRobot):
 
     def coverage(self, cand: Candidates, view: LocalView, inbox: Sequence[PlanMessage],
                  own: PlanMessage | None) -> np.ndarray:
-        """``(N+1, n_cand)`` bool: covered by a teammate's plan, after the tie rule."""
+        """``(N+1, n_cand)`` bool: covered by a teammate's plan, after the tie rule.
+
+        Every message's claims are read at once and only the candidates claimed are
+        looked at, so the work is that of the claims heard, not of the candidates times
+        the messages.
+        """
         p, sc = self.params, self.scenario
         N, step, robot, ids = p.horizon, view.step, view.robot, cand.ids
         cov = np.zeros((N + 1, len(ids)), dtype=bool)
         if not inbox or not len(ids):
             return cov
-        if p.tie_rule == "priority":
-            mine = own.claims_at(ids, step, N, p.persist) if own is not None else cov
+        index = ColumnIndex(ids)
+        heard = claims_heard(inbox, index, step, N, p.persist)
+        if heard.cols.size == 0:
+            return cov
+        c = heard.claimed
+        if p.tie_rule == "priority" and own is not None:
+            mine_cols, mine = own.claims_on(index, step, N, p.persist)
+            mine_full = np.zeros_like(cov)
+            mine_full[:, mine_cols] = mine
+            lower = heard.senders > robot  # a lower-priority teammate's claim on what I hold
+            c[:, lower] &= ~mine_full[:, heard.cols[lower]]
         elif p.tie_rule == "nearest":
-            # Distances of the candidates' predictions to my last plan (else my drift).
+            # My last plan's positions (else my drift), against which a claim must be nearer.
             if own is not None:
                 my_pos = own.positions_at(step, N)
             else:
                 my_pos = view.state[0:2] + view.state[2:4] * (np.arange(N + 1)[:, None] * sc.dt)
-            pred = self._predicted_steps(cand.states)
+            pred = self._predicted_steps(cand.states[heard.cols])
             d_me = np.linalg.norm(pred - my_pos[:, None, :], axis=2)
-        for m in inbox:
-            c = m.claims_at(ids, step, N, p.persist)
-            if p.tie_rule == "priority" and m.sender > robot:
-                c &= ~mine  # a lower-priority teammate's claim on what I hold yields
-            elif p.tie_rule == "nearest":
-                d_m = np.linalg.norm(pred - m.positions_at(step, N)[:, None, :], axis=2)
-                c &= (d_m < d_me) | ((d_m == d_me) & (m.sender < robot))
-            cov |= c
+            d_m = np.linalg.norm(pred - heard.positions, axis=2)
+            c &= (d_m < d_me) | ((d_m == d_me) & (heard.senders < robot)[None, :])
+        np.logical_or.at(cov.T, heard.cols, c.T)
         return cov
 
     def model_data(self, view: LocalView, inbox: Sequence[PlanMessage],
@@ -367,7 +391,8 @@ class CoopRobot(MPCRobot):
         disc radius (the in-model R1) and the scenario's step and robot speed."""
         sc = self.scenario
         return best_group(states, eligible, position, self.params.group_steps,
-                          self.model_params.r1_model, sc.dt, sc.robot_max_speed)
+                          self.model_params.r1_model, sc.dt, sc.robot_max_speed,
+                          limit=self.params.group_candidates)
 
     def decide(self, view: LocalView, inbox: Sequence[PlanMessage], own: PlanMessage | None
                ) -> tuple[RobotCommand, PlanMessage]:
