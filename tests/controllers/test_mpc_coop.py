@@ -404,9 +404,22 @@ def test_stored_records_with_retired_options_rerun_at_their_off_value():
 
 def test_one_robot_per_milp_and_target_weights_are_structure():
     sc = Scenario(n_robots=2, n_targets=2)
-    ctrl = _coop(sc, **{"model.target_weights": False})
+    ctrl = _coop(sc, **{"model.n_s": 8})  # a model table given in part keeps them on
     assert ctrl.robots[0].model_params.target_weights
     assert "n_robots_max" not in ctrl.params_dict()
+    # Turning them off is refused, not silently overridden (issue 30).
+    with pytest.raises(ConfigError, match="must be true for mpc-coop") as err:
+        make_controller("mpc-coop", {"model": {"target_weights": False}})
+    assert err.value.field == "controller.model.target_weights"
+
+
+def test_target_weights_off_is_one_line_and_exit_2(capsys):
+    from cmommt.cli.main import main
+
+    assert main(["run", "--controller", "mpc-coop", "--steps", "2",
+                 "--param", "model.target_weights=false"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "controller.model.target_weights" in err[0]
 
 
 def test_bad_solver_options_fail_at_reset():
@@ -506,3 +519,29 @@ def test_reset_builds_one_planner(monkeypatch):
     assert len(built) == 1 and ctrl.planner is built[0]
     assert all(r.planner is built[0] for r in ctrl.robots)
     assert ctrl.planner.strategy == ctrl.params.strategy(ctrl.robots[0].budget)
+
+
+def test_warm_start_hands_the_previous_plan_to_the_solver(monkeypatch):
+    # warm_start was a parameter the plan call never read (issue 30): now each solve that
+    # follows a solve one step earlier gets that plan's inputs as its start.
+    from cmommt.planning import Planner
+    from cmommt.sim.simulator import simulate
+
+    seen: list[tuple[np.ndarray | None, np.ndarray | None]] = []
+    real = Planner.plan
+
+    def plan(self, robots, targets, horizon, params=None, strategy=None, **kw):
+        out = real(self, robots, targets, horizon, params, strategy, **kw)
+        seen.append((kw.get("previous_inputs"), out.inputs))
+        return out
+
+    monkeypatch.setattr(Planner, "plan", plan)
+    sc = Scenario(n_robots=1, n_targets=4, work_radius=6000.0, steps=8, seed=2)
+    simulate(sc, make_controller("mpc-coop", {"warm_start": True, "reuse_steps": 0,
+                                              "time_limit": 30.0}))
+    assert len(seen) == 8 and seen[0][0] is None
+    for (_, before), (prev, _) in zip(seen, seen[1:]):
+        assert prev is not None and np.array_equal(prev, before)
+    seen.clear()
+    simulate(sc, make_controller("mpc-coop", {"reuse_steps": 0, "time_limit": 30.0}))
+    assert len(seen) == 8 and all(prev is None for prev, _ in seen)

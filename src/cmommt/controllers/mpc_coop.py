@@ -78,8 +78,8 @@ class CoopMPCParams(ImprovedMPCParams):
     cooperation's own; ``docs/mpc_coop.md`` has the screen that chose each default.
 
     Each MILP holds the robot alone (teammates are data, not decisions) and plans with
-    per-call target weights (the division of labour), whatever ``model.target_weights``
-    says: both are what the controller is, not options.
+    per-call target weights (the division of labour): both are what the controller is,
+    not options, so ``model.target_weights = false`` is refused.
     """
 
     n_robots_max: ClassVar[int] = 1  # type: ignore[misc]  # as a ClassVar: no field, no option
@@ -94,7 +94,7 @@ class CoopMPCParams(ImprovedMPCParams):
     """As for ``mpc``; on here: about 0.9x the time at the same A."""
     model: CmommtModelParams = field(
         default_factory=lambda: dataclasses.replace(improved_model(), target_weights=True))
-    """Model options: those of ``mpc`` (``target_weights`` is always on here)."""
+    """Model options: those of ``mpc`` with ``target_weights`` on (it must stay on)."""
     ignore_rule: bool = False
     """The seed's ignore rule on top of the coverage (targets in own R1 closer to a
     teammate are dropped); the plan exchange replaces it."""
@@ -163,6 +163,10 @@ class CoopMPCParams(ImprovedMPCParams):
 
     def __post_init__(self) -> None:
         super().__post_init__()
+        if not self.model.target_weights:
+            raise ConfigError("model.target_weights", "must be true for mpc-coop (its "
+                              "per-call target weights are how the robots divide the "
+                              "targets), got false")
         blocks = self.model.input_blocks
         if blocks is not None and sum(blocks) != self.horizon:
             raise ConfigError("model.input_blocks", f"must sum to the horizon "
@@ -187,10 +191,6 @@ class CoopMPCParams(ImprovedMPCParams):
         if self.group_candidates is not None:
             check_int("group_candidates", self.group_candidates, 1, 1_000_000)
         check_real("group_other_weight", self.group_other_weight, 0.0, 1.0, lo_open=False)
-
-    def model_params(self, scenario: Scenario) -> CmommtModelParams:
-        """As for ``mpc``, with per-call target weights."""
-        return dataclasses.replace(super().model_params(scenario), target_weights=True)
 
     def strategy(self, time_limit: float | None) -> SolveStrategy:
         """As for ``mpc``, with the tuned settings measured on one-robot calls, or the raw
@@ -407,9 +407,13 @@ class CoopRobot(MPCRobot):
         reused = self._reuse(view, data.ids, data.weights, data.targets)
         if reused is not None:
             return reused[0], self._message(view, reused[1], data.ids, reused[2], data)
+        me = np.array([view.robot])
+        # warm_start: the plan solved one step earlier (None after a reuse or a search).
+        prev = self.memory.previous_inputs(view.robot, t, me) if self.params.warm_start \
+            else None
         outcome = self.planner.plan(view.state[None, :], data.targets, N, self.model_params,
-                                    weights=data.weights)
-        cmd = self._command_from(view.robot, t, view.state, outcome, row=0)
+                                    weights=data.weights, previous_inputs=prev)
+        cmd = self._command_from(view.robot, t, view.state, outcome, row=0, team_ids=me)
         positions, claims = self._plan_claims(view, outcome, data.weights.count)
         self._stored = None
         if outcome.plan is not None and outcome.status is Status.OPTIMAL:
