@@ -1,6 +1,6 @@
 """Mean A-metric +- standard error of acmommt, local and random (seed section 4.2 setup).
 
-Run as ``python benchmarks/ametric_acmommt.py [--seeds 32] [--jobs 2]``.  Every
+Run as ``python -m benchmarks.ametric_acmommt [--seeds 32] [--jobs 2]``.  Every
 controller sees the same seeds (paired comparison); T = 200 steps, dt = 1 s.
 """
 

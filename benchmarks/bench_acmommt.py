@@ -1,6 +1,6 @@
 """Wall time of one A-CMOMMT run: 5 robots, 20 targets, 200 steps, several seeds.
 
-Run as ``python benchmarks/bench_acmommt.py [--seeds N] [--profile]``.  Prints the
+Run as ``python -m benchmarks.bench_acmommt [--seeds N] [--profile]``.  Prints the
 median wall time per run, the share spent inside the controller (``RunResult.
 controller_time``) and, with ``--profile``, the top entries of a cProfile of one run so
 the simulator's own cost (views, limits, targets) can be told apart from the controller's.

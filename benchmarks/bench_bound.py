@@ -1,6 +1,6 @@
 """Cost of the static A-metric bound of one scenario, over seeds (docs/bound.md).
 
-Run as ``python benchmarks/bench_bound.py [--team 5x20] [--work-radius 20000]
+Run as ``python -m benchmarks.bench_bound [--team 5x20] [--work-radius 20000]
 [--seeds 20] [--steps 200] [--profile]``.  ``--team`` and ``--work-radius`` take
 comma-separated lists.  Times the bound alone (the target trajectory is generated
 before the clock starts) and prints, per team and radius, the median, 90th percentile

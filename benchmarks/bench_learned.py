@@ -1,6 +1,6 @@
 """Environment steps per second of the ``learned`` policy, the rate training runs at.
 
-Run as ``python benchmarks/bench_learned.py [--seeds N] [--weights FILE]``.  For each
+Run as ``python -m benchmarks.bench_learned [--seeds N] [--weights FILE]``.  For each
 team of the training mix and two work radii it runs ``--seeds`` episodes of 200 steps
 through ``simulate`` (what ``cmommt train`` does per candidate) and prints steps per
 second and the share of the time spent in the policy (``RunResult.controller_time``:

@@ -10,7 +10,7 @@ that fewer or cheaper MILP calls would save).
 
 Usage::
 
-    python benchmarks/bench_runs.py --points 2x8 5x20 --runs 8 \\
+    python -m benchmarks.bench_runs --points 2x8 5x20 --runs 8 \\
         --variants mpc mpc:solver_tuning=true mpc:solver_tuning=true,warm_start=true
 """
 

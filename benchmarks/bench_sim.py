@@ -27,7 +27,7 @@ Four measurements (``docs/scale.md`` quotes them):
     ``--teams``), interleaved in one process: wall time per robot-step, split into the
     controller's share and the simulator's, and the ratio to the smallest team.
 
-Run as ``python benchmarks/bench_sim.py [step|scene|crossing|teams]``;
+Run as ``python -m benchmarks.bench_sim [step|scene|crossing|teams]``;
 ``--json FILE`` writes the numbers.  Read the machine's load (printed) with the times.
 """
 

@@ -2,7 +2,7 @@
 
 Run as a script (the command of docs/results/bench_solve.md)::
 
-    python benchmarks/bench_solve.py --states 100
+    python -m benchmarks.bench_solve --states 100
 
 or import :func:`random_states`, :func:`run_benchmark`, :func:`format_tables`.
 

@@ -6,7 +6,7 @@ Run ``i`` of every point uses the seed ``run_seed(base, i)``, as ``cmommt experi
 
 Usage::
 
-    python benchmarks/bound_points.py fig3 --runs 250 --out docs/results/fig3/fig3_bound.csv \\
+    python -m benchmarks.bound_points fig3 --runs 250 --out docs/results/fig3/fig3_bound.csv \\
         [--per-seed docs/results/fig3/fig3_bound_seeds.csv] [--workers 2]
 
 Writes one CSV line per point (n_robots, n_targets, work_radius, steps, n, bound_mean,

@@ -5,7 +5,7 @@ seed ``--seed``, ``--steps`` steps) computes the proven bound
 (:func:`cmommt.analysis.bound.proven_bound`) and, for teams of at most ``--exact-up-to``
 robots, the exact one (:func:`~cmommt.analysis.bound.static_bound`), and prints both
 values, their gap, the steps where the proven bound is exact, and the wall time of each
-(and the proven bound's CPU time, which a loaded machine inflates less), in one process.  Run as ``python benchmarks/bound_scale.py``; ``--json FILE`` writes it.
+(and the proven bound's CPU time, which a loaded machine inflates less), in one process.  Run as ``python -m benchmarks.bound_scale``; ``--json FILE`` writes it.
 """
 
 from __future__ import annotations

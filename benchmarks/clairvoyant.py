@@ -9,9 +9,9 @@ bound, with the share of the A-CMOMMT -> bound gap each closes.
 
 Usage::
 
-    python benchmarks/clairvoyant.py --points 2x8@20000 5x20@20000 --runs 16 \\
+    python -m benchmarks.clairvoyant --points 2x8@20000 5x20@20000 --runs 16 \\
         --out benchmarks/results/coop/clairvoyant.jsonl
-    python benchmarks/clairvoyant.py --report --out benchmarks/results/coop/clairvoyant.jsonl
+    python -m benchmarks.clairvoyant --report --out benchmarks/results/coop/clairvoyant.jsonl
 """
 
 from __future__ import annotations

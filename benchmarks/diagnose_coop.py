@@ -13,7 +13,7 @@ For paired seeds ``run_seed(base, i)`` of one point, runs the controller (a vari
 
 Usage::
 
-    python benchmarks/diagnose_coop.py --variant coop --point 2x8@20000 --runs 16 \\
+    python -m benchmarks.diagnose_coop --variant coop --point 2x8@20000 --runs 16 \\
         --seed 1000
 """
 
@@ -21,20 +21,18 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 LOCAL_REACH = (300.0, 1500.0)
 WINDOWS = ((1, 25), (26, 50), (51, 100), (101, 150), (151, 200))
 
 
 def one_run(name: str, point: str, index: int, base: int, steps: int) -> dict[str, Any]:
-    from study_mpc import variant
+    from benchmarks.study_mpc import variant
 
     from cmommt.analysis.bound import scenario_bound
     from cmommt.config import Scenario

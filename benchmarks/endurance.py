@@ -1,8 +1,8 @@
 """Endurance: many controller calls in one process, with resident memory sampled throughout.
 
-Run as ``python benchmarks/endurance.py`` (full: 100,000 controller calls, then a
+Run as ``python -m benchmarks.endurance`` (full: 100,000 controller calls, then a
 10,000-step A-CMOMMT run with 5 robots and 20 targets) or with smaller numbers, e.g.
-``python benchmarks/endurance.py --mpc-calls 2000 --acmommt-calls 2000 --long-steps 500``.
+``python -m benchmarks.endurance --mpc-calls 2000 --acmommt-calls 2000 --long-steps 500``.
 
 Phase 1 drives one controller instance through back-to-back runs of ``--chunk`` steps
 (every run resets it, so its model bank and solver session are rebuilt each time, as in a

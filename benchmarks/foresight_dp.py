@@ -13,7 +13,7 @@ the true positions.  Run i uses the seed of run i of the study store, so rows pa
 
 Usage::
 
-    python benchmarks/foresight_dp.py --points 2x8@20000 --runs 16 --horizon 30 \\
+    python -m benchmarks.foresight_dp --points 2x8@20000 --runs 16 --horizon 30 \\
         --predict true --out benchmarks/results/coop/foresight_dp.jsonl
 """
 
@@ -36,8 +36,7 @@ from cmommt.experiments.store import ResultStore
 from cmommt.sim import targets as target_model
 from cmommt.sim.world import initial_state, seed_streams
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from clairvoyant import (  # noqa: E402
+from benchmarks.clairvoyant import (
     COOP,
     STUDY,
     append_rows,

@@ -13,7 +13,7 @@ with the static bound and the share of the A-CMOMMT -> bound gap.
 
 Usage::
 
-    python benchmarks/foresight_oracle.py --points 2x8@20000 5x20@20000 --runs 16 \\
+    python -m benchmarks.foresight_oracle --points 2x8@20000 5x20@20000 --runs 16 \\
         --seed 1000 --horizons 10 30
 
 With ``--knowledge global`` every robot also knows every target now (the oracle rule of
@@ -29,13 +29,10 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
-import sys
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 
 def path_group(paths: np.ndarray, eligible: np.ndarray, robot: np.ndarray, radius: float,

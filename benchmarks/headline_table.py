@@ -9,7 +9,7 @@ bounds and A-CMOMMT from the study store.  The README must hold exactly what thi
 
 Usage::
 
-    python benchmarks/headline_table.py
+    python -m benchmarks.headline_table
 """
 
 from __future__ import annotations

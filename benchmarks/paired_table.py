@@ -1,6 +1,6 @@
 """Markdown table (within 80 columns) of a sweep's paired CSV at chosen radii.
 
-Run as ``python benchmarks/paired_table.py docs/results/fig3/fig3_paired.csv 5000,22000``
+Run as ``python -m benchmarks.paired_table docs/results/fig3/fig3_paired.csv 5000,22000``
 (the CSV written by ``cmommt results DB --paired acmommt --csv FILE``); prints one row per
 controller, team and radius: runs, mean A, the baseline's mean A on the same seeds, the
 paired difference with its standard error and the share of the baseline -> bound gap closed.
@@ -8,8 +8,8 @@ paired difference with its standard error and the share of the baseline -> bound
 
 from __future__ import annotations
 
+import argparse
 import csv
-import sys
 
 
 def _num(x: str | None, fmt: str) -> str:
@@ -17,11 +17,12 @@ def _num(x: str | None, fmt: str) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = sys.argv[1:] if argv is None else argv
-    if len(args) != 2:
-        print("usage: python benchmarks/paired_table.py PAIRED.csv R1,R2,...", file=sys.stderr)
-        return 2
-    path, radii = args[0], {float(r) for r in args[1].split(",")}
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("paired_csv", metavar="PAIRED.csv",
+                    help="the CSV of `cmommt results DB --paired BASELINE --csv FILE`")
+    ap.add_argument("radii", metavar="R1,R2,...", help="work radii to list [units]")
+    args = ap.parse_args(argv)
+    path, radii = args.paired_csv, {float(r) for r in args.radii.split(",")}
     with open(path, newline="") as fh:
         rows = [r for r in csv.DictReader(fh) if float(r["work_radius"]) in radii]
     rows.sort(key=lambda r: (r["controller"], int(r["n_robots"]), float(r["work_radius"])))

@@ -1,6 +1,6 @@
 """Redraw an experiment's plots from its CSV, without the store.
 
-Usage: ``python benchmarks/plot_points.py CSV OUTDIR [--dpi D] [--bound BOUND.csv]``.  ``CSV`` is a
+Usage: ``python -m benchmarks.plot_points CSV OUTDIR [--dpi D] [--bound BOUND.csv]``.  ``CSV`` is a
 ``*_points.csv`` of a sweep (``cmommt experiment`` or ``cmommt results DB --csv``): the
 plots of :func:`cmommt.experiments.report.plot_sweep` (``NAME.png``, one panel per
 controller, and ``NAME_by_team.png``, one panel per team) are written to ``OUTDIR``; or a

@@ -6,7 +6,7 @@ time of its phases -- the candidate list (own view, memory, teammates' reports),
 coverage by teammates' plans, the group choice, the model data, the planning call (the
 MILP/LP solves), the message built and the views the simulator builds -- together with
 the sizes that drive them: candidates per robot, messages in a robot's inbox, model
-targets per call and targets per view.  Run as ``python benchmarks/profile_coop.py``;
+targets per call and targets per view.  Run as ``python -m benchmarks.profile_coop``;
 ``--json FILE`` writes the table.  cProfile inflates every figure alike; read the growth.
 """
 

@@ -1,7 +1,7 @@
 """Scale beyond the seed: 20 robots and 80 targets with the decentralized ``mpc`` controller.
 
-Run as ``python benchmarks/scale.py`` (20 robots, 80 targets, 300 steps, ``mpc``), or e.g.
-``python benchmarks/scale.py --robots 10 --targets 40 --steps 50 --controller mpc-seed``.
+Run as ``python -m benchmarks.scale`` (20 robots, 80 targets, 300 steps, ``mpc``), or e.g.
+``python -m benchmarks.scale --robots 10 --targets 40 --steps 50 --controller mpc-seed``.
 Prints the wall time per step (and per robot-step), the solver-call statistics the run
 recorded, fallbacks and deadline misses, the A-metric, and the roles; ``--json FILE``
 writes the summary.  The work radius scales with the team by default so that the target

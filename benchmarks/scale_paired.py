@@ -5,7 +5,7 @@ target density (n_T = 4 n_R, R_work = 20000 sqrt(n_T / 8)), ``--runs`` paired se
 ``run_seed(32, i)`` -- a base used by no tuning, training (101), selection (202) or
 study (0) seed set -- T = 200, each seed run by both controllers, with the proven bound
 of each scenario.  Prints the mean A-metric of each, the mean paired difference with its
-standard error, and the mean bound.  Run as ``python benchmarks/scale_paired.py
+standard error, and the mean bound.  Run as ``python -m benchmarks.scale_paired
 --team 40/160 --runs 16``; ``--json FILE`` writes every run.
 """
 

@@ -1,6 +1,6 @@
 """Screenshot a replay page (``cmommt replay``) at one step, in headless Chromium.
 
-Usage: ``python benchmarks/screenshot_replay.py PAGE.html OUT.png [--step T]``.  Needs
+Usage: ``python -m benchmarks.screenshot_replay PAGE.html OUT.png [--step T]``.  Needs
 Chromium at ``/usr/bin/chromium`` (or ``--chromium PATH``) and the ``playwright`` package;
 its bundled driver is used and nothing is downloaded (``playwright install`` is not run).
 The page is opened offline, set to step T (default: the middle of the run) and the whole

@@ -2,7 +2,7 @@
 
 Run as a script (the command of docs/results/bench_solve.md, "cmommt solve defaults")::
 
-    python benchmarks/solve_defaults.py --states 200 --seed 1
+    python -m benchmarks.solve_defaults --states 200 --seed 1
 
 One ``cmommt solve`` process answers every request of one JSON Lines stream: per state
 (the seeded mid-run states of :func:`bench_solve.random_states` for the seed's plain
@@ -45,7 +45,7 @@ ROWS: dict[str, dict[str, object]] = {
 def requests(n_robots: int, n_targets: int, horizon: int, count: int, seed: int,
              gap: float) -> list[dict[str, object]]:
     """One request per (state, row), state-major."""
-    from bench_solve import random_states  # the script next to this one (run as a script)
+    from benchmarks.bench_solve import random_states
 
     out = []
     for i, st in enumerate(random_states(n_robots, n_targets, horizon, count, seed)):

@@ -8,9 +8,9 @@ file and skipped when the command is repeated (resumable).
 
 Usage::
 
-    python benchmarks/study_mpc.py --variants seed,margin,mem10 --points 2x8@20000 \\
+    python -m benchmarks.study_mpc --variants seed,margin,mem10 --points 2x8@20000 \\
         --runs 8 --workers 2 --out benchmarks/results/screen.jsonl
-    python benchmarks/study_mpc.py --table --out benchmarks/results/screen.jsonl --ref seed
+    python -m benchmarks.study_mpc --table --out benchmarks/results/screen.jsonl --ref seed
 """
 
 from __future__ import annotations

@@ -2,8 +2,7 @@
 
 from __future__ import annotations
 
-import importlib.util
-import sys
+import importlib
 from pathlib import Path
 from types import ModuleType
 
@@ -11,14 +10,6 @@ BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
 
 
 def load_benchmark(stem: str) -> ModuleType:
-    """``benchmarks/<stem>.py`` as the module ``cmommt_bench_<stem>``.
-
-    It is registered in ``sys.modules`` first: dataclasses look their module up there.
-    """
-    spec = importlib.util.spec_from_file_location(f"cmommt_bench_{stem}",
-                                                  BENCHMARKS / f"{stem}.py")
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module
-    spec.loader.exec_module(module)
-    return module
+    """``benchmarks/<stem>.py`` as the module ``benchmarks.<stem>``, as a user runs it
+    (``python -m benchmarks.<stem>``; pytest puts the repository root on the path)."""
+    return importlib.import_module(f"benchmarks.{stem}")

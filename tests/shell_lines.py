@@ -344,6 +344,13 @@ def check_line(line: str, ws: Workspace, execute: bool) -> None:
                     elif not w.startswith("-") and not (REPO / w).exists():
                         raise LineError(f"{line!r}: no such path {w}")
                 continue
+            if words[1] == "-m" and len(words) > 2 and words[2].startswith("benchmarks."):
+                # A benchmark run as a module of the benchmarks package (benchmarks/__init__).
+                script = REPO / "benchmarks" / f"{words[2].split('.', 1)[1]}.py"
+                if not script.is_file():
+                    raise LineError(f"{line!r}: no such benchmark {words[2]}")
+                _run_script(script, words[3:], line)
+                continue
             script = REPO / words[1]
             if not script.is_file():
                 raise LineError(f"{line!r}: no such script {words[1]}")

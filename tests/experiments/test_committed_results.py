@@ -83,7 +83,7 @@ def test_runs_per_point_table_matches_the_stores() -> None:
 
 def test_fig3_paired_table_is_the_scripts_output() -> None:
     text = README.read_text()
-    anchor = "python benchmarks/paired_table.py docs/results/fig3/fig3_paired.csv"
+    anchor = "python -m benchmarks.paired_table docs/results/fig3/fig3_paired.csv"
     documented = _table_after(text, anchor)
     radii = text[text.index(anchor) + len(anchor):].split()[0].rstrip("`):")
     out = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "paired_table.py"),
@@ -95,7 +95,7 @@ def test_fig3_paired_table_is_the_scripts_output() -> None:
 
 def test_readme_headline_table_is_the_scripts_output() -> None:
     text = (ROOT / "README.md").read_text()
-    documented = _table_after(text, "python benchmarks/headline_table.py")
+    documented = _table_after(text, "python -m benchmarks.headline_table")
     out = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "headline_table.py")],
                          check=True, capture_output=True, text=True, cwd=ROOT).stdout
     made = _table_after(out, "| controller |")
