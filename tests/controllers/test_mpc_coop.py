@@ -371,7 +371,7 @@ RETIRED_OFF = {"plan_shared": False, "goal_weight": 0.0, "sticky": False, "merge
                "group_reports": False, "claim_radius": 0.0, "keep_reports": False,
                "group_goal_weight": 0.0, "group_yield": False, "group_keep": 0.0,
                "group_assign": False, "release_others": False, "group_discount": 1.0,
-               "n_robots_max": 1}
+               "n_robots_max": 1, "warm_start": False}
 
 
 @pytest.mark.parametrize("name", sorted(RETIRED_OFF))
@@ -521,27 +521,12 @@ def test_reset_builds_one_planner(monkeypatch):
     assert ctrl.planner.strategy == ctrl.params.strategy(ctrl.robots[0].budget)
 
 
-def test_warm_start_hands_the_previous_plan_to_the_solver(monkeypatch):
-    # warm_start was a parameter the plan call never read (issue 30): now each solve that
-    # follows a solve one step earlier gets that plan's inputs as its start.
-    from cmommt.planning import Planner
-    from cmommt.sim.simulator import simulate
 
-    seen: list[tuple[np.ndarray | None, np.ndarray | None]] = []
-    real = Planner.plan
-
-    def plan(self, robots, targets, horizon, params=None, strategy=None, **kw):
-        out = real(self, robots, targets, horizon, params, strategy, **kw)
-        seen.append((kw.get("previous_inputs"), out.inputs))
-        return out
-
-    monkeypatch.setattr(Planner, "plan", plan)
-    sc = Scenario(n_robots=1, n_targets=4, work_radius=6000.0, steps=8, seed=2)
-    simulate(sc, make_controller("mpc-coop", {"warm_start": True, "reuse_steps": 0,
-                                              "time_limit": 30.0}))
-    assert len(seen) == 8 and seen[0][0] is None
-    for (_, before), (prev, _) in zip(seen, seen[1:]):
-        assert prev is not None and np.array_equal(prev, before)
-    seen.clear()
-    simulate(sc, make_controller("mpc-coop", {"reuse_steps": 0, "time_limit": 30.0}))
-    assert len(seen) == 8 and all(prev is None for prev, _ in seen)
+def test_warm_start_is_retired_and_off_in_the_strategy():
+    # It never reached mpc-coop's plan call; wired, it cost 1.4x the CPU time at the same
+    # A (docs/mpc_coop.md), so it went (issue 30).  Its strategy flag stays off.
+    ctrl = make_controller("mpc-coop")
+    assert "warm_start" not in ctrl.params_dict()
+    assert ctrl.params.strategy(1.0).warm_start is False
+    with pytest.raises(ConfigError, match="unknown key"):
+        make_controller("mpc-coop", {"warm_start": True})

@@ -62,12 +62,15 @@ UPDATE_SCHEMES = ("simultaneous", "sequential")
 TIE_RULES = ("priority", "nearest", "none")
 #: What a robot with no target in its model does, see :attr:`CoopMPCParams.search`.
 SEARCH_MODES = ("seek", "follow", "random")
-#: Options removed after f6412a5 (they lost their screens), at the value they always have now.
+#: Options removed after f6412a5 (they lost their screens), at the value they always have now;
+#: ``warm_start`` removed in issue 30.
 RETIRED: dict[str, Any] = {
     "n_robots_max": 1, "plan_shared": False, "goal_weight": 0.0, "sticky": False,
     "merge_radius": 0.0, "group_reports": False, "claim_radius": 0.0, "keep_reports": False,
     "group_goal_weight": 0.0, "group_yield": False, "group_keep": 0.0,
     "group_assign": False, "release_others": False, "group_discount": 1.0,
+    # Measured in issue 30 (docs/mpc_coop.md): the same A at 1.4x the CPU time.
+    "warm_start": False,
 }
 
 
@@ -83,11 +86,13 @@ class CoopMPCParams(ImprovedMPCParams):
     """
 
     n_robots_max: ClassVar[int] = 1  # type: ignore[misc]  # as a ClassVar: no field, no option
+    warm_start: ClassVar[bool] = False  # type: ignore[misc]  # retired (RETIRED)
     retired: ClassVar[Mapping[str, Any]] = RETIRED
     # Runs stored before the group choice ran without one (benchmarks/results/study_coop),
     # and before its limit with every candidate.
-    absent_means: ClassVar[Mapping[str, Any]] = {**ImprovedMPCParams.absent_means, "group_steps": 0,
-                                                 "group_candidates": None}
+    absent_means: ClassVar[Mapping[str, Any]] = {
+        **{k: v for k, v in ImprovedMPCParams.absent_means.items() if k not in RETIRED},
+        "group_steps": 0, "group_candidates": None}
     lp_first: bool = True
     """As for ``mpc``; on here: the same A on the tuning seeds at about 0.85x the time."""
     drop_bound: bool = True
@@ -407,13 +412,9 @@ class CoopRobot(MPCRobot):
         reused = self._reuse(view, data.ids, data.weights, data.targets)
         if reused is not None:
             return reused[0], self._message(view, reused[1], data.ids, reused[2], data)
-        me = np.array([view.robot])
-        # warm_start: the plan solved one step earlier (None after a reuse or a search).
-        prev = self.memory.previous_inputs(view.robot, t, me) if self.params.warm_start \
-            else None
         outcome = self.planner.plan(view.state[None, :], data.targets, N, self.model_params,
-                                    weights=data.weights, previous_inputs=prev)
-        cmd = self._command_from(view.robot, t, view.state, outcome, row=0, team_ids=me)
+                                    weights=data.weights)
+        cmd = self._command_from(view.robot, t, view.state, outcome, row=0)
         positions, claims = self._plan_claims(view, outcome, data.weights.count)
         self._stored = None
         if outcome.plan is not None and outcome.status is Status.OPTIMAL:
