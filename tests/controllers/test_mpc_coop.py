@@ -358,6 +358,8 @@ def test_group_selects_and_weighs_the_models_targets():
     ({"message_range": -1.0}, "controller.message_range"),
     ({"group_steps": -1}, "controller.group_steps"),
     ({"group_steps": 2.5}, "controller.group_steps"),
+    ({"group_candidates": 0}, "controller.group_candidates"),
+    ({"group_candidates": 2.5}, "controller.group_candidates"),
     ({"group_other_weight": 1.5}, "controller.group_other_weight"),
     ({"group_covered": None}, "controller.group_covered"),
 ])
@@ -530,3 +532,18 @@ def test_warm_start_is_retired_and_off_in_the_strategy():
     assert ctrl.params.strategy(1.0).warm_start is False
     with pytest.raises(ConfigError, match="unknown key"):
         make_controller("mpc-coop", {"warm_start": True})
+
+
+def test_group_candidates_at_or_above_the_targets_changes_no_run():
+    # The limit bounds the group choice's work on large teams; with at least as many
+    # candidates as targets it is no restriction, so the run is today's bit for bit.
+    from cmommt.sim.simulator import simulate
+
+    sc = Scenario(n_robots=3, n_targets=8, work_radius=12000.0, steps=15, seed=4)
+    base = simulate(sc, make_controller("mpc-coop", {"time_limit": 30.0}))
+    same = simulate(sc, make_controller("mpc-coop", {"time_limit": 30.0,
+                                                     "group_candidates": 8}))
+    assert np.array_equal(base.robots, same.robots)
+    fewer = simulate(sc, make_controller("mpc-coop", {"time_limit": 30.0,
+                                                      "group_candidates": 2}))
+    assert not np.array_equal(base.robots, fewer.robots)

@@ -160,11 +160,11 @@ class CoopMPCParams(ImprovedMPCParams):
     group_covered: bool = True
     """Targets a teammate's plan observes at the end of its horizon are left out of the
     group choice."""
-    group_candidates: int | None = 20
+    group_candidates: int | None = None
     """At most this many targets (the nearest eligible ones) enter the group choice,
-    whose work grows with the cube of their number; ``None``: every eligible target.
-    The default is the seed's largest target count, so every run of up to 20 targets is
-    unchanged; ``docs/scale.md`` measures it against ``None`` on larger teams."""
+    whose work grows with the cube of their number; ``None``: every eligible target, as
+    before issue 32.  20 (the seed's largest target count) changes no run of up to 20
+    targets and bounds a robot's cost on large teams; ``docs/scale.md`` measures both."""
 
     def __post_init__(self) -> None:
         super().__post_init__()
