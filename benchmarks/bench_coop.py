@@ -14,7 +14,12 @@ Two measurements, each in one process so that the ratios share one machine load:
     One run of ``--long`` (default 100/400) against one of ``--short`` (default 10/40),
     both for ``--steps`` steps: the wall time of each run and their ratio.  With
     ``--baseline-src DIR`` the short run uses the ``cmommt`` of ``DIR`` (another
-    commit's ``src``), in a child process, right before the long one.
+    commit's ``src``), in a child process, right before the long one; the first
+    ``--variant`` applies to the long run only.
+``group``
+    One robot's group choice (:func:`~cmommt.controllers.coop_group.best_group`) alone,
+    on crowded scenes of ``--sizes`` candidates, over every candidate and with the limit
+    of 20: process CPU time per call.
 
 Every solve has a budget of ``--time-limit`` seconds (30 by default: large, so a loaded
 machine cuts no solve and the runs stay those of an idle one).  Run as
@@ -36,6 +41,7 @@ import numpy as np
 
 from cmommt.config import Scenario
 from cmommt.controllers import make_controller
+from cmommt.controllers.coop_group import best_group
 from cmommt.experiments.definitions import parse_team, seed_density_radius
 from cmommt.sim.simulator import simulate
 
@@ -103,7 +109,8 @@ def bench_long(args: argparse.Namespace) -> dict[str, Any]:
     params = {"time_limit": args.time_limit}
     short = (run(args.short, args.steps, args.seed, params) if args.baseline_src is None
              else run_elsewhere(args.baseline_src, args.short, args.steps, args.seed, params))
-    long_ = run(args.long, args.steps, args.seed, params)
+    extra = json.loads(args.variant[0]) if args.variant else {}
+    long_ = run(args.long, args.steps, args.seed, {**params, **extra})
     print(f"mpc-coop, {args.steps} steps, seed {args.seed}, load {args.load:.2f} before"
           + (f"; {args.short} with {args.baseline_src}" if args.baseline_src else ""))
     for team, r in ((args.short, short), (args.long, long_)):
@@ -113,25 +120,58 @@ def bench_long(args: argparse.Namespace) -> dict[str, Any]:
     return {"short": short, "long": long_, "ratio": long_["run_s"] / short["run_s"]}
 
 
+def bench_group(args: argparse.Namespace) -> dict[str, Any]:
+    """One robot's group choice alone on a crowded scene of n candidates (the seed's start:
+    every target in a square of side 1000 around the robot), with and without the limit."""
+    sc = Scenario()
+    rng = np.random.default_rng(args.seed)
+    radius = sc.observation_range * float(np.cos(np.pi / 8))  # the in-model R1 of mpc-coop
+    out: dict[str, Any] = {}
+    print(f"best_group, {args.group_steps}-step lookahead, load {args.load:.2f} before; "
+          f"ms per call (median of {args.repeats})")
+    print(f"  {'candidates':>10} {'all':>10} {'limit 20':>10}")
+    for n in (int(x) for x in args.sizes.split(",")):
+        states = np.column_stack([rng.uniform(-500.0, 500.0, (n, 2)),
+                                  rng.uniform(-100.0, 100.0, (n, 2))])
+        eligible = np.ones(n, dtype=bool)
+        row = {}
+        for name, limit in (("all", None), ("limit 20", 20)):
+            ms = []
+            for _ in range(args.repeats):
+                t0 = time.process_time()
+                best_group(states, eligible, np.zeros(2), args.group_steps, radius, sc.dt,
+                           sc.robot_max_speed, limit=limit)
+                ms.append(1e3 * (time.process_time() - t0))
+            row[name] = float(np.median(ms))
+        out[str(n)] = row
+        print(f"  {n:>10} {row['all']:10.2f} {row['limit 20']:10.2f}")
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("mode", nargs="?", choices=("teams", "long"), default="teams")
+    ap.add_argument("mode", nargs="?", choices=("teams", "long", "group"), default="teams")
     ap.add_argument("--teams", default="5/20,10/40,40/160,128/512")
     ap.add_argument("--steps", type=int, default=200)
     ap.add_argument("--seed", type=int, default=3)
     ap.add_argument("--seeds", type=int, default=1)
     ap.add_argument("--variant", action="append", default=[], metavar="JSON",
-                    help="parameters over the defaults (repeatable); none: the defaults")
+                    help="parameters over the defaults (repeatable; long: the first, for "
+                         "the long run only); none: the defaults")
     ap.add_argument("--short", default="10/40")
     ap.add_argument("--long", default="100/400")
     ap.add_argument("--baseline-src", metavar="DIR",
                     help="long: run --short with the cmommt of DIR (e.g. an earlier commit)")
     ap.add_argument("--time-limit", type=float, default=30.0,
                     help="per-solve budget [s]; large so a loaded machine cuts no solve")
+    ap.add_argument("--sizes", default="20,40,80,160",
+                    help="group: candidate counts")
+    ap.add_argument("--group-steps", type=int, default=30, help="group: lookahead [steps]")
+    ap.add_argument("--repeats", type=int, default=3, help="group: calls per size")
     ap.add_argument("--json", metavar="FILE")
     args = ap.parse_args(argv)
     args.load = os.getloadavg()[0]
-    out = {"teams": bench_teams, "long": bench_long}[args.mode](args)
+    out = {"teams": bench_teams, "long": bench_long, "group": bench_group}[args.mode](args)
     out["load_before"], out["load_after"] = args.load, os.getloadavg()[0]
     print(f"  load after {out['load_after']:.2f} (2 cores)")
     if args.json:
