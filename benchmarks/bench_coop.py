@@ -9,7 +9,9 @@ Two measurements, each in one process so that the ratios share one machine load:
     parameters over the defaults; ``--variant '{"group_candidates": null}'`` is the
     group choice over every candidate, as before issue 32).  Prints, per team and
     variant, the median over seeds of the wall, controller and process CPU time per
-    robot-step, the ratio of the wall time to the first team's, and the mean A-metric.
+    robot-step, the ratio of the CPU time to the first team's (the process's CPU time
+    depends less on a shared machine's load than its wall time), the mean A-metric, the
+    share of robot-steps that reused a plan instead of solving, and the solves cut.
 ``long``
     One run of ``--long`` (default 100/400) against one of ``--short`` (default 10/40),
     both for ``--steps`` steps: the wall time of each run and their ratio.  With
@@ -56,7 +58,9 @@ def run(team: str, steps: int, seed: int, params: dict[str, Any]) -> dict[str, f
     res = simulate(sc, ctrl)
     cpu = time.process_time() - cpu
     rs = res.steps * res.n_robots
+    reuse = float(np.mean(np.asarray(res.roles) == "reuse"))
     return {"wall": 1e3 * res.wall_time / rs, "ctrl": 1e3 * res.controller_time / rs,
+            "reuse": reuse,
             "cpu": 1e3 * cpu / rs, "a": res.a_metric, "run_s": res.wall_time,
             "time_limit_hits": int(np.count_nonzero(np.asarray(res.solver_status) == "time_limit"))}
 
@@ -73,21 +77,22 @@ def bench_teams(args: argparse.Namespace) -> dict[str, Any]:
     print(f"mpc-coop, {args.steps} steps, seeds {args.seed}..{args.seed + args.seeds - 1}, "
           f"load {args.load:.2f} before; ms per robot-step, median over seeds")
     print(f"  {'variant':<8} {'team':<9} {'wall':>7} {'ctrl':>7} {'cpu':>7} "
-          f"{'x first':>8} {'A':>7} {'cut':>4}")
+          f"{'cpu x1':>8} {'A':>7} {'reuse':>6} {'cut':>4}")
     out: dict[str, Any] = {"variants": variants, "rows": {}}
     for i in range(len(variants)):
         base = None
         for team in teams:
             r = rows[f"{i} {team}"]
             med = {k: float(np.median([x[k] for x in r])) for k in ("wall", "ctrl", "cpu")}
-            base = base if base is not None else med["wall"]
+            base = base if base is not None else med["cpu"]
             a = float(np.mean([x["a"] for x in r]))
             cut = sum(int(x["time_limit_hits"]) for x in r)
-            out["rows"][f"{i} {team}"] = {**med, "ratio": med["wall"] / base, "a_metric": a,
+            reuse = float(np.mean([x["reuse"] for x in r]))
+            out["rows"][f"{i} {team}"] = {**med, "ratio": med["cpu"] / base, "a_metric": a,
                                           "a_runs": [x["a"] for x in r],
-                                          "time_limit_hits": cut}
+                                          "time_limit_hits": cut, "reuse": reuse}
             print(f"  {i:<8} {team:<9} {med['wall']:7.2f} {med['ctrl']:7.2f} "
-                  f"{med['cpu']:7.2f} {med['wall'] / base:8.2f} {a:7.4f} {cut:4d}")
+                  f"{med['cpu']:7.2f} {med['cpu'] / base:8.2f} {a:7.4f} {reuse:6.1%} {cut:4d}")
     for i, v in enumerate(variants):
         print(f"  variant {i}: {json.dumps(v) if v else 'defaults'}")
     return out

@@ -48,7 +48,7 @@ def test_no_script_edits_sys_path() -> None:
 
 
 @pytest.mark.parametrize("stem, args, expect", [
-    ("bench_coop", ["teams", "--teams", "1/2,2/4", "--steps", "3"], "x first"),
+    ("bench_coop", ["teams", "--teams", "1/2,2/4", "--steps", "3"], "cpu x1"),
     ("bench_coop", ["long", "--short", "1/2", "--long", "2/4", "--steps", "2"], "run time"),
     ("bench_coop", ["group", "--sizes", "3,25", "--repeats", "1"], "limit 20"),
     ("profile_coop", ["--teams", "2/4", "--steps", "2"], "planning call"),
