@@ -87,7 +87,7 @@ def test_committed_replay_screenshot_shows_todays_run(folder):
     from cmommt.viz.replay import replay_data
 
     doc = (REPO / "docs" / "replay.md").read_text(encoding="utf-8")
-    assert "screenshot_replay.py run.html docs/img/replay_page.png --step 120" in doc
+    assert "benchmarks.screenshot_replay run.html docs/img/replay_page.png --step 120" in doc
     runs, shown = read_png_text(REPO / "docs" / "img" / "replay_page.png")
     result = RunResult.load(_run_file(DEMO, folder))
     data = replay_data(result)
