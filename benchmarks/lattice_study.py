@@ -35,9 +35,8 @@ from cmommt.experiments.report import gap_share
 from cmommt.experiments.seeding import run_seed
 from cmommt.sim.simulator import simulate
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from clairvoyant import STUDY, append_rows, done_rows, first_below_one, runs_of  # noqa: E402
-from foresight_dp import study_bounds  # noqa: E402
+from benchmarks.clairvoyant import STUDY, append_rows, done_rows, first_below_one, runs_of
+from benchmarks.foresight_dp import study_bounds
 
 
 def one(task: tuple[Any, ...]) -> dict[str, Any]:

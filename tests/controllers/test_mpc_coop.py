@@ -358,6 +358,8 @@ def test_group_selects_and_weighs_the_models_targets():
     ({"message_range": -1.0}, "controller.message_range"),
     ({"group_steps": -1}, "controller.group_steps"),
     ({"group_steps": 2.5}, "controller.group_steps"),
+    ({"group_candidates": 0}, "controller.group_candidates"),
+    ({"group_candidates": 2.5}, "controller.group_candidates"),
     ({"group_other_weight": 1.5}, "controller.group_other_weight"),
     ({"group_covered": None}, "controller.group_covered"),
 ])
@@ -371,7 +373,7 @@ RETIRED_OFF = {"plan_shared": False, "goal_weight": 0.0, "sticky": False, "merge
                "group_reports": False, "claim_radius": 0.0, "keep_reports": False,
                "group_goal_weight": 0.0, "group_yield": False, "group_keep": 0.0,
                "group_assign": False, "release_others": False, "group_discount": 1.0,
-               "n_robots_max": 1}
+               "n_robots_max": 1, "warm_start": False}
 
 
 @pytest.mark.parametrize("name", sorted(RETIRED_OFF))
@@ -404,9 +406,22 @@ def test_stored_records_with_retired_options_rerun_at_their_off_value():
 
 def test_one_robot_per_milp_and_target_weights_are_structure():
     sc = Scenario(n_robots=2, n_targets=2)
-    ctrl = _coop(sc, **{"model.target_weights": False})
+    ctrl = _coop(sc, **{"model.n_s": 8})  # a model table given in part keeps them on
     assert ctrl.robots[0].model_params.target_weights
     assert "n_robots_max" not in ctrl.params_dict()
+    # Turning them off is refused, not silently overridden (issue 30).
+    with pytest.raises(ConfigError, match="must be true for mpc-coop") as err:
+        make_controller("mpc-coop", {"model": {"target_weights": False}})
+    assert err.value.field == "controller.model.target_weights"
+
+
+def test_target_weights_off_is_one_line_and_exit_2(capsys):
+    from cmommt.cli.main import main
+
+    assert main(["run", "--controller", "mpc-coop", "--steps", "2",
+                 "--param", "model.target_weights=false"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "controller.model.target_weights" in err[0]
 
 
 def test_bad_solver_options_fail_at_reset():
@@ -506,3 +521,29 @@ def test_reset_builds_one_planner(monkeypatch):
     assert len(built) == 1 and ctrl.planner is built[0]
     assert all(r.planner is built[0] for r in ctrl.robots)
     assert ctrl.planner.strategy == ctrl.params.strategy(ctrl.robots[0].budget)
+
+
+
+def test_warm_start_is_retired_and_off_in_the_strategy():
+    # It never reached mpc-coop's plan call; wired, it cost 1.4x the CPU time at the same
+    # A (docs/mpc_coop.md), so it went (issue 30).  Its strategy flag stays off.
+    ctrl = make_controller("mpc-coop")
+    assert "warm_start" not in ctrl.params_dict()
+    assert ctrl.params.strategy(1.0).warm_start is False
+    with pytest.raises(ConfigError, match="unknown key"):
+        make_controller("mpc-coop", {"warm_start": True})
+
+
+def test_group_candidates_at_or_above_the_targets_changes_no_run():
+    # The limit bounds the group choice's work on large teams; with at least as many
+    # candidates as targets it is no restriction, so the run is today's bit for bit.
+    from cmommt.sim.simulator import simulate
+
+    sc = Scenario(n_robots=3, n_targets=8, work_radius=12000.0, steps=15, seed=4)
+    base = simulate(sc, make_controller("mpc-coop", {"time_limit": 30.0}))
+    same = simulate(sc, make_controller("mpc-coop", {"time_limit": 30.0,
+                                                     "group_candidates": 8}))
+    assert np.array_equal(base.robots, same.robots)
+    fewer = simulate(sc, make_controller("mpc-coop", {"time_limit": 30.0,
+                                                      "group_candidates": 2}))
+    assert not np.array_equal(base.robots, fewer.robots)

@@ -14,7 +14,7 @@ from benchmark_scripts import load_benchmark
 
 @pytest.fixture(scope="module")
 def ref():
-    return load_benchmark("peers/madrl_reference")
+    return load_benchmark("peers.madrl_reference")
 
 
 def _env(ref, pursuers, evaders, p_heading=0.0, e_heading=0.0):

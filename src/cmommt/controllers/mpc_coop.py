@@ -36,7 +36,7 @@ from cmommt.config import Scenario
 from cmommt.controllers.base import register_controller
 from cmommt.controllers.baselines import velocity_tracking
 from cmommt.controllers.coop_group import best_group
-from cmommt.controllers.coop_messages import PlanMessage
+from cmommt.controllers.coop_messages import ColumnIndex, PlanMessage, claims_heard
 from cmommt.controllers.mpc import (
     DecentralizedMPC,
     ImprovedMPCParams,
@@ -62,12 +62,15 @@ UPDATE_SCHEMES = ("simultaneous", "sequential")
 TIE_RULES = ("priority", "nearest", "none")
 #: What a robot with no target in its model does, see :attr:`CoopMPCParams.search`.
 SEARCH_MODES = ("seek", "follow", "random")
-#: Options removed after f6412a5 (they lost their screens), at the value they always have now.
+#: Options removed after f6412a5 (they lost their screens), at the value they always have now;
+#: ``warm_start`` removed in issue 30.
 RETIRED: dict[str, Any] = {
     "n_robots_max": 1, "plan_shared": False, "goal_weight": 0.0, "sticky": False,
     "merge_radius": 0.0, "group_reports": False, "claim_radius": 0.0, "keep_reports": False,
     "group_goal_weight": 0.0, "group_yield": False, "group_keep": 0.0,
     "group_assign": False, "release_others": False, "group_discount": 1.0,
+    # Measured in issue 30 (docs/mpc_coop.md): the same A at 1.4x the CPU time.
+    "warm_start": False,
 }
 
 
@@ -78,21 +81,25 @@ class CoopMPCParams(ImprovedMPCParams):
     cooperation's own; ``docs/mpc_coop.md`` has the screen that chose each default.
 
     Each MILP holds the robot alone (teammates are data, not decisions) and plans with
-    per-call target weights (the division of labour), whatever ``model.target_weights``
-    says: both are what the controller is, not options.
+    per-call target weights (the division of labour): both are what the controller is,
+    not options, so ``model.target_weights = false`` is refused.
     """
 
     n_robots_max: ClassVar[int] = 1  # type: ignore[misc]  # as a ClassVar: no field, no option
+    warm_start: ClassVar[bool] = False  # type: ignore[misc]  # retired (RETIRED)
     retired: ClassVar[Mapping[str, Any]] = RETIRED
-    # Runs stored before the group choice ran without one (benchmarks/results/study_coop).
-    absent_means: ClassVar[Mapping[str, Any]] = {**ImprovedMPCParams.absent_means, "group_steps": 0}
+    # Runs stored before the group choice ran without one (benchmarks/results/study_coop),
+    # and before its limit with every candidate.
+    absent_means: ClassVar[Mapping[str, Any]] = {
+        **{k: v for k, v in ImprovedMPCParams.absent_means.items() if k not in RETIRED},
+        "group_steps": 0, "group_candidates": None}
     lp_first: bool = True
     """As for ``mpc``; on here: the same A on the tuning seeds at about 0.85x the time."""
     drop_bound: bool = True
     """As for ``mpc``; on here: about 0.9x the time at the same A."""
     model: CmommtModelParams = field(
         default_factory=lambda: dataclasses.replace(improved_model(), target_weights=True))
-    """Model options: those of ``mpc`` (``target_weights`` is always on here)."""
+    """Model options: those of ``mpc`` with ``target_weights`` on (it must stay on)."""
     ignore_rule: bool = False
     """The seed's ignore rule on top of the coverage (targets in own R1 closer to a
     teammate are dropped); the plan exchange replaces it."""
@@ -153,9 +160,18 @@ class CoopMPCParams(ImprovedMPCParams):
     group_covered: bool = True
     """Targets a teammate's plan observes at the end of its horizon are left out of the
     group choice."""
+    group_candidates: int | None = None
+    """At most this many targets (the nearest eligible ones) enter the group choice,
+    whose work grows with the cube of their number; ``None``: every eligible target, as
+    before issue 32.  20 (the seed's largest target count) changes no run of up to 20
+    targets and bounds a robot's cost on large teams; ``docs/scale.md`` measures both."""
 
     def __post_init__(self) -> None:
         super().__post_init__()
+        if not self.model.target_weights:
+            raise ConfigError("model.target_weights", "must be true for mpc-coop (its "
+                              "per-call target weights are how the robots divide the "
+                              "targets), got false")
         blocks = self.model.input_blocks
         if blocks is not None and sum(blocks) != self.horizon:
             raise ConfigError("model.input_blocks", f"must sum to the horizon "
@@ -177,11 +193,9 @@ class CoopMPCParams(ImprovedMPCParams):
             object.__setattr__(self, "solver_options", dict(self.solver_options))
         check_real("reuse_tolerance", self.reuse_tolerance, 0.0, lo_open=False)
         check_int("group_steps", self.group_steps, 0, 1000)
+        if self.group_candidates is not None:
+            check_int("group_candidates", self.group_candidates, 1, 1_000_000)
         check_real("group_other_weight", self.group_other_weight, 0.0, 1.0, lo_open=False)
-
-    def model_params(self, scenario: Scenario) -> CmommtModelParams:
-        """As for ``mpc``, with per-call target weights."""
-        return dataclasses.replace(super().model_params(scenario), target_weights=True)
 
     def strategy(self, time_limit: float | None) -> SolveStrategy:
         """As for ``mpc``, with the tuned settings measured on one-robot calls, or the raw
@@ -272,10 +286,16 @@ class CoopRobot(MPCRobot):
         seen = [np.full(view.n_targets, t), lost.seen if lost.seen is not None
                 else np.full(lost.ids.size, t)]
         if p.share_targets and inbox:  # all messages at once, row by row as one at a time
-            r_step = np.concatenate([np.full(m.target_ids.size, m.step) for m in inbox])
-            r_ids = np.concatenate([m.target_ids for m in inbox])
-            st = np.concatenate([m.target_states for m in inbox]).reshape(-1, 4)
-            r_seen = np.concatenate([m.target_seen for m in inbox])
+            r_step = np.repeat([m.step for m in inbox], [m.target_ids.size for m in inbox])
+            r_ids = np.concatenate([m.target_ids for m in inbox]).astype(int)
+            # A report of a target in view never wins (the view is listed first and seen
+            # now): dropped here, so a crowded inbox costs what the robot cannot see.
+            unseen = np.ones(int(r_ids.max(initial=-1)) + 1, dtype=bool)
+            unseen[view.target_ids[view.target_ids <= r_ids.max(initial=-1)]] = False
+            rows = np.flatnonzero(unseen[r_ids])
+            r_step, r_ids = r_step[rows], r_ids[rows]
+            st = np.concatenate([m.target_states for m in inbox]).reshape(-1, 4)[rows]
+            r_seen = np.concatenate([m.target_seen for m in inbox])[rows]
             st[:, 0:2] += st[:, 2:4] * ((t - r_step) * sc.dt)[:, None]
             keep = (t - r_seen <= max_age) & (np.hypot(st[:, 0], st[:, 1]) <= sc.work_radius)
             ids.append(r_ids[keep])
@@ -296,30 +316,39 @@ class CoopRobot(MPCRobot):
 
     def coverage(self, cand: Candidates, view: LocalView, inbox: Sequence[PlanMessage],
                  own: PlanMessage | None) -> np.ndarray:
-        """``(N+1, n_cand)`` bool: covered by a teammate's plan, after the tie rule."""
+        """``(N+1, n_cand)`` bool: covered by a teammate's plan, after the tie rule.
+
+        Every message's claims are read at once and only the candidates claimed are
+        looked at, so the work is that of the claims heard, not of the candidates times
+        the messages.
+        """
         p, sc = self.params, self.scenario
         N, step, robot, ids = p.horizon, view.step, view.robot, cand.ids
         cov = np.zeros((N + 1, len(ids)), dtype=bool)
         if not inbox or not len(ids):
             return cov
-        if p.tie_rule == "priority":
-            mine = own.claims_at(ids, step, N, p.persist) if own is not None else cov
+        index = ColumnIndex(ids)
+        heard = claims_heard(inbox, index, step, N, p.persist)
+        if heard.cols.size == 0:
+            return cov
+        c = heard.claimed
+        if p.tie_rule == "priority" and own is not None:
+            mine_cols, mine = own.claims_on(index, step, N, p.persist)
+            mine_full = np.zeros_like(cov)
+            mine_full[:, mine_cols] = mine
+            lower = heard.senders > robot  # a lower-priority teammate's claim on what I hold
+            c[:, lower] &= ~mine_full[:, heard.cols[lower]]
         elif p.tie_rule == "nearest":
-            # Distances of the candidates' predictions to my last plan (else my drift).
+            # My last plan's positions (else my drift), against which a claim must be nearer.
             if own is not None:
                 my_pos = own.positions_at(step, N)
             else:
                 my_pos = view.state[0:2] + view.state[2:4] * (np.arange(N + 1)[:, None] * sc.dt)
-            pred = self._predicted_steps(cand.states)
+            pred = self._predicted_steps(cand.states[heard.cols])
             d_me = np.linalg.norm(pred - my_pos[:, None, :], axis=2)
-        for m in inbox:
-            c = m.claims_at(ids, step, N, p.persist)
-            if p.tie_rule == "priority" and m.sender > robot:
-                c &= ~mine  # a lower-priority teammate's claim on what I hold yields
-            elif p.tie_rule == "nearest":
-                d_m = np.linalg.norm(pred - m.positions_at(step, N)[:, None, :], axis=2)
-                c &= (d_m < d_me) | ((d_m == d_me) & (m.sender < robot))
-            cov |= c
+            d_m = np.linalg.norm(pred - heard.positions, axis=2)
+            c &= (d_m < d_me) | ((d_m == d_me) & (heard.senders < robot)[None, :])
+        np.logical_or.at(cov.T, heard.cols, c.T)
         return cov
 
     def model_data(self, view: LocalView, inbox: Sequence[PlanMessage],
@@ -367,7 +396,8 @@ class CoopRobot(MPCRobot):
         disc radius (the in-model R1) and the scenario's step and robot speed."""
         sc = self.scenario
         return best_group(states, eligible, position, self.params.group_steps,
-                          self.model_params.r1_model, sc.dt, sc.robot_max_speed)
+                          self.model_params.r1_model, sc.dt, sc.robot_max_speed,
+                          limit=self.params.group_candidates)
 
     def decide(self, view: LocalView, inbox: Sequence[PlanMessage], own: PlanMessage | None
                ) -> tuple[RobotCommand, PlanMessage]:

@@ -1,0 +1,1 @@
+"""A peer's benchmark re-implemented from its specification (docs/peers.md)."""
