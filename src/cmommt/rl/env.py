@@ -64,7 +64,8 @@ from cmommt.errors import UsageError
 from cmommt.sim.interface import WorldState
 from cmommt.sim.result import RunResult
 from cmommt.sim.views import LocalView, build_views
-from cmommt.sim.world import Snapshot, a_metric, initial_state, seed_streams, step_world
+from cmommt.sim.world import (Snapshot, a_metric, initial_state, seed_streams,
+                              sensing_stream, step_world)
 
 #: Slack on the velocity bounds of the observation space: the speed limit is enforced
 #: by a projection whose float result may exceed ``robot_max_speed`` by a few ulps.
@@ -187,6 +188,7 @@ class CmommtParallelEnv(ParallelEnv):
         # The same generator tree and initial draw as simulate().
         rng_place, self._rng_targets, self._rng_robots = seed_streams(sc.seed, sc.n_robots)
         self._world = Snapshot.of(sc, *initial_state(sc, rng_place))
+        self._rng_sensing = sensing_stream(sc)
 
         T, nR, nT = sc.steps, sc.n_robots, sc.n_targets
         self._rec_r = np.empty((T + 1, nR, 4))
@@ -205,7 +207,8 @@ class CmommtParallelEnv(ParallelEnv):
         t, w = self._t, self._world
         self._rec_r[t], self._rec_t[t], self._observed[t] = w.robots, w.targets, w.observed
         self._views = build_views(self.scenario, w.robots, w.targets, step=t,
-                                  geometry=w.geometry)
+                                  geometry=w.geometry, rng=self._rng_sensing,
+                                  active=w.active)
 
     def step(self, actions: Mapping[str, Any]):
         """Apply every robot's acceleration and advance one step.

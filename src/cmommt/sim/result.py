@@ -14,7 +14,8 @@ The file schema is an interface other tools read; it holds exactly these arrays
 plus these optional ones (written by :meth:`RunResult.save`):
 ``commanded_accelerations`` (T, nR, 2) as requested by the controller, ``roles`` (T, nR)
 str, ``solve_times`` (T, nR) float seconds (NaN where no solve ran), ``solver_status``
-(T, nR) str, ``deadline_missed`` (T, nR) bool, and, when the static bound was computed
+(T, nR) str, ``deadline_missed`` (T, nR) bool, ``active`` (T+1, nR) bool (robot in the
+team at each step 0..T; written when the scenario has a breakdown), and, when the static bound was computed
 (``cmommt run --bound``, :mod:`cmommt.analysis.bound`), ``a_bound`` float () and
 ``covered_bound`` int (T+1,), the most targets nR discs of radius R1 cover at each step.
 Files without the optional arrays load as before.
@@ -41,7 +42,7 @@ from cmommt.fileio import atomic_write
 
 REQUIRED_ARRAYS = ("robots", "targets", "accelerations", "observed", "a_metric", "config")
 OPTIONAL_ARRAYS = ("commanded_accelerations", "roles", "solve_times", "solver_status",
-                   "deadline_missed", "a_bound", "covered_bound")
+                   "deadline_missed", "a_bound", "covered_bound", "active")
 
 
 @dataclass(frozen=True, eq=False)
@@ -63,6 +64,8 @@ class RunResult:
     """Static upper bound on ``a_metric`` (see :mod:`cmommt.analysis.bound`), if computed."""
     covered_bound: np.ndarray | None = None
     """(T+1,) most targets nR discs of radius R1 cover at each step, if computed."""
+    active: np.ndarray | None = None
+    """(T+1, nR) bool robot in the team at each step (``None``: no breakdown, all were)."""
     wall_time: float = float("nan")
     controller_time: float = float("nan")
     extra: dict[str, Any] = field(default_factory=dict)
@@ -208,7 +211,8 @@ class RunResult:
         for name, kind, shape in (("commanded_accelerations", "f", (*per_step, 2)),
                                   ("solve_times", "f", per_step), ("roles", "U", per_step),
                                   ("solver_status", "U", per_step),
-                                  ("deadline_missed", "b", per_step)):
+                                  ("deadline_missed", "b", per_step),
+                                  ("active", "b", (steps + 1, r.shape[1]))):
             a = optional.get(name)
             if a is None:
                 continue

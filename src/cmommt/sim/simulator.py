@@ -33,9 +33,13 @@ from cmommt.errors import UsageError
 from cmommt.sim.interface import ControllerProtocol, Observation, WorldState
 from cmommt.sim.result import RunResult
 from cmommt.sim.views import build_views
-from cmommt.sim.world import Snapshot, a_metric, initial_state, seed_streams, step_world
+from cmommt.sim.world import (Snapshot, a_metric, initial_state, seed_streams,
+                              sensing_stream, step_world)
 
 ProgressFn = Callable[[int, int], None]
+
+#: The role recorded for a robot out of the team (broken down) at a step.
+DOWN_ROLE = "down"
 
 
 def simulate(config: RunConfig | Scenario, controller: ControllerProtocol,
@@ -80,6 +84,7 @@ def simulate(config: RunConfig | Scenario, controller: ControllerProtocol,
         solve_t = np.full((T, nR), np.nan)
         statuses = np.full((T, nR), "", dtype="<U16")
         missed = np.zeros((T, nR), dtype=bool)
+        active = np.ones((T + 1, nR), dtype=bool) if sc.faults_of("breakdown") else None
     except MemoryError:
         # The whole record is allocated up front: a run too long for memory fails now,
         # with a message, rather than after hours.
@@ -90,14 +95,21 @@ def simulate(config: RunConfig | Scenario, controller: ControllerProtocol,
 
     rng_place, rng_targets, rng_robots = seed_streams(sc.seed, sc.n_robots)
     world = Snapshot.of(sc, *initial_state(sc, rng_place))
+    rng_sensing = sensing_stream(sc)
     controller_time = 0.0
     try:
         ctrl.reset(sc, rng_robots)
         t0 = time.perf_counter()
         for t in range(T):
             rec_r[t], rec_t[t], observed[t] = world.robots, world.targets, world.observed
+            in_team = world.active
+            if active is not None and in_team is not None:
+                active[t] = in_team
+            # Every robot gets a view and a command (a broken-down robot's empty view;
+            # step_world ignores its command), so controllers keep their shapes.
             views = build_views(sc, world.robots, world.targets, step=t,
-                                geometry=world.geometry)
+                                geometry=world.geometry, rng=rng_sensing,
+                                active=world.active)
             truth = (WorldState(world.robots.copy(), world.targets.copy())
                      if ctrl.centralized else None)
             c0 = time.perf_counter()
@@ -108,6 +120,8 @@ def simulate(config: RunConfig | Scenario, controller: ControllerProtocol,
             rec_cmd[t], rec_u[t], world = u_cmd, step.accelerations, step.world
             if cmd.roles:
                 roles[t] = cmd.roles
+            if in_team is not None:
+                roles[t][~in_team] = DOWN_ROLE    # its command was not applied
             if cmd.solve_times is not None:
                 solve_t[t] = cmd.solve_times
             if cmd.statuses:
@@ -117,6 +131,8 @@ def simulate(config: RunConfig | Scenario, controller: ControllerProtocol,
             if progress is not None:
                 progress(t + 1, T)
         rec_r[T], rec_t[T], observed[T] = world.robots, world.targets, world.observed
+        if active is not None and world.active is not None:
+            active[T] = world.active
         wall = time.perf_counter() - t0
     finally:
         ctrl.close()
@@ -129,15 +145,13 @@ def simulate(config: RunConfig | Scenario, controller: ControllerProtocol,
         robots=rec_r, targets=rec_t, accelerations=rec_u, observed=observed,
         a_metric=a_metric(observed), config=cfg, commanded_accelerations=rec_cmd,
         roles=roles, solve_times=solve_t, solver_status=statuses, deadline_missed=missed,
-        wall_time=wall, controller_time=controller_time,
+        wall_time=wall, controller_time=controller_time, active=active,
     )
 
 
 def _check_supported(sc: Scenario) -> None:
     """Refuse, in one line, the settings beyond the seed's world this loop cannot run."""
-    if not sc.sensing.is_seed:
-        raise UsageError("sensing: only the seed's sensor (the defaults) is simulated so far")
     if not sc.channel.is_seed:
         raise UsageError("channel: only the seed's channel (the defaults) is simulated so far")
-    if sc.faults:
-        raise UsageError("faults: faults are not simulated so far")
+    if sc.faults_of("silent"):
+        raise UsageError("faults: the silent fault is not simulated so far")

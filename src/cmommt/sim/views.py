@@ -33,6 +33,7 @@ import numpy as np
 from cmommt.config import Scenario
 from cmommt.sim.neighbours import Pairs, distances, pairs_within
 from cmommt.sim.network import RangeChannel, channel_of
+from cmommt.sim.sensing import knowledge_reach, sensed_knowledge
 
 #: Above this many robot-target pairs a :class:`Geometry` finds neighbours through the
 #: grid of :mod:`cmommt.sim.neighbours` instead of all-pairs distance matrices (below it
@@ -60,11 +61,14 @@ class LocalView:
     target_ids : (m,) int array
         Indices of the known targets, sorted by distance to the robot (closest first).
     targets : (m, 4) array
-        Their states.
+        Their states: the truth under the seed's sensor, else the sensed estimate (the
+        robot's own, or the reporting teammate's; :mod:`cmommt.sim.sensing`).
     observed_by_self : (m,) bool array
-        Known target is within this robot's R1.
+        Known target is within this robot's R1 (and, under a sensor other than the
+        seed's, detected by it).
     observed_by_teammate : (m,) bool array
-        Known target is within R1 of at least one teammate within R3.
+        Known target is within R1 of at least one teammate within R3 (and, under a
+        sensor other than the seed's, detected by it).
     step : int
         Simulation step of the view.
     """
@@ -170,12 +174,18 @@ def observed_matrix(geometry: Geometry, observation_range: float) -> np.ndarray:
     return geometry.rt <= observation_range
 
 
-def observed_any(geometry: Geometry, observation_range: float) -> np.ndarray:
-    """``(nT,)`` bool: target j is within R1 of some robot."""
+def observed_any(geometry: Geometry, observation_range: float,
+                 active: np.ndarray | None = None) -> np.ndarray:
+    """``(nT,)`` bool: target j is within R1 of some robot (of some ``active`` robot,
+    ``(nR,)`` bool, when given: a broken-down robot observes nothing)."""
     if not geometry.indexed:
-        return np.asarray(observed_matrix(geometry, observation_range).any(axis=0))
+        seen = observed_matrix(geometry, observation_range)
+        if active is not None:
+            seen = seen[active]
+        return np.asarray(seen.any(axis=0))
     out = np.zeros(geometry.targets.shape[0], dtype=bool)
-    out[geometry.target_pairs(observation_range).j] = True
+    pairs = geometry.target_pairs(observation_range)
+    out[pairs.j if active is None else pairs.j[active[pairs.i]]] = True
     return out
 
 
@@ -209,6 +219,8 @@ class _Knowledge:
     by_teammate: np.ndarray     # per known pair: a teammate within R3 observes the target
     comm: Pairs                 # (robot, teammate within R3), view order
     obs_counts: np.ndarray      # (nR,) targets each robot observes
+    estimates: np.ndarray | None = None  # per known pair: its sensed state (None: truth)
+    own: np.ndarray | None = None        # per known pair: observed by the robot itself
 
 
 def _dense_knowledge(scenario: Scenario, geo: Geometry, channel: RangeChannel) -> _Knowledge:
@@ -255,8 +267,11 @@ def view_reach(scenario: Scenario) -> float:
     R2 under ``"seed-4.2"``; under ``"sensing"`` a target sensed by a teammate is within
     R3 + R2 (padded for the rounding of the computed distances, which need not obey the
     triangle inequality to the bit); under ``"global"`` only the metric's R1 is asked of
-    the neighbour index (the views take the dense path).
+    the neighbour index (the views take the dense path).  A sensor other than the seed's
+    reaches as far as :func:`cmommt.sim.sensing.knowledge_reach` says.
     """
+    if not scenario.sensing.is_seed:
+        return knowledge_reach(scenario)
     if scenario.knowledge == "sensing":
         return (scenario.sensing_range + scenario.communication_range) * (1.0 + 1e-9)
     if scenario.knowledge == "global":
@@ -284,23 +299,52 @@ def _indexed_knowledge(scenario: Scenario, geo: Geometry, channel: RangeChannel)
     return _Knowledge(known, by_teammate, comm, counts)
 
 
+def _sensed(scenario: Scenario, geo: Geometry, channel: RangeChannel,
+            rng: np.random.Generator | None, active: np.ndarray) -> _Knowledge:
+    # One implementation in pair form for the dense and the indexed geometry (whose pairs
+    # and distances agree bit for bit), so both draw the same numbers in the same order.
+    comm = geo.robot_pairs(channel.range)
+    comm = comm.select(active[comm.i] & active[comm.j])
+    kn = sensed_knowledge(scenario, geo.robots, geo.targets,
+                          geo.target_pairs(knowledge_reach(scenario)), channel.range, rng,
+                          active)
+    return _Knowledge(kn.known, kn.by_teammate, comm, kn.obs_counts, kn.estimates, kn.own)
+
+
 def build_views(scenario: Scenario, robots: np.ndarray, targets: np.ndarray, step: int = 0,
                 geometry: Geometry | None = None,
-                channel: RangeChannel | None = None) -> list[LocalView]:
-    """The local view of every robot for one global state (``channel``: who hears whom,
-    the scenario's by default, as :func:`knowledge_matrix`)."""
+                channel: RangeChannel | None = None,
+                rng: np.random.Generator | None = None,
+                active: np.ndarray | None = None) -> list[LocalView]:
+    """The local view of every robot for one global state.
+
+    Parameters
+    ----------
+    channel : RangeChannel, optional
+        Who hears whom, the scenario's by default, as :func:`knowledge_matrix`.
+    rng : numpy.random.Generator, optional
+        The run's sensing stream, needed by a sensor that draws
+        (:func:`cmommt.sim.sensing.draws_needed`); one call per step, in step order.
+    active : (nR,) bool array, optional
+        The robots in the team (``None``: all); one out of it (broken down) knows
+        nothing and is nobody's teammate.
+    """
     geo = geometry if geometry is not None else Geometry.of(robots, targets)
     ch = channel_of(scenario) if channel is None else channel
-    if geo.indexed and scenario.knowledge != "global":
+    out_of_team = active is not None and not bool(np.all(active))
+    if out_of_team or not scenario.sensing.is_seed:
+        act = np.ones(robots.shape[0], dtype=bool) if active is None else np.asarray(active)
+        kn = _sensed(scenario, geo, ch, rng, act)
+    elif geo.indexed and scenario.knowledge != "global":
         kn = _indexed_knowledge(scenario, geo, ch)
     else:
         kn = _dense_knowledge(scenario, geo, ch)
     n_r = robots.shape[0]
     ks, cs = kn.known.start(n_r), kn.comm.start(n_r)
     # One gather for all robots; each view holds its own slices of these fresh arrays.
-    all_targets = targets[kn.known.j]
+    all_targets = targets[kn.known.j] if kn.estimates is None else kn.estimates
     all_mates = robots[kn.comm.j]
-    own = kn.known.d <= scenario.observation_range
+    own = kn.known.d <= scenario.observation_range if kn.own is None else kn.own
     mate_counts = kn.obs_counts[kn.comm.j]
     views = []
     for i in range(n_r):

@@ -26,6 +26,7 @@ import numpy as np
 from cmommt.config import Scenario
 from cmommt.sim import dynamics, targets as target_model
 from cmommt.sim.bounds import admissible_accelerations
+from cmommt.sim.sensing import draws_needed
 from cmommt.sim.views import Geometry, observed_any, view_reach
 
 
@@ -42,6 +43,24 @@ def extra_stream(seed: int, key: int) -> np.random.Generator:
     if key < 3:
         raise ValueError(f"key: the streams 0..2 are seed_streams', got {key}")
     return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(key,)))
+
+
+def sensing_stream(scenario: Scenario) -> np.random.Generator | None:
+    """The run's sensing stream when its sensor draws random numbers, else ``None``."""
+    if draws_needed(scenario.sensing, scenario.knowledge):
+        return extra_stream(scenario.seed, SENSING_STREAM)
+    return None
+
+
+def active_robots(scenario: Scenario, step: int) -> np.ndarray | None:
+    """``(nR,)`` bool: the robots still in the team at ``step`` (a breakdown at step
+    ``s`` takes its robot out at every step ``>= s``); ``None`` when all are."""
+    broken = [r for r, s in scenario.faults_of("breakdown").items() if step >= s]
+    if not broken:
+        return None
+    out = np.ones(scenario.n_robots, dtype=bool)
+    out[broken] = False
+    return out
 
 
 def seed_streams(seed: int, n_robots: int) -> tuple[np.random.Generator, np.random.Generator,
@@ -62,9 +81,11 @@ def initial_state(scenario: Scenario, rng: np.random.Generator) -> tuple[np.ndar
     return robots, tg
 
 
-def observed_targets(geometry: Geometry, observation_range: float) -> np.ndarray:
-    """``(nT,)`` bool: target j is within R1 of some robot (what the A-metric counts)."""
-    return observed_any(geometry, observation_range)
+def observed_targets(geometry: Geometry, observation_range: float,
+                     active: np.ndarray | None = None) -> np.ndarray:
+    """``(nT,)`` bool: target j is within R1 of some robot in the team (what the A-metric
+    counts; ``active``: see :func:`active_robots`)."""
+    return observed_any(geometry, observation_range, active)
 
 
 def a_metric(observed: np.ndarray) -> float:
@@ -83,11 +104,16 @@ class Snapshot:
     targets: np.ndarray   # (nT, 4) x, y, vx, vy
     geometry: Geometry    # who is near whom in this state
     observed: np.ndarray  # (nT,) bool, see observed_targets
+    step: int = 0
+    active: np.ndarray | None = None  # (nR,) bool robots in the team; None: all
 
     @classmethod
-    def of(cls, scenario: Scenario, robots: np.ndarray, targets: np.ndarray) -> Snapshot:
+    def of(cls, scenario: Scenario, robots: np.ndarray, targets: np.ndarray,
+           step: int = 0) -> Snapshot:
         geo = Geometry.of(robots, targets, reach=view_reach(scenario))
-        return cls(robots, targets, geo, observed_targets(geo, scenario.observation_range))
+        active = active_robots(scenario, step)
+        return cls(robots, targets, geo,
+                   observed_targets(geo, scenario.observation_range, active), step, active)
 
 
 @dataclass(frozen=True, eq=False)
@@ -101,6 +127,11 @@ class StepResult:
 def step_world(scenario: Scenario, world: Snapshot, commanded: np.ndarray,
                rng_targets: np.random.Generator) -> StepResult:
     """Advance the world by one step under the robots' commanded accelerations.
+
+    A robot out of the team (broken down, :func:`active_robots`) is not steered by its
+    command: it brakes, ``-v / dt`` under the same limits (at most ``a_max`` per
+    component), so it comes to rest in ``ceil(max(|v_x|, |v_y|) / (a_max dt))`` steps and the
+    record still obeys eq. (2) and the acceleration bound.
 
     In this order: the limits (:func:`~cmommt.sim.bounds.admissible_accelerations`),
     the robots' motion by eq. (2) (:func:`~cmommt.sim.dynamics.step`), the targets' turn
@@ -119,10 +150,12 @@ def step_world(scenario: Scenario, world: Snapshot, commanded: np.ndarray,
         The run's target stream (:func:`seed_streams`).
     """
     sc = scenario
+    if world.active is not None:
+        commanded = np.where(world.active[:, None], commanded, -world.robots[:, 2:4] / sc.dt)
     u = admissible_accelerations(world.robots, commanded, sc.dt, sc.robot_max_speed,
                                  sc.robot_max_accel, sc.work_radius)
     robots = dynamics.step(world.robots, u, sc.dt)
     tgts = target_model.turn(rng_targets, world.targets, sc.turn_probability,
                              np.deg2rad(sc.max_turn_angle_deg))
     tgts = target_model.move_reflecting(tgts, sc.dt, sc.work_radius)
-    return StepResult(u, Snapshot.of(sc, robots, tgts))
+    return StepResult(u, Snapshot.of(sc, robots, tgts, world.step + 1))
