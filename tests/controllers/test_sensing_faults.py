@@ -1,0 +1,45 @@
+"""Every registered controller under a noisy, missing sensor and a breakdown.
+
+Nothing crashes, the run is a function of its seed (two runs bit-identical), the robot
+out of the team is recorded as ``down`` from its step, and the A-metric is the truth.
+The MPC controllers plan on the sensed estimates; ``mpc-central`` plans on the world's
+truth (a centralized controller is given the world state), so only the breakdown
+changes its inputs.
+"""
+
+import numpy as np
+import pytest
+
+from cmommt.config import Fault, Scenario, Sensing
+from cmommt.controllers import available_controllers, make_controller
+from cmommt.sim.simulator import simulate
+
+#: Large noise (velocity noise near the targets' top speed) and a steep fall-off, so
+#: targets come and go from the views and the estimates leave the targets' speed range.
+SENSOR = Sensing(detection_range=4000.0, detection_probability=0.9,
+                 detection_probability_edge=0.3, position_noise=800.0, velocity_noise=120.0)
+#: Every registered controller (a new one is covered as soon as it registers) under
+#: seed-4.2; the cheap ones also under the sensing rule (the MPC ones cost seconds a run).
+CASES = [(name, rule) for name in available_controllers()
+         for rule in (("seed-4.2",) if name.startswith("mpc") else ("seed-4.2", "sensing"))]
+
+
+def test_the_cases_cover_the_controllers_of_the_issue():
+    assert {"acmommt", "learned", "local", "random", "mpc", "mpc-seed", "mpc-coop",
+            "mpc-central"} <= {name for name, _ in CASES}
+
+
+@pytest.mark.parametrize("name,knowledge", CASES)
+def test_every_controller_runs_deterministically_under_a_sensor_and_a_breakdown(name,
+                                                                                 knowledge):
+    sc = Scenario(n_robots=3, n_targets=6, steps=20, seed=4, start_square=8000.0,
+                  knowledge=knowledge, sensing=SENSOR, faults=(Fault(1, 8),))
+    a = simulate(sc, make_controller(name))
+    b = simulate(sc, make_controller(name))
+    for field in ("robots", "targets", "accelerations", "observed", "roles", "active"):
+        assert np.array_equal(getattr(a, field), getattr(b, field)), field
+    assert np.all(a.roles[8:, 1] == "down") and not np.any(a.roles[:8] == "down")
+    assert np.all(np.isfinite(a.robots))
+    d = np.linalg.norm(a.robots[:, :, None, 0:2] - a.targets[:, None, :, 0:2], axis=-1)
+    truth = ((d <= sc.observation_range) & a.active[:, :, None]).any(axis=1)
+    assert np.array_equal(a.observed, truth)
