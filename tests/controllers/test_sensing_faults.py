@@ -43,3 +43,26 @@ def test_every_controller_runs_deterministically_under_a_sensor_and_a_breakdown(
     d = np.linalg.norm(a.robots[:, :, None, 0:2] - a.targets[:, None, :, 0:2], axis=-1)
     truth = ((d <= sc.observation_range) & a.active[:, :, None]).any(axis=1)
     assert np.array_equal(a.observed, truth)
+
+
+def test_mpc_central_plans_without_a_broken_robot():
+    # Robot 0 is out: the team plan is robot 1's alone, the very command a one-robot
+    # team in the same world gets, and robot 0 is told to brake.
+    from cmommt.sim.interface import Observation, WorldState
+
+    robots = np.array([[0.0, 0.0, 50.0, 0.0], [1000.0, 500.0, 0.0, -20.0]])
+    targets = np.array([[2000.0, 0.0, 30.0, 10.0], [-1500.0, 800.0, 0.0, 0.0],
+                        [900.0, 4000.0, -40.0, 0.0]])
+    two = make_controller("mpc-central")
+    two.reset(Scenario(n_robots=2, n_targets=3), [np.random.default_rng(0)] * 2)
+    one = make_controller("mpc-central")
+    one.reset(Scenario(n_robots=1, n_targets=3), [np.random.default_rng(0)])
+    cmd2 = two.compute(Observation(0, [], WorldState(robots, targets,
+                                                     np.array([False, True]))))
+    cmd1 = one.compute(Observation(0, [], WorldState(robots[1:], targets)))
+    assert np.array_equal(cmd2.accelerations[1], cmd1.accelerations[0])
+    assert cmd2.roles[0] == "down" and cmd2.roles[1] == cmd1.roles[0] == "mpc"
+    assert np.array_equal(cmd2.accelerations[0], [-50.0, 0.0])
+    assert np.isfinite(cmd2.solve_times[1]) and np.isnan(cmd2.solve_times[0])
+    two.close()
+    one.close()

@@ -511,13 +511,28 @@ class CentralMPC(_MPCBase, Controller):
         world = obs.world
         if world is None:
             raise ValueError("mpc-central needs the global state")
-        team = np.arange(world.robots.shape[0])
-        outcome = self._plan(world.robots, world.targets, 0, obs.step, team)
-        # The team plan is kept once, with robot 0, for the next call's warm start.
-        cmds = [self._command_from(i, obs.step, world.robots[i], outcome, row=i,
-                                   team_ids=team if i == 0 else None)
-                for i in range(world.robots.shape[0])]
-        # One solve serves the whole team: record its time once, on robot 0.
-        cmds = [cmds[0]] + [RobotCommand(c.accel, c.role, float("nan"), c.status, c.deadline_missed)
-                            for c in cmds[1:]]
+        n_r = world.robots.shape[0]
+        # A broken-down robot is out of the plan (the simulator brakes it whatever it is
+        # told); the plan is over the robots still in the team.
+        team = np.arange(n_r) if world.active is None else np.flatnonzero(world.active)
+        if team.size == 0:
+            return Command.from_robots([
+                RobotCommand(_brake(world.robots[i], self.scenario.dt,
+                                    self.scenario.robot_max_accel), role="down")
+                for i in range(n_r)])
+        lead = int(team[0])
+        outcome = self._plan(world.robots[team], world.targets, lead, obs.step, team)
+        row_of = {int(i): row for row, i in enumerate(team)}
+        cmds = []
+        for i in range(n_r):
+            if i not in row_of:
+                cmds.append(RobotCommand(_brake(world.robots[i], self.scenario.dt,
+                                                self.scenario.robot_max_accel), role="down"))
+                continue
+            # The team plan is kept once, with the lead robot, for the next warm start.
+            c = self._command_from(i, obs.step, world.robots[i], outcome, row=row_of[i],
+                                   team_ids=team if i == lead else None)
+            # One solve serves the whole team: its time is recorded once, on the lead.
+            cmds.append(c if i == lead else RobotCommand(c.accel, c.role, float("nan"),
+                                                         c.status, c.deadline_missed))
         return Command.from_robots(cmds)

@@ -33,6 +33,7 @@ class WorldState:
 
     robots: np.ndarray   # (nR, 4)
     targets: np.ndarray  # (nT, 4)
+    active: np.ndarray | None = None  # (nR,) bool robots in the team (None: all)
 
 
 @dataclass(frozen=True, eq=False)

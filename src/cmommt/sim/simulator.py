@@ -110,7 +110,8 @@ def simulate(config: RunConfig | Scenario, controller: ControllerProtocol,
             views = build_views(sc, world.robots, world.targets, step=t,
                                 geometry=world.geometry, rng=rng_sensing,
                                 active=world.active)
-            truth = (WorldState(world.robots.copy(), world.targets.copy())
+            truth = (WorldState(world.robots.copy(), world.targets.copy(),
+                                None if in_team is None else in_team.copy())
                      if ctrl.centralized else None)
             c0 = time.perf_counter()
             cmd = ctrl.compute(Observation(step=t, views=views, world=truth))
