@@ -205,9 +205,8 @@ def sensed_knowledge(scenario: Scenario, robots: np.ndarray, targets: np.ndarray
         holders = reporters if rule == "seed-4.2" else det
         asked = cand.within(r2) if rule == "seed-4.2" else cand
         h = first_holder(robots, asked, holders.pairs, r3, n_t)
-        mine = np.zeros(n_r * n_t, dtype=bool)
-        mine[det.pairs.i * n_t + det.pairs.j] = True
-        told = (h >= 0) & ~mine[asked.i * n_t + asked.j]
+        # Pair keys, not an (nR, nT) mask: memory stays proportional to the pairs.
+        told = (h >= 0) & ~np.isin(asked.i * n_t + asked.j, det.pairs.i * n_t + det.pairs.j)
         i = np.concatenate([det.pairs.i, asked.i[told]])
         j = np.concatenate([det.pairs.j, asked.j[told]])
         d = np.concatenate([det.pairs.d, asked.d[told]])
