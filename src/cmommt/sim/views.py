@@ -47,6 +47,7 @@ from cmommt.config import Scenario
 from cmommt.sim.neighbours import Pairs, _expand, distances, pairs_within
 from cmommt.sim.network import (ChannelModel, LinkDraws, MeshChannel, RangeChannel,
                                 channel_of, link_draws, silent_from)
+from cmommt.sim.sensing import detect, detection_range, knowledge_reach, sensed_knowledge
 
 #: Above this many robot-target pairs a :class:`Geometry` finds neighbours through the
 #: grid of :mod:`cmommt.sim.neighbours` instead of all-pairs distance matrices (below it
@@ -78,11 +79,14 @@ class LocalView:
     target_ids : (m,) int array
         Indices of the known targets, sorted by distance to the robot (closest first).
     targets : (m, 4) array
-        Their states.
+        Their states: the truth under the seed's sensor, else the sensed estimate (the
+        robot's own, or the reporting teammate's; :mod:`cmommt.sim.sensing`).
     observed_by_self : (m,) bool array
-        Known target is within this robot's R1.
+        Known target is within this robot's R1 (and, under a sensor other than the
+        seed's, detected by it).
     observed_by_teammate : (m,) bool array
-        Known target is within R1 of at least one teammate within R3.
+        Known target is within R1 of at least one teammate within R3 (and, under a
+        sensor other than the seed's, detected by it).
     step : int
         Simulation step of the view.
     teammate_ages : (k,) int array
@@ -205,12 +209,18 @@ def observed_matrix(geometry: Geometry, observation_range: float) -> np.ndarray:
     return geometry.rt <= observation_range
 
 
-def observed_any(geometry: Geometry, observation_range: float) -> np.ndarray:
-    """``(nT,)`` bool: target j is within R1 of some robot."""
+def observed_any(geometry: Geometry, observation_range: float,
+                 active: np.ndarray | None = None) -> np.ndarray:
+    """``(nT,)`` bool: target j is within R1 of some robot (of some ``active`` robot,
+    ``(nR,)`` bool, when given: a broken-down robot observes nothing)."""
     if not geometry.indexed:
-        return np.asarray(observed_matrix(geometry, observation_range).any(axis=0))
+        seen = observed_matrix(geometry, observation_range)
+        if active is not None:
+            seen = seen[active]
+        return np.asarray(seen.any(axis=0))
     out = np.zeros(geometry.targets.shape[0], dtype=bool)
-    out[geometry.target_pairs(observation_range).j] = True
+    pairs = geometry.target_pairs(observation_range)
+    out[pairs.j if active is None else pairs.j[active[pairs.i]]] = True
     return out
 
 
@@ -247,10 +257,10 @@ class _Knowledge:
     by_teammate: np.ndarray     # per known pair: a teammate within R3 observes the target
     comm: Pairs                 # (robot, teammate within R3), view order
     obs_counts: np.ndarray      # (nR,) targets each robot observes
-    # Through a channel (Sharing): per pair, what arrived; None: the current truth.
+    # Through a channel (Sharing) or a sensor: per pair, what is held; None: the truth.
     target_states: np.ndarray | None = None   # per known pair (m, 4)
     target_ages: np.ndarray | None = None     # per known pair
-    own: np.ndarray | None = None             # per known pair: within the robot's R1
+    own: np.ndarray | None = None             # per known pair: observed by the robot
     mate_states: np.ndarray | None = None     # per comm pair (k, 4)
     mate_counts: np.ndarray | None = None     # per comm pair
     mate_ages: np.ndarray | None = None       # per comm pair
@@ -300,8 +310,11 @@ def view_reach(scenario: Scenario) -> float:
     R2 under ``"seed-4.2"``; under ``"sensing"`` a target sensed by a teammate is within
     R3 + R2 (padded for the rounding of the computed distances, which need not obey the
     triangle inequality to the bit); under ``"global"`` only the metric's R1 is asked of
-    the neighbour index (the views take the dense path).
+    the neighbour index (the views take the dense path).  A sensor other than the seed's
+    reaches as far as :func:`cmommt.sim.sensing.knowledge_reach` says.
     """
+    if not scenario.sensing.is_seed:
+        return knowledge_reach(scenario)
     if scenario.knowledge == "sensing":
         return (scenario.sensing_range + scenario.communication_range) * (1.0 + 1e-9)
     if scenario.knowledge == "global":
@@ -329,23 +342,51 @@ def _indexed_knowledge(scenario: Scenario, geo: Geometry, channel: RangeChannel)
     return _Knowledge(known, by_teammate, comm, counts)
 
 
+def _sensed(scenario: Scenario, geo: Geometry, channel: RangeChannel,
+            rng: np.random.Generator | None, active: np.ndarray) -> _Knowledge:
+    # One implementation in pair form for the dense and the indexed geometry (whose pairs
+    # and distances agree bit for bit), so both draw the same numbers in the same order.
+    comm = geo.robot_pairs(channel.range)
+    comm = comm.select(active[comm.i] & active[comm.j])
+    kn = sensed_knowledge(scenario, geo.robots, geo.targets,
+                          geo.target_pairs(knowledge_reach(scenario)), channel.range, rng,
+                          active)
+    return _Knowledge(kn.known, kn.by_teammate, comm, kn.obs_counts,
+                      target_states=kn.estimates, own=kn.own)
+
+
 def build_views(scenario: Scenario, robots: np.ndarray, targets: np.ndarray, step: int = 0,
                 geometry: Geometry | None = None,
                 channel: ChannelModel | None = None,
-                sharing: Sharing | None = None) -> list[LocalView]:
+                sharing: Sharing | None = None,
+                rng: np.random.Generator | None = None,
+                active: np.ndarray | None = None) -> list[LocalView]:
     """The local view of every robot for one global state.
 
-    ``channel``: who hears whom, the scenario's by default (as :func:`knowledge_matrix`).
-    ``sharing``: the run's reports in transit (:class:`Sharing`), needed by every channel
-    but the seed's instant one; without it a view is that of a run's first step (nothing
-    sent earlier is in transit).
+    Parameters
+    ----------
+    channel : ChannelModel, optional
+        Who hears whom, the scenario's by default (as :func:`knowledge_matrix`).
+    sharing : Sharing, optional
+        The run's reports in transit, needed by every channel but the seed's instant
+        one; without it a view is that of a run's first step (nothing sent earlier is
+        in transit).
+    rng : numpy.random.Generator, optional
+        The run's sensing stream, needed by a sensor that draws
+        (:func:`cmommt.sim.sensing.draws_needed`); one call per step, in step order.
+    active : (nR,) bool array, optional
+        The robots in the team (``None``: all); one out of it (broken down) knows
+        nothing and is nobody's teammate.
     """
     geo = geometry if geometry is not None else Geometry.of(robots, targets)
     ch = channel_of(scenario) if channel is None else channel
-    if sharing is None and not instant(ch):
-        sharing = Sharing(scenario, ch)
+    act = None if active is None or bool(np.all(active)) else np.asarray(active, dtype=bool)
     if sharing is not None or not instant(ch):
-        kn = (sharing or Sharing(scenario, ch)).exchange(scenario, geo, step)
+        kn = (sharing or Sharing(scenario, ch)).exchange(scenario, geo, step,
+                                                         sensing_rng=rng, active=act)
+    elif act is not None or not scenario.sensing.is_seed:
+        kn = _sensed(scenario, geo, ch, rng,
+                     np.ones(robots.shape[0], dtype=bool) if act is None else act)
     elif geo.indexed and scenario.knowledge != "global":
         kn = _indexed_knowledge(scenario, geo, ch)
     else:
@@ -430,41 +471,71 @@ class Sharing:
         self._pending = (e, e, e, e)
         self._step = -1
 
-    def _report(self, scenario: Scenario, geo: Geometry,
-                sensed: Pairs, observes: Pairs) -> _Reports:
+    def _report(self, scenario: Scenario, geo: Geometry, sensed: Pairs, s_est: np.ndarray,
+                observes: Pairs, o_est: np.ndarray) -> _Reports:
         n = geo.robots.shape[0]
-        entries = sensed if scenario.knowledge == "sensing" else observes
+        entries, est = (sensed, s_est) if scenario.knowledge == "sensing" else (observes, o_est)
         m = self.channel.max_items
         if m is not None:
-            rank = np.arange(len(entries)) - entries.start(n)[entries.i]
-            entries = entries.select(rank < m)
+            keep = np.arange(len(entries)) - entries.start(n)[entries.i] < m
+            entries, est = entries.select(keep), est[keep]
         return _Reports(geo.robots.copy(), np.bincount(observes.i, minlength=n),
-                        entries, entries.start(n), geo.targets[entries.j],
+                        entries, entries.start(n), est,
                         entries.d <= scenario.observation_range)
 
-    def exchange(self, scenario: Scenario, geo: Geometry, step: int) -> _Knowledge:
-        """Send this step's reports; the knowledge of the views at ``step``."""
+    def _sense(self, scenario: Scenario, geo: Geometry, rng: np.random.Generator | None,
+               act: np.ndarray) -> tuple[Pairs, np.ndarray, Pairs | None]:
+        """``(sensed, estimates, asked)``: what each in-team robot senses now, its state
+        as sensed, and (under a sensor other than the seed's, ``seed-4.2``) the pairs
+        within R2 that a teammate's observation may make known (``None``: the seed's
+        rule decides)."""
+        r2 = scenario.sensing_range
+        if scenario.sensing.is_seed:
+            own_reach = r2 if scenario.knowledge != "global" else max(r2, view_reach(scenario))
+            sensed = geo.target_pairs(own_reach).within(r2)
+            sensed = sensed.select(act[sensed.i])
+            return sensed, geo.targets[sensed.j], None
+        # The draws of cmommt.sim.sensing, on the same candidates as the direct path
+        # (_sensed), so an instant-like channel gives the same detections.
+        cand = geo.target_pairs(knowledge_reach(scenario))
+        cand = cand.select(act[cand.i])
+        reach = detection_range(scenario)
+        det = detect(scenario.sensing, cand.within(reach), geo.targets, reach, rng,
+                     scenario.knowledge)
+        asked = cand.within(r2) if scenario.knowledge == "seed-4.2" else None
+        return det.pairs, det.estimates, asked
+
+    def exchange(self, scenario: Scenario, geo: Geometry, step: int,
+                 sensing_rng: np.random.Generator | None = None,
+                 active: np.ndarray | None = None) -> _Knowledge:
+        """Send this step's reports; the knowledge of the views at ``step``.
+
+        ``sensing_rng``: the run's sensing stream (:func:`cmommt.sim.sensing.detect`
+        draws from it, first, once per step); ``active``: the robots in the team
+        (``None``: all), the others sense, send, relay and receive nothing.
+        """
         if step <= self._step:
             raise ValueError(f"step: reports are exchanged once per step, in order; got "
                              f"step {step} after {self._step}")
         self._step = step
         n, n_t = geo.robots.shape[0], geo.targets.shape[0]
-        r1, r2 = scenario.observation_range, scenario.sensing_range
-        own_reach = r2 if scenario.knowledge != "global" else max(r2, view_reach(scenario))
-        sensed = geo.target_pairs(own_reach).within(r2)
-        observes = sensed.within(r1)
-        rep = self._report(scenario, geo, sensed, observes)
+        act = np.ones(n, dtype=bool) if active is None else np.asarray(active, dtype=bool)
+        sensed, s_est, asked = self._sense(scenario, geo, sensing_rng, act)
+        obs = sensed.d <= scenario.observation_range
+        observes = sensed.select(obs)
+        rep = self._report(scenario, geo, sensed, s_est, observes, s_est[obs])
         self._reports[step] = rep
         # Send: who receives this step's reports, and when.
         ch = self.channel
-        senders = np.flatnonzero(self._silent > step).astype(np.int64)
+        working = (self._silent > step) & act
+        senders = np.flatnonzero(working).astype(np.int64)
         if isinstance(ch, RangeChannel | MeshChannel):
             near = geo.robot_pairs(ch.range)
             pairs = (near.i.astype(np.int64), near.j.astype(np.int64))
         else:
             pairs = (np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64))
         up = self._draws.up if self._draws is not None else None
-        snd, rcv, due = ch.deliveries(senders, pairs, n, step, up, self._silent > step)
+        snd, rcv, due = ch.deliveries(senders, pairs, n, step, up, working)
         pr, ps, pt, pd = self._pending
         pr, ps = np.concatenate([pr, rcv]), np.concatenate([ps, snd])
         pt = np.concatenate([pt, np.full(rcv.shape[0], step, dtype=np.int64)])
@@ -472,6 +543,9 @@ class Sharing:
         now = pd <= step
         self._pending = (pr[~now], ps[~now], pt[~now], pd[~now])
         ar, asn, at = pr[now], ps[now], pt[now]
+        # A robot out of the team is nobody's teammate, also by a report sent before.
+        ok = act[ar] & act[asn]
+        ar, asn, at = ar[ok], asn[ok], at[ok]
         # The newest report of each teammate.
         order = np.lexsort((-at, asn, ar))
         ar, asn, at = ar[order], asn[order], at[order]
@@ -483,14 +557,15 @@ class Sharing:
         keep = set(self._pending[2].tolist())
         for s in [s for s in self._reports if s not in keep]:
             del self._reports[s]
-        return self._knowledge(scenario, geo, step, sensed, observes, rep,
-                               (ar, asn, at), arrived, n_t)
+        return self._knowledge(scenario, geo, step, sensed, s_est, asked, rep,
+                               (ar, asn, at), arrived, n_t, act)
 
     def _knowledge(self, scenario: Scenario, geo: Geometry, step: int, sensed: Pairs,
-                   observes: Pairs, rep: _Reports,
+                   s_est: np.ndarray, asked: Pairs | None, rep: _Reports,
                    arrivals: tuple[np.ndarray, np.ndarray, np.ndarray],
-                   reports: dict[int, _Reports], n_t: int) -> _Knowledge:
+                   reports: dict[int, _Reports], n_t: int, act: np.ndarray) -> _Knowledge:
         n = geo.robots.shape[0]
+        r1 = scenario.observation_range
         ar, asn, at = arrivals
         # Teammates: the reported state, count and age, ordered as Pairs (i, d, j).
         mstates = np.zeros((ar.shape[0], geo.robots.shape[1]))
@@ -521,40 +596,58 @@ class Sharing:
         eobs = np.concatenate(e_obs) if e_obs else np.zeros(0, dtype=bool)
         ekey = ei * n_t + ej
         reported_obs = np.unique(ekey[eobs])
-        if scenario.knowledge == "sensing":
-            own_key = sensed.i * n_t + sensed.j
-            # A target reported but not sensed: the newest report's state (ties: the
-            # lowest sender).
+        own_key = sensed.i * n_t + sensed.j
+        seed_sensor = scenario.sensing.is_seed
+        if scenario.knowledge == "sensing" or (asked is not None):
+            # Own sensing (current, age 0) wins; a target only reported: the newest
+            # report's state (ties: the lowest sender).  Under the sensing rule every
+            # reported target counts, at its distance as reported; under seed-4.2 (a
+            # sensor other than the seed's) one reported observed within R2 of the robot.
             extra = ~np.isin(ekey, own_key)
-            xo = np.flatnonzero(extra)
-            xo = xo[np.lexsort((ek[xo], eage[xo], ekey[xo]))]
-            firsts = np.ones(xo.shape[0], dtype=bool)
-            firsts[1:] = ekey[xo][1:] != ekey[xo][:-1]
-            xo = xo[firsts]
-            xd = distances(geo.robots, est, ei[xo], xo)
+            if asked is not None:
+                akey = asked.i * n_t + asked.j
+                extra &= eobs & np.isin(ekey, akey)
+            xo = _newest(ekey, eage, ek, np.flatnonzero(extra))
+            if asked is not None:
+                ao = np.argsort(akey, kind="stable")
+                xd = asked.d[ao[np.searchsorted(akey[ao], ekey[xo])]]
+            else:
+                xd = distances(geo.robots, est, ei[xo], xo)
             ki = np.concatenate([sensed.i, ei[xo]])
             kj = np.concatenate([sensed.j, ej[xo]])
             kd = np.concatenate([sensed.d, xd])
-            kst = np.concatenate([geo.targets[sensed.j], est[xo]])
+            kst = np.concatenate([s_est, est[xo]])
             kage = np.concatenate([np.zeros(len(sensed), dtype=np.int64), eage[xo]])
-            kown = np.concatenate([sensed.d <= scenario.observation_range,
-                                   np.zeros(xo.shape[0], dtype=bool)])
+            kown = np.concatenate([sensed.d <= r1, np.zeros(xo.shape[0], dtype=bool)])
+        elif scenario.knowledge == "global" and not seed_sensor:
+            # The oracle under a sensor: every target, each with the robot's own estimate.
+            ki, kj, kd, kst = sensed.i, sensed.j, sensed.d, s_est
+            kage = np.zeros(ki.shape[0], dtype=np.int64)
+            kown = kd <= r1
         else:
             if scenario.knowledge == "global":
                 ki, kj = np.divmod(np.arange(n * n_t, dtype=np.int64), n_t)
                 kd = distances(geo.robots, geo.targets, ki, kj)
-                mask = np.ones(ki.shape[0], dtype=bool)
+                mask = act[ki]
             else:  # seed-4.2: observed, or sensed and reported observed
                 ki, kj, kd = sensed.i, sensed.j, sensed.d
-                mask = (kd <= scenario.observation_range) | np.isin(ki * n_t + kj,
-                                                                    reported_obs)
+                mask = (kd <= r1) | np.isin(ki * n_t + kj, reported_obs)
             ki, kj, kd = ki[mask], kj[mask], kd[mask]
             kst = geo.targets[kj]
             kage = np.zeros(ki.shape[0], dtype=np.int64)
-            kown = kd <= scenario.observation_range
+            kown = kd <= r1
         ko = np.lexsort((kj, kd, ki))
         known = Pairs(ki[ko], kj[ko], kd[ko])
         by_mate = np.isin(known.i * n_t + known.j, reported_obs)
         return _Knowledge(known, by_mate, comm, rep.counts, target_states=kst[ko],
                           target_ages=kage[ko], own=kown[ko], mate_states=mates[0],
                           mate_counts=mates[1], mate_ages=mates[2])
+
+
+def _newest(keys: np.ndarray, ages: np.ndarray, senders: np.ndarray,
+            idx: np.ndarray) -> np.ndarray:
+    """Of the entries ``idx``, the newest per key (ties: the lowest sender), by key."""
+    idx = idx[np.lexsort((senders[idx], ages[idx], keys[idx]))]
+    firsts = np.ones(idx.shape[0], dtype=bool)
+    firsts[1:] = keys[idx][1:] != keys[idx][:-1]
+    return idx[firsts]
