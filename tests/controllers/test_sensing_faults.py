@@ -10,7 +10,7 @@ changes its inputs.
 import numpy as np
 import pytest
 
-from cmommt.config import Fault, Scenario, Sensing
+from cmommt.config import Channel, Fault, Scenario, Sensing
 from cmommt.controllers import available_controllers, make_controller
 from cmommt.sim.simulator import simulate
 
@@ -66,3 +66,31 @@ def test_mpc_central_plans_without_a_broken_robot():
     assert np.isfinite(cmd2.solve_times[1]) and np.isnan(cmd2.solve_times[0])
     two.close()
     one.close()
+
+
+#: The issue's headline setting degraded: detection range 5000 over a lossy, delayed
+#: mesh, with one robot broken down halfway.
+HEADLINE = dict(sensing=Sensing(detection_range=5000.0, position_noise=100.0,
+                                velocity_noise=10.0),
+                channel=Channel(topology="mesh", loss=0.3, delay=2),
+                faults=(Fault(1, 8),))
+
+
+@pytest.mark.parametrize("name", available_controllers())
+def test_every_controller_runs_deterministically_over_a_lossy_mesh_with_a_breakdown(name):
+    sc = Scenario(n_robots=3, n_targets=6, steps=20, seed=6, start_square=8000.0,
+                  **HEADLINE)
+    a = simulate(sc, make_controller(name))
+    b = simulate(sc, make_controller(name))
+    for field in ("robots", "targets", "accelerations", "observed", "roles", "active"):
+        assert np.array_equal(getattr(a, field), getattr(b, field)), field
+    assert np.all(a.roles[8:, 1] == "down") and not np.any(a.roles[:8] == "down")
+    assert np.all(np.isfinite(a.robots))
+    d = np.linalg.norm(a.robots[:, :, None, 0:2] - a.targets[:, None, :, 0:2], axis=-1)
+    truth = ((d <= sc.observation_range) & a.active[:, :, None]).any(axis=1)
+    assert np.array_equal(a.observed, truth)
+    # The targets and the initial state are the seed's draws whatever the settings.
+    plain = simulate(Scenario(n_robots=3, n_targets=6, steps=20, seed=6,
+                              start_square=8000.0), make_controller(name))
+    assert np.array_equal(a.robots[0], plain.robots[0])
+    assert np.array_equal(a.targets, plain.targets)
