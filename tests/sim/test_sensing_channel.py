@@ -230,3 +230,17 @@ def test_a_broken_robots_messages_are_dropped_as_a_silent_robots(topology):
         net.send([Message(1, step), Message(2, step)], near)
     got = [(m.sender, m.step) for m in net.receive(0, 4)]
     assert got == [(1, 3), (2, 3), (2, 4)]
+
+
+def test_env_runs_the_headline_setting_as_simulate_does():
+    pytest.importorskip("pettingzoo")
+    from cmommt.rl.env import CmommtParallelEnv
+    from cmommt.rl.policy import ControllerPolicy, run_episode
+
+    sc = headline(n_robots=4, n_targets=8, steps=20, faults=(Fault(3, 6),))
+    res, _ = run_episode(CmommtParallelEnv(sc), ControllerPolicy("acmommt", {}),
+                         seed=sc.seed)
+    want = simulate(sc, make_controller("acmommt"))
+    for name in ("robots", "targets", "accelerations", "observed", "active"):
+        np.testing.assert_array_equal(getattr(res, name), getattr(want, name))
+    assert res.active is not None and not res.active[6:, 3].any()

@@ -197,6 +197,9 @@ class CmommtParallelEnv(ParallelEnv):
         self._rec_u = np.empty((T, nR, 2))
         self._rec_cmd = np.empty((T, nR, 2))
         self._observed = np.empty((T + 1, nT), dtype=bool)
+        # Who is in the team at each step, as simulate records it (breakdowns only).
+        self._active = (np.ones((T + 1, nR), dtype=bool) if sc.faults_of("breakdown")
+                        else None)
         self._t = 0
         self._started = True
         self.agents = list(self.possible_agents)
@@ -207,6 +210,8 @@ class CmommtParallelEnv(ParallelEnv):
         """Record step ``t`` and build its views, as the top of simulate's loop does."""
         t, w = self._t, self._world
         self._rec_r[t], self._rec_t[t], self._observed[t] = w.robots, w.targets, w.observed
+        if self._active is not None and w.active is not None:
+            self._active[t] = w.active
         self._views = build_views(self.scenario, w.robots, w.targets, step=t,
                                   geometry=w.geometry, sharing=self._sharing,
                                   rng=self._rng_sensing, active=w.active)
@@ -334,7 +339,8 @@ class CmommtParallelEnv(ParallelEnv):
             robots=self._rec_r[: t + 1].copy(), targets=self._rec_t[: t + 1].copy(),
             accelerations=self._rec_u[:t].copy(), observed=self._observed[: t + 1].copy(),
             a_metric=a_metric(self._observed[: t + 1]), config=cfg,
-            commanded_accelerations=self._rec_cmd[:t].copy())
+            commanded_accelerations=self._rec_cmd[:t].copy(),
+            active=None if self._active is None else self._active[: t + 1].copy())
 
     def _require_started(self, what: str) -> None:
         if not self._started:
