@@ -14,7 +14,10 @@ robots, see :mod:`cmommt.sim.world`, detect nothing and are nobody's teammate):
   every detection of a teammate.  A shared target carries the sensed state of the
   teammate that reported it (the lowest index among those within R3 that detected it),
   never the truth: what is shared is what was sensed.  A robot's own detection wins over
-  a report.
+  a report.  This is the seed's channel at no delay; over any other channel (or with a
+  robot silent or broken down) the same detections travel as reports
+  (:class:`cmommt.sim.views.Sharing`): a view holds the newest report that arrived
+  (ties: the lowest sender) with its age, which at no delay is the rule above.
 * ``global`` (the oracle): every target, each with the robot's own noisy estimate;
   the detection range and probability do not restrict it.
 

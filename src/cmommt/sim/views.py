@@ -26,13 +26,18 @@ What a robot learns from teammates travels over the scenario's channel
 (:class:`Sharing`): at every step each robot sends a report (its state, its observed
 count, and the targets it holds under the rule: those it observes under ``seed-4.2`` and
 ``global``, those it senses under ``sensing``, closest first, at most
-``channel.max_items`` of them), and a view holds, per teammate, the newest report that
-arrives at the view's step, with its age (``teammate_ages``).  A target known only from
+``channel.max_items`` of them; each with its state as the robot sensed it, through the
+sensor of :mod:`cmommt.sim.sensing`), and a view holds, per teammate, the newest report
+that arrives at the view's step, with its age (``teammate_ages``).  A robot out of the
+team (broken down) senses, sends and receives nothing and is nobody's teammate, also
+by a report it sent before its step; the channel lists it as silent, so it relays
+nothing either (:func:`~cmommt.sim.network.channel_of`).  A target known only from
 a report carries the reported state and the report's age (``target_ages``); a target
 the robot senses itself carries its own, current state (age 0).  Remembering older
 reports is the controller's business.  With the seed's channel every report arrives at
 the step it was sent, so every age is 0 and the views are those of the rules above, bit
-for bit (that channel takes the direct path of :func:`build_views`).
+for bit (that channel takes the direct path of :func:`build_views`; with a sensor other
+than the seed's, the direct path of :func:`cmommt.sim.sensing.sensed_knowledge`).
 """
 
 from __future__ import annotations
