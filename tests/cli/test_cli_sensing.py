@@ -49,3 +49,21 @@ def test_a_run_with_a_sensor_and_a_breakdown_is_recorded(tmp_path: Path) -> None
     assert res.active is not None and not res.active[6:, 2].any() and res.active[:6].all()
     assert json.loads(json.dumps(res.config))["sensing"]["detection_range"] == 4000.0
     assert np.array_equal(res.roles[6:, 2], np.full(6, "down"))
+
+
+@pytest.mark.parametrize("topology", ["mesh", "broadcast"])
+def test_a_run_with_a_sensor_a_channel_and_a_breakdown_is_recorded(tmp_path: Path,
+                                                                  topology: str) -> None:
+    # The combination the simulator once refused: every setting together, recorded.
+    out = tmp_path / "run.npz"
+    assert main(["run", "--steps", "12", "--robots", "3", "--no-progress", "--out", str(out),
+                 "--scenario", "sensing.detection_range=5000",
+                 "--scenario", "sensing.position_noise=25",
+                 "--scenario", f"channel.topology={topology}",
+                 "--scenario", "channel.loss=0.3", "--scenario", "channel.delay=2",
+                 "--scenario", 'faults=[{"robot": 2, "step": 6}]']) == 0
+    res = RunResult.load(out)
+    assert res.config["channel"]["topology"] == topology
+    assert res.config["channel"]["loss"] == 0.3 and res.config["channel"]["delay"] == 2
+    assert res.config["sensing"]["detection_range"] == 5000.0
+    assert res.active is not None and not res.active[6:, 2].any() and res.active[:6].all()
