@@ -16,7 +16,11 @@ Random numbers come from one :class:`numpy.random.SeedSequence` tree rooted at
                      └─ ...
 
 so a controller's use of randomness never shifts the targets' motion, and results do not
-depend on the process or machine that runs them.
+depend on the process or machine that runs them.  The settings beyond the seed's world
+draw from two more children, each only when a setting needs it: the sensor's detections
+and noise (:func:`sensing_stream`, drawn first at every step, when the views are built)
+and the channel's link losses (:func:`sharing_of`, counter-based per link and step).
+A breakdown draws nothing: :func:`active_robots` says who is in the team at a step.
 """
 
 from __future__ import annotations
