@@ -135,9 +135,10 @@ def test_a_report_sent_before_the_breakdown_is_not_used_after_it():
                                                        False, False]
 
 
+@pytest.mark.parametrize("seed_sensor", [False, True])
 @pytest.mark.parametrize("knowledge", ["seed-4.2", "sensing", "global"])
 @pytest.mark.parametrize("seed", range(3))
-def test_reports_at_no_delay_give_the_direct_views(knowledge, seed):
+def test_reports_at_no_delay_give_the_direct_views(knowledge, seed, seed_sensor):
     # A breakdown makes the seed's channel a silent one, so the views take the report
     # path; with the same draws they are the direct path's (sim.sensing) bit for bit.
     # Under the sensing rule a target known only from a report is ordered by its
@@ -151,6 +152,8 @@ def test_reports_at_no_delay_give_the_direct_views(knowledge, seed):
                        velocity_noise=2.0) if knowledge != "sensing" else
                Sensing(detection_range=4500.0, detection_probability=0.8,
                        detection_probability_edge=0.4))
+    if seed_sensor:
+        sensing = Sensing()
     sc = Scenario(n_robots=n_r, n_targets=n_t, knowledge=knowledge, sensing=sensing,
                   work_radius=1e6, faults=(Fault(1, 0),))
     active = active_robots(sc, 0)
