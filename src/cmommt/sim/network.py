@@ -36,8 +36,9 @@ The Gilbert-Elliott burst model keeps one good/bad state per link, advanced once
 step.  A relayed (``mesh``) delivery needs every link of its path up; the hop counts are
 those of the graph of links up at the step of sending.
 
-A silent robot (fault ``silent``) sends nothing from its fault's step on: neither its
-messages nor its reports arrive, nor does it relay others' (it still hears).  ``max_items`` bounds one message's
+A silent robot (fault ``silent``, or a ``breakdown``: :func:`channel_of`) sends nothing
+from its fault's step on: neither its messages nor its reports arrive, nor does it relay
+others' (it still hears).  ``max_items`` bounds one message's
 entries (:attr:`Message.size`): the network asks a larger message for
 :meth:`Message.truncated` and drops it if that is still too large.
 
@@ -331,11 +332,19 @@ def silent_from(channel: ChannelModel, n_robots: int) -> np.ndarray:
 
 
 def channel_of(scenario: Scenario) -> ChannelModel:
-    """The channel of a scenario: ``Scenario.channel`` with R3 and the ``silent`` faults
-    (the defaults: the seed's :class:`RangeChannel`, single hop within R3)."""
+    """The channel of a scenario: ``Scenario.channel`` with R3 and the silent robots
+    (the defaults: the seed's :class:`RangeChannel`, single hop within R3).
+
+    A robot is silent from the step of its ``silent`` fault and from the step of its
+    ``breakdown``, whichever comes first: a broken-down robot is out of the team, so it
+    sends, and relays, nothing from its step on (:mod:`cmommt.sim.world`).
+    """
     c = scenario.channel
     loss = LinkLoss(c.loss, c.burst_enter, c.burst_exit, c.burst_loss)
-    silent = tuple(sorted(scenario.faults_of("silent").items()))
+    quiet = dict(scenario.faults_of("silent"))
+    for robot, step in scenario.faults_of("breakdown").items():
+        quiet[robot] = min(step, quiet.get(robot, step))
+    silent = tuple(sorted(quiet.items()))
     if c.topology == "mesh":
         return MeshChannel(scenario.communication_range, c.delay, c.hop_delay, loss,
                            c.max_items, silent)

@@ -16,7 +16,11 @@ Random numbers come from one :class:`numpy.random.SeedSequence` tree rooted at
                      └─ ...
 
 so a controller's use of randomness never shifts the targets' motion, and results do not
-depend on the process or machine that runs them.
+depend on the process or machine that runs them.  The settings beyond the seed's world
+draw from two more children, each only when a setting needs it: the sensor's detections
+and noise (:func:`sensing_stream`, drawn first at every step, when the views are built)
+and the channel's link losses (:func:`sharing_of`, counter-based per link and step).
+A breakdown draws nothing: :func:`active_robots` says who is in the team at a step.
 """
 
 from __future__ import annotations
@@ -29,6 +33,7 @@ from cmommt.config import Scenario
 from cmommt.sim import dynamics, targets as target_model
 from cmommt.sim.bounds import admissible_accelerations
 from cmommt.sim.network import channel_of
+from cmommt.sim.sensing import draws_needed
 from cmommt.sim.views import Geometry, Sharing, instant, observed_any, view_reach
 
 
@@ -56,6 +61,24 @@ def sharing_of(scenario: Scenario) -> Sharing | None:
     return Sharing(scenario, channel, extra_stream(scenario.seed, CHANNEL_STREAM))
 
 
+def sensing_stream(scenario: Scenario) -> np.random.Generator | None:
+    """The run's sensing stream when its sensor draws random numbers, else ``None``."""
+    if draws_needed(scenario.sensing, scenario.knowledge):
+        return extra_stream(scenario.seed, SENSING_STREAM)
+    return None
+
+
+def active_robots(scenario: Scenario, step: int) -> np.ndarray | None:
+    """``(nR,)`` bool: the robots still in the team at ``step`` (a breakdown at step
+    ``s`` takes its robot out at every step ``>= s``); ``None`` when all are."""
+    broken = [r for r, s in scenario.faults_of("breakdown").items() if step >= s]
+    if not broken:
+        return None
+    out = np.ones(scenario.n_robots, dtype=bool)
+    out[broken] = False
+    return out
+
+
 def seed_streams(seed: int, n_robots: int) -> tuple[np.random.Generator, np.random.Generator,
                                                      list[np.random.Generator]]:
     """``(placement, targets, [robot_0, ...])`` generators of a run (see module docstring)."""
@@ -74,9 +97,11 @@ def initial_state(scenario: Scenario, rng: np.random.Generator) -> tuple[np.ndar
     return robots, tg
 
 
-def observed_targets(geometry: Geometry, observation_range: float) -> np.ndarray:
-    """``(nT,)`` bool: target j is within R1 of some robot (what the A-metric counts)."""
-    return observed_any(geometry, observation_range)
+def observed_targets(geometry: Geometry, observation_range: float,
+                     active: np.ndarray | None = None) -> np.ndarray:
+    """``(nT,)`` bool: target j is within R1 of some robot in the team (what the A-metric
+    counts; ``active``: see :func:`active_robots`)."""
+    return observed_any(geometry, observation_range, active)
 
 
 def a_metric(observed: np.ndarray) -> float:
@@ -95,11 +120,16 @@ class Snapshot:
     targets: np.ndarray   # (nT, 4) x, y, vx, vy
     geometry: Geometry    # who is near whom in this state
     observed: np.ndarray  # (nT,) bool, see observed_targets
+    step: int = 0
+    active: np.ndarray | None = None  # (nR,) bool robots in the team; None: all
 
     @classmethod
-    def of(cls, scenario: Scenario, robots: np.ndarray, targets: np.ndarray) -> Snapshot:
+    def of(cls, scenario: Scenario, robots: np.ndarray, targets: np.ndarray,
+           step: int = 0) -> Snapshot:
         geo = Geometry.of(robots, targets, reach=view_reach(scenario))
-        return cls(robots, targets, geo, observed_targets(geo, scenario.observation_range))
+        active = active_robots(scenario, step)
+        return cls(robots, targets, geo,
+                   observed_targets(geo, scenario.observation_range, active), step, active)
 
 
 @dataclass(frozen=True, eq=False)
@@ -134,6 +164,11 @@ def step_world(scenario: Scenario, world: Snapshot, commanded: np.ndarray,
                rng_targets: np.random.Generator) -> StepResult:
     """Advance the world by one step under the robots' commanded accelerations.
 
+    A robot out of the team (broken down, :func:`active_robots`) is not steered by its
+    command: it brakes, ``-v / dt`` under the same limits (at most ``a_max`` per
+    component), so it comes to rest in ``ceil(max(|v_x|, |v_y|) / (a_max dt))`` steps and the
+    record still obeys eq. (2) and the acceleration bound.
+
     The motion is :func:`advance` (limits, eq. (2), target turn drawing from
     ``rng_targets``, target motion), then what is observed in the new state.
 
@@ -149,10 +184,12 @@ def step_world(scenario: Scenario, world: Snapshot, commanded: np.ndarray,
         The run's target stream (:func:`seed_streams`).
     """
     sc = scenario
+    if world.active is not None:
+        commanded = np.where(world.active[:, None], commanded, -world.robots[:, 2:4] / sc.dt)
     draws = target_model.turn_draws(rng_targets, world.targets.shape[0])[0]
     u, robots, tgts = advance(world.robots, world.targets, commanded, draws, dt=sc.dt,
                               max_speed=sc.robot_max_speed, max_accel=sc.robot_max_accel,
                               robot_radius=sc.work_radius, target_radius=sc.work_radius,
                               turn_probability=sc.turn_probability,
                               max_turn_rad=np.deg2rad(sc.max_turn_angle_deg))
-    return StepResult(u, Snapshot.of(sc, robots, tgts))
+    return StepResult(u, Snapshot.of(sc, robots, tgts, world.step + 1))
