@@ -26,7 +26,8 @@ def test_every_axis_starts_at_the_seed_world_and_changes_it():
         for label, overrides in values[1:]:
             sc = point_scenario(2, 8, KNOWLEDGE_RADIUS, Point_json(overrides), 200,
                                 "seed-4.2", 1)
-            assert not (sc.is_seed_world and sc.communication_range == 5000.0), (axis, label)
+            assert not (sc.is_seed_world and sc.communication_range == 5000.0
+                        and sc.knowledge == "seed-4.2"), (axis, label)
 
 
 def Point_json(overrides):

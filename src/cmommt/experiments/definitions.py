@@ -374,6 +374,13 @@ KNOWLEDGE_AXES: dict[str, tuple[tuple[str, dict[str, Any]], ...]] = {
                                  sensing__detection_probability_edge=0.3))),
     "fault of robot 0 at step 100": (
         ("none", {}), ("breakdown", {"faults": _DOWN}), ("silent", {"faults": _SILENT})),
+    "knowledge rule": (
+        ("seed-4.2", {}), ("sensing", {"knowledge": "sensing"}),
+        ("sensing, D 5000, mesh", {"knowledge": "sensing", **_ov(
+            sensing__detection_range=5000.0, channel__topology="mesh")}),
+        ("sensing, D 5000, broadcast", {"knowledge": "sensing", **_ov(
+            sensing__detection_range=5000.0, channel__topology="broadcast")}),
+        ("global", {"knowledge": "global"})),
     "combined": (
         ("seed's world", {}),
         ("D 5000, mesh", _ov(sensing__detection_range=5000.0, channel__topology="mesh")),

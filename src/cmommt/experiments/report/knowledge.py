@@ -160,7 +160,7 @@ def plot_knowledge(rows: Sequence[Mapping[str, Any]], out: Path, definition_json
                      "setting of sensing and communication is worth", fontsize=10)
         fig.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, 0.0),
                    fontsize=8, ncol=2, frameon=False)
-        fig.tight_layout()
+        fig.tight_layout(rect=(0.0, 0.0, 1.0, 0.985))
         meta = _provenance(fig, definition_json, [f"{n_r}x{n_t}"])
         paths.append(save_figure(fig, out / f"knowledge_{n_r}x{n_t}.png", metadata=meta))
         plt.close(fig)
