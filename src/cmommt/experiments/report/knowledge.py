@@ -20,7 +20,7 @@ import numpy as np
 from cmommt.experiments.definitions import KNOWLEDGE_AXES, Point
 from cmommt.experiments.report.cells import _fmt, _pct
 from cmommt.experiments.report.plots import (CURVE_MARKERS, _pyplot, controller_colours,
-                                             save_figure)
+                                             save_figure, sweep_figure_text)
 from cmommt.experiments.report.stats import BASELINE
 
 #: Lowest share of the gap drawn [%]; lower ones sit at the edge.
@@ -76,14 +76,6 @@ def axis_table_rows(rows: Sequence[Mapping[str, Any]], n_robots: int
                      gap if r["controller"] != BASELINE else "—"])
     return head, body
 
-
-def _provenance(fig: Any, definition_json: str, teams: Sequence[str]) -> dict[str, str]:
-    from cmommt.viz.provenance import figure_texts, png_text
-
-    fig.canvas.draw()
-    configs = [{"experiment": "knowledge", "definition": json.loads(definition_json),
-                "team": t} for t in teams]
-    return png_text(configs, figure_texts(fig))
 
 
 def plot_knowledge(rows: Sequence[Mapping[str, Any]], out: Path, definition_json: str
@@ -161,7 +153,7 @@ def plot_knowledge(rows: Sequence[Mapping[str, Any]], out: Path, definition_json
         fig.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, 0.0),
                    fontsize=8, ncol=2, frameon=False)
         fig.tight_layout(rect=(0.0, 0.0, 1.0, 0.985))
-        meta = _provenance(fig, definition_json, [f"{n_r}x{n_t}"])
+        meta = sweep_figure_text(fig, "knowledge", definition_json, "team", [f"{n_r}x{n_t}"])
         paths.append(save_figure(fig, out / f"knowledge_{n_r}x{n_t}.png", metadata=meta))
         plt.close(fig)
     return paths

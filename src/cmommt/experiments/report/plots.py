@@ -238,3 +238,19 @@ def plot_solve_stats(stats: Sequence[Mapping[str, Any]], path: str | Path) -> Pa
         return save_figure(fig, path)
     finally:
         plt.close(fig)
+
+
+def sweep_figure_text(fig: Any, experiment: str, definition_json: str, key: str,
+                      values: Sequence[str]) -> dict[str, str]:
+    """The PNG text chunks (:mod:`cmommt.viz.provenance`) of a drawn sweep figure: one
+    configuration per ``key`` value it draws (e.g. each point), with the experiment and
+    its definition, and every string the figure prints."""
+    import json
+
+    from cmommt.viz.provenance import figure_texts, png_text
+
+    fig.canvas.draw()
+    configs = [{"experiment": experiment, "definition": json.loads(definition_json),
+                key: v} for v in values]
+    return png_text(configs, figure_texts(fig))
+

@@ -11,7 +11,6 @@ count less than in the wall time) divided by ``n_R T`` robot-steps; rows without
 
 from __future__ import annotations
 
-import json
 import math
 from collections import defaultdict
 from collections.abc import Mapping, Sequence
@@ -23,7 +22,7 @@ import numpy as np
 from cmommt.experiments.definitions import scale_area
 from cmommt.experiments.report.cells import _fmt, _pct
 from cmommt.experiments.report.plots import (CURVE_MARKERS, _pyplot, controller_colours,
-                                             save_figure)
+                                             save_figure, sweep_figure_text)
 from cmommt.experiments.report.stats import BASELINE, _point_of
 
 #: The series of the study, in the order of its panels, and how a panel names them.
@@ -124,14 +123,6 @@ def bound_table_rows(gaps: Sequence[Mapping[str, Any]]) -> tuple[list[str], list
     return head, body
 
 
-def _provenance(fig: Any, definition_json: str, points: Sequence[str]) -> dict[str, str]:
-    from cmommt.viz.provenance import figure_texts, png_text
-
-    fig.canvas.draw()
-    configs = [{"experiment": "scale", "definition": json.loads(definition_json),
-                "point": p} for p in points]
-    return png_text(configs, figure_texts(fig))
-
 
 def _bound_series(gaps: Sequence[Mapping[str, Any]], area: str
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -224,7 +215,7 @@ def plot_scale(stats: Sequence[Mapping[str, Any]], gaps: Sequence[Mapping[str, A
     fig.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, 0.0),
                fontsize=8, ncol=2, frameon=False)
     fig.tight_layout()
-    meta = _provenance(fig, definition_json, points)
+    meta = sweep_figure_text(fig, "scale", definition_json, "point", points)
     paths.append(save_figure(fig, out / "scale_a.png", metadata=meta))
     plt.close(fig)
 
@@ -255,7 +246,7 @@ def plot_scale(stats: Sequence[Mapping[str, Any]], gaps: Sequence[Mapping[str, A
     fig.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, 0.0),
                fontsize=8, ncol=2, frameon=False)
     fig.tight_layout()
-    meta = _provenance(fig, definition_json, points)
+    meta = sweep_figure_text(fig, "scale", definition_json, "point", points)
     paths.append(save_figure(fig, out / "scale_cost.png", metadata=meta))
     plt.close(fig)
     return paths
