@@ -53,3 +53,19 @@ def test_pick_spreads_and_skips_time_limit_hits() -> None:
         ("a", 0), ("a", 4), ("a", 9), ("b", 0), ("b", 4), ("b", 8)]
     assert len(pick(rows, 50)) == 19  # every eligible run, no repeats
     assert [r["run_index"] for r in pick(rows, 1)] == [0, 0]
+
+
+def test_a_rerun_that_hit_a_time_limit_is_not_counted_equal(
+        store: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch) -> None:
+    import cmommt.experiments.verify as verify_mod
+
+    def fake(runs, knowledge, n, progress=None):
+        row = {"controller": "mpc", "n_robots": 1, "n_targets": 4, "work_radius": 1000.0,
+               "run_index": 0, "stored": 0.5}
+        return [{**row, "rerun": 0.5, "equal": True, "hits": 0},
+                {**row, "run_index": 1, "rerun": 0.25, "equal": False, "hits": 3}]
+
+    monkeypatch.setattr(verify_mod, "verify", fake)
+    code, err = cli(capsys, "results", str(store), "--verify", "1")
+    assert code == 0, err
+    assert "1 of 2 rerun(s) equal the store; 1 differ after hitting a time limit" in err

@@ -64,8 +64,13 @@ def _verify(db: Path, runs: list[dict[str, Any]], meta: dict[str, Any], n: int) 
              ("no (rerun hit a time limit)" if r["hits"] else "no")] for r in rows]
     report.print_table(f"stored runs rerun ({knowledge})", head, body)
     differ = [r for r in rows if not r["equal"] and not r["hits"]]
+    # A rerun that hit a time limit and differs proves nothing either way: counted apart.
+    undecided = sum(1 for r in rows if not r["equal"] and r["hits"])
     skipped = sum(1 for r in runs if r.get("time_limit_hits"))
-    print(f"{db}: {len(rows) - len(differ)} of {len(rows)} rerun(s) equal the store"
+    print(f"{db}: {len(rows) - len(differ) - undecided} of {len(rows)} rerun(s) equal the "
+          "store"
+          + (f"; {undecided} differ after hitting a time limit on this machine (rerun "
+             "them on an idle one)" if undecided else "")
           + (f"; {skipped} stored run(s) with time-limit hits not eligible" if skipped else ""),
           file=sys.stderr)
     if differ:
