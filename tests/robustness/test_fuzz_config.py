@@ -65,7 +65,9 @@ def test_scenario_from_dict_is_valid_or_names_the_field(data: dict) -> None:
     except ConfigError as exc:
         _check_config_error(exc, "scenario.")
         key = exc.field.split(".", 1)[1]
-        assert key in FIELDS or any(key_text(k) == key for k in data), exc
+        # A nested setting's error names its own field: sensing.x, channel.x, faults[i].x.
+        head = key.split(".", 1)[0].split("[", 1)[0]
+        assert key in FIELDS or head in FIELDS or any(key_text(k) == key for k in data), exc
         tried("Scenario.from_dict", "rejected")
         return
     assert sc.n_robots >= 1 and sc.n_targets >= 1
