@@ -24,6 +24,21 @@ CASES = [(name, rule) for name in available_controllers()
          for rule in (("seed-4.2",) if name.startswith("mpc") else ("seed-4.2", "sensing"))]
 
 
+
+def _runs_alike_and_observe_the_truth(sc, name):
+    """Two runs of ``sc`` are bit-identical, robot 1 is down from step 8, and ``observed``
+    is recounted from the trajectories and the active mask; the first run."""
+    a = simulate(sc, make_controller(name))
+    b = simulate(sc, make_controller(name))
+    for field in ("robots", "targets", "accelerations", "observed", "roles", "active"):
+        assert np.array_equal(getattr(a, field), getattr(b, field)), field
+    assert np.all(a.roles[8:, 1] == "down") and not np.any(a.roles[:8] == "down")
+    assert np.all(np.isfinite(a.robots))
+    d = np.linalg.norm(a.robots[:, :, None, 0:2] - a.targets[:, None, :, 0:2], axis=-1)
+    truth = ((d <= sc.observation_range) & a.active[:, :, None]).any(axis=1)
+    assert np.array_equal(a.observed, truth)
+    return a
+
 def test_the_cases_cover_the_controllers_of_the_issue():
     assert {"acmommt", "learned", "local", "random", "mpc", "mpc-seed", "mpc-coop",
             "mpc-central"} <= {name for name, _ in CASES}
@@ -34,15 +49,7 @@ def test_every_controller_runs_deterministically_under_a_sensor_and_a_breakdown(
                                                                                  knowledge):
     sc = Scenario(n_robots=3, n_targets=6, steps=20, seed=4, start_square=8000.0,
                   knowledge=knowledge, sensing=SENSOR, faults=(Fault(1, 8),))
-    a = simulate(sc, make_controller(name))
-    b = simulate(sc, make_controller(name))
-    for field in ("robots", "targets", "accelerations", "observed", "roles", "active"):
-        assert np.array_equal(getattr(a, field), getattr(b, field)), field
-    assert np.all(a.roles[8:, 1] == "down") and not np.any(a.roles[:8] == "down")
-    assert np.all(np.isfinite(a.robots))
-    d = np.linalg.norm(a.robots[:, :, None, 0:2] - a.targets[:, None, :, 0:2], axis=-1)
-    truth = ((d <= sc.observation_range) & a.active[:, :, None]).any(axis=1)
-    assert np.array_equal(a.observed, truth)
+    _runs_alike_and_observe_the_truth(sc, name)
 
 
 def test_mpc_central_plans_without_a_broken_robot():
@@ -80,15 +87,7 @@ HEADLINE = dict(sensing=Sensing(detection_range=5000.0, position_noise=100.0,
 def test_every_controller_runs_deterministically_over_a_lossy_mesh_with_a_breakdown(name):
     sc = Scenario(n_robots=3, n_targets=6, steps=20, seed=6, start_square=8000.0,
                   **HEADLINE)
-    a = simulate(sc, make_controller(name))
-    b = simulate(sc, make_controller(name))
-    for field in ("robots", "targets", "accelerations", "observed", "roles", "active"):
-        assert np.array_equal(getattr(a, field), getattr(b, field)), field
-    assert np.all(a.roles[8:, 1] == "down") and not np.any(a.roles[:8] == "down")
-    assert np.all(np.isfinite(a.robots))
-    d = np.linalg.norm(a.robots[:, :, None, 0:2] - a.targets[:, None, :, 0:2], axis=-1)
-    truth = ((d <= sc.observation_range) & a.active[:, :, None]).any(axis=1)
-    assert np.array_equal(a.observed, truth)
+    a = _runs_alike_and_observe_the_truth(sc, name)
     # The targets and the initial state are the seed's draws whatever the settings.
     plain = simulate(Scenario(n_robots=3, n_targets=6, steps=20, seed=6,
                               start_square=8000.0), make_controller(name))
